@@ -1,0 +1,112 @@
+"""The ``festvis`` command line.
+
+Each command lives in its own module in :mod:`festvis.commands`, which defines
+
+``NAME``
+    the command words, e.g. ``("segments",)`` or ``("model", "info")``;
+``HELP``
+    one line for ``festvis --help``;
+``add_arguments(parser)``
+    its options (cheap: no heavy imports at module level);
+``run(args) -> int``
+    the work; heavy libraries are imported here.
+
+User mistakes raise :class:`festvis.errors.FestvisError`; :func:`main` prints
+them as one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from types import ModuleType
+
+from . import __version__
+from .errors import FestvisError
+
+#: The command modules, in the order ``festvis --help`` lists them.
+COMMAND_MODULES = (
+    "say",
+    "render",
+    "segments",
+    "keyframes",
+    "curves",
+    "compare",
+    "fit",
+    "batch",
+    "festival",
+    "festival_plugin",
+    "individualize",
+    "annotate",
+    "build_model",
+    "model_info",
+    "model_export",
+    "model_show",
+)
+
+
+def _load_commands() -> list[ModuleType]:
+    modules = []
+    for name in COMMAND_MODULES:
+        try:
+            modules.append(importlib.import_module(f"festvis.commands.{name}"))
+        except ModuleNotFoundError as exc:  # pragma: no cover - only while a command is missing
+            if exc.name != f"festvis.commands.{name}":
+                raise
+    return modules
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every command and sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="festvis",
+        description="festvis: a talking 3D head for Festival/MBROLA output, Praat TextGrids "
+        "and German text.",
+    )
+    parser.add_argument("--version", action="version", version=f"festvis {__version__}")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars or notes")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
+    top = parser.add_subparsers(dest="command", metavar="COMMAND")
+    groups: dict[str, argparse._SubParsersAction] = {}
+    for module in _load_commands():
+        words = module.NAME
+        if len(words) == 1:
+            sub = top.add_parser(words[0], help=module.HELP, description=module.HELP)
+        else:
+            if words[0] not in groups:
+                group = top.add_parser(words[0], help=f"{words[0]} commands")
+                groups[words[0]] = group.add_subparsers(dest="subcommand", metavar="SUBCOMMAND")
+                group.set_defaults(_group_parser=group)
+            sub = groups[words[0]].add_parser(words[1], help=module.HELP, description=module.HELP)
+        module.add_arguments(sub)
+        sub.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run = getattr(args, "_run", None)
+    if run is None:
+        group = getattr(args, "_group_parser", parser)
+        group.print_help()
+        return 2
+    try:
+        return int(run(args) or 0)
+    except FestvisError as exc:
+        if args.debug:
+            raise
+        print(f"festvis: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("festvis: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``festvis`` command; see :mod:`festvis.cli` for the protocol."""
