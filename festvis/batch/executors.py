@@ -1,0 +1,137 @@
+"""Running items: in this process, on a pool of local processes, or on a Dask cluster.
+
+All three call the same worker function, :func:`work`, which never raises: it
+returns ``("made", record)`` or ``("failed", reason)``, so one failing item cannot
+stop the others. The local pool uses the ``spawn`` start method (no OpenGL or
+thread state inherited from the parent through ``fork``). A worker process that
+dies (a crash in a native library) breaks the pool; the items that were in flight
+are then retried one at a time, each in a fresh process, so the culprit is found
+and the others are made.
+
+Dask workers write straight into the output directory, which must therefore be a
+path they can all reach (one machine, or a shared file system).
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
+
+from ..errors import FestvisError, ToolError, UsageError
+from ..progress import progress
+from .config import ItemConfig
+
+#: ``(config, status, payload)``: status ``"made"`` with an ItemRecord dict, or
+#: ``"failed"`` with the reason.
+Callback = Callable[[ItemConfig, str, Any], None]
+
+_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any]:
+    """Make one item; return ``("made", record dict)`` or ``("failed", reason)``.
+
+    A :class:`FestvisError` gives its one-line message; any other exception is a
+    bug and is reported as an internal error (with the traceback when ``debug``).
+    """
+    from .item import make_item
+
+    try:
+        return "made", make_item(config, outdir).to_dict()
+    except FestvisError as exc:
+        return "failed", str(exc)
+    except Exception as exc:  # a bug: report it, keep the batch going
+        reason = f"internal error: {type(exc).__name__}: {exc}".replace("\n", " ")
+        if debug:
+            reason += "\n" + traceback.format_exc()
+        return "failed", reason
+
+
+def _init_worker() -> None:
+    """Keep each worker process to one BLAS thread (the pool provides the parallelism)."""
+    for name in _THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+
+
+def _bar(futures: Iterable[Future], total: int, quiet: bool) -> Iterable[Future]:
+    return progress(as_completed(list(futures)), total=total, desc="batch", quiet=quiet,
+                    unit="item")
+
+
+def run_serial(configs: list[ItemConfig], outdir: Path, on_result: Callback, *,
+               quiet: bool = False, debug: bool = False) -> None:
+    """Make the items one after the other in this process."""
+    for config in progress(configs, total=len(configs), desc="batch", quiet=quiet, unit="item"):
+        on_result(config, *work(config, str(outdir), debug))
+
+
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    import multiprocessing
+
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_init_worker)
+
+
+def run_local(configs: list[ItemConfig], outdir: Path, on_result: Callback, *, jobs: int,
+              quiet: bool = False, debug: bool = False) -> None:
+    """Make the items on ``jobs`` local worker processes (spawned), with a progress bar."""
+    broken: list[ItemConfig] = []
+    with _pool(jobs) as pool:
+        futures = {pool.submit(work, c, str(outdir), debug): c for c in configs}
+        for future in _bar(futures, len(futures), quiet):
+            config = futures[future]
+            try:
+                on_result(config, *future.result())
+            except BrokenProcessPool:
+                broken.append(config)
+    for config in broken:  # one at a time, each in a fresh process: find the one that crashes
+        with _pool(1) as pool:
+            try:
+                on_result(config, *pool.submit(work, config, str(outdir), debug).result())
+            except BrokenProcessPool:
+                on_result(config, "failed", "the worker process died while making this item "
+                          "(a crash in a native library?)")
+
+
+def run_dask(configs: list[ItemConfig], outdir: Path, on_result: Callback, *, scheduler: str,
+             quiet: bool = False, debug: bool = False, connect_timeout: float = 15.0) -> None:
+    """Make the items on the Dask distributed cluster whose scheduler is at ``scheduler``.
+
+    ``connect_timeout`` is how long to try to reach the scheduler, in seconds.
+
+    Raises
+    ------
+    UsageError
+        If Dask's ``distributed`` is not installed (``pip install 'festvis[dask]'``).
+    ToolError
+        If the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise UsageError("--scheduler needs Dask: pip install 'festvis[dask]'") from None
+    try:
+        client = Client(scheduler, timeout=f"{connect_timeout}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ToolError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    try:
+        futures = [client.submit(work, c, str(outdir), debug, pure=False, retries=0,
+                                 key=f"festvis-batch-{c.config_hash[:16]}-{i}")
+                   for i, c in enumerate(configs)]
+        by_key = {f.key: c for f, c in zip(futures, configs, strict=True)}
+        for future in progress(dask_completed(futures, loop=client.loop), total=len(futures),
+                               desc="batch",
+                               quiet=quiet, unit="item"):
+            config = by_key[future.key]
+            try:
+                on_result(config, *future.result())
+            except Exception as exc:  # the worker died or the task was lost
+                on_result(config, "failed", f"Dask: {type(exc).__name__}: {exc}")
+    finally:
+        client.close()

@@ -1,0 +1,51 @@
+"""What every command that takes a segmentation shares: its input options.
+
+``add_input_arguments(parser)`` adds ``INPUT`` (a file or ``-``), ``--format``,
+``--tier``, ``--phoneset`` and ``--unknown``; ``load_input(args)`` reads the
+input and maps it onto German SAMPA. Importing this module stays cheap.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ..segments import Utterance
+
+FORMAT_CHOICES = ("auto", "festival-segs", "est-utt", "pho", "textgrid", "htk")
+
+
+def add_input_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the input options: ``INPUT``, ``--format``, ``--tier``, ``--phoneset``, ``--unknown``."""
+    parser.add_argument("input", metavar="INPUT",
+                        help="phone segmentation: TextGrid, MBROLA .pho, Festival .utt or "
+                             "label file, HTK .lab; '-' reads standard input")
+    parser.add_argument("--format", default=None, metavar="FORMAT",
+                        help="input format: " + ", ".join(FORMAT_CHOICES)
+                        + " (default: decided from the content)")
+    parser.add_argument("--tier", default=None, metavar="NAME",
+                        help="TextGrid tier with the phones (default: MAU, phones, phone, "
+                             "segments, ... by name)")
+    parser.add_argument("--phoneset", default=None, metavar="NAME",
+                        help="phone set of the labels, a file in lexicon/ (default: "
+                             "detected from the labels)")
+    parser.add_argument("--unknown", choices=("error", "warn"), default="error",
+                        help="unknown phone: stop with an error (default) or map it by its "
+                             "features and list it")
+
+
+def load_input(args: argparse.Namespace) -> Utterance:
+    """Read ``args.input`` and map its phones onto German SAMPA.
+
+    Returns
+    -------
+    Utterance
+        Every segment has ``phone`` set; ``format``, ``phoneset`` and ``notes``
+        say what was read and how.
+    """
+    from ..phonesets import canonicalize, load_phoneset
+    from ..readers import read
+
+    if args.phoneset is not None:
+        load_phoneset(args.phoneset)  # a wrong name fails before the file is read
+    utt = read(args.input, getattr(args, "format", None), tier=getattr(args, "tier", None))
+    return canonicalize(utt, args.phoneset, unknown=getattr(args, "unknown", "error"))

@@ -1,0 +1,141 @@
+"""Options shared by the commands that render video (``render``, ``say``) or stills.
+
+``add_look_arguments`` adds what a frame looks like (view, size, background, backend,
+multisampling); ``add_video_arguments`` the frame rate and encoder settings;
+``add_curve_arguments`` the coarticulation model, viseme map and head model. The
+``*_from_args`` functions turn parsed options into festvis objects. Cheap to import.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+VIEWS = ("front", "profile", "three-quarter")
+BACKENDS = ("moderngl", "pyrender")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` -> ``(640, 480)``; UsageError for anything else."""
+    from ..errors import UsageError
+
+    w, sep, h = text.lower().partition("x")
+    try:
+        size = (int(w), int(h))
+    except ValueError:
+        size = None
+    if not sep or size is None or size[0] <= 0 or size[1] <= 0:
+        raise UsageError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x480")
+    if size[0] > 8192 or size[1] > 8192:
+        raise UsageError(f"--size {text!r}: at most 8192x8192")
+    return size
+
+
+def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480") -> None:
+    """Add ``--view``, ``--size``, ``--background``, ``--backend``, ``--samples``."""
+    parser.add_argument("--view", choices=VIEWS, default="front",
+                        help="camera: front (default), profile (from the speaker's right) or "
+                             "three-quarter")
+    parser.add_argument("--size", default=size, metavar="WxH",
+                        help="frame size in pixels (default: %(default)s)")
+    parser.add_argument("--background", default="white", metavar="COLOR",
+                        help="background colour: a name, #rrggbb or R,G,B (default: "
+                             "%(default)s)")
+    parser.add_argument("--backend", choices=BACKENDS, default="moderngl",
+                        help="renderer: moderngl (default, fastest) or pyrender (needs the "
+                             "extra festvis[pyrender])")
+    parser.add_argument("--samples", type=int, default=4, metavar="N",
+                        help="multisampling anti-aliasing, samples per pixel; 1 = off "
+                             "(default: %(default)s)")
+    parser.add_argument("--shading", choices=("vertex", "pixel"), default="vertex",
+                        help="lighting per vertex (default, fast) or per pixel (as pyrender)")
+
+
+def add_video_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--fps``, ``--crf``, ``--preset``."""
+    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+                        help="frames per second (default: %(default)s)")
+    parser.add_argument("--crf", type=int, default=18, metavar="N",
+                        help="H.264 quality, 0 (lossless) .. 51; 18 is visually lossless "
+                             "(default: %(default)s)")
+    parser.add_argument("--preset", default="fast",
+                        choices=("ultrafast", "superfast", "veryfast", "faster", "fast",
+                                 "medium", "slow", "slower", "veryslow"),
+                        help="H.264 encoder speed against file size (default: %(default)s)")
+
+
+def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--coarticulation``, ``--param``, ``--map``, ``--model``."""
+    parser.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
+                        help="coarticulation model: spline (the paper's), linear, pchip, "
+                             "cohen-massaro, ... (default: %(default)s)")
+    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting of the coarticulation model; repeatable")
+    parser.add_argument("--map", default="default", metavar="MAP",
+                        help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
+                             "file (default: %(default)s)")
+    parser.add_argument("--model", default=None, metavar="MODEL",
+                        help="articulatory model file (default: the bundled generic head)")
+
+
+def look_from_args(args: argparse.Namespace):
+    """Return the :class:`festvis.render.RenderOptions` the options ask for."""
+    from ..errors import UsageError
+    from ..render import RenderOptions, parse_color
+
+    if not 1 <= args.samples <= 16:
+        raise UsageError(f"--samples {args.samples}: expected 1 .. 16")
+    return RenderOptions(view=args.view, size=parse_size(args.size),
+                         background=parse_color(args.background), backend=args.backend,
+                         samples=args.samples, shading=args.shading)
+
+
+def encoder_from_args(args: argparse.Namespace):
+    """Return the :class:`festvis.render.EncoderSettings` the options ask for."""
+    from ..errors import UsageError
+    from ..render import EncoderSettings
+
+    if not 0 <= args.crf <= 51:
+        raise UsageError(f"--crf {args.crf}: expected 0 .. 51")
+    return EncoderSettings(crf=args.crf, preset=args.preset)
+
+
+def curves_from_args(utt, model, args: argparse.Namespace):
+    """Compute the curves of ``utt`` with the model, map and coarticulation options."""
+    from ..curves import compute_curves
+    from ..render.video import check_fps
+    from ..visemes import load_viseme_map
+    from .curves import parse_params
+
+    fps = check_fps(args.fps)
+    return compute_curves(utt, model, viseme_map=load_viseme_map(args.map),
+                          coarticulation=args.coarticulation, fps=fps,
+                          params=parse_params(args.param))
+
+
+def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
+                      audio=None, notes: list[str] | None = None) -> int:
+    """Render ``curves`` to ``output`` and print the notes and a one-line summary."""
+    import warnings
+
+    from ..render import TimelineWarning, render_animation
+
+    options = look_from_args(args)
+    encoder = encoder_from_args(args)
+    with warnings.catch_warnings():
+        # the mismatch is reported below as a note, once
+        warnings.simplefilter("ignore", TimelineWarning)
+        result = render_animation(model, curves.alpha, curves.fps, output,
+                                  segments_end=curves.utterance.end, audio=audio,
+                                  options=options, encoder=encoder, quiet=args.quiet)
+    if not args.quiet:
+        for note in [*(notes or []), *result.notes]:
+            print(f"festvis: note: {note}", file=sys.stderr)
+        t = result.timeline
+        sound = ""
+        if audio is not None and result.kind == "video":
+            sound = " with audio"
+        print(f"festvis: {t.n_frames} frames ({t.duration:.2f} s at {t.fps:g} fps, "
+              f"{curves.coarticulation}, map {curves.viseme_map}){sound} -> {output}",
+              file=sys.stderr)
+    return 0

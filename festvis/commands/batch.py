@@ -1,0 +1,104 @@
+"""``festvis batch MANIFEST -o OUTDIR``: stimuli for perception experiments from a manifest."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+NAME = ("batch",)
+HELP = "make many stimuli from a manifest (CSV or JSON Lines), resumable, in parallel"
+
+_EPILOG = """\
+manifest columns (CSV header or JSON keys; only id and input are required):
+{columns}
+
+Outputs: OUTDIR/ID.mp4, OUTDIR/ID.wav (conditions with sound), OUTDIR/ID.item.json
+(configuration hash and file hashes), OUTDIR/results.csv and results.json, and with
+--lists K OUTDIR/lists/list_01.csv ... A rerun makes only the items that are missing
+or whose configuration changed. Exit status: 0 all made or up to date, 1 some rows
+failed (each reported), 2 the manifest or the options are unusable.
+"""
+
+
+def _epilog() -> str:
+    import textwrap
+
+    from ..batch.manifest import COLUMNS
+
+    lines = []
+    for name, doc in COLUMNS.items():
+        wrapped = textwrap.wrap(doc, 62)
+        lines.append(f"  {name:<15} {wrapped[0]}")
+        lines.extend(f"  {'':<15} {w}" for w in wrapped[1:])
+    return _EPILOG.format(columns="\n".join(lines))
+
+
+def _size(text: str) -> tuple[int, int]:
+    import re
+
+    match = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
+    if not match:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}")
+    return int(match.group(1)), int(match.group(2))
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``festvis batch``."""
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = _epilog()
+    parser.add_argument("manifest", metavar="MANIFEST", help="CSV or JSON Lines file")
+    parser.add_argument("-o", "--output", "--outdir", dest="outdir", required=True,
+                        metavar="OUTDIR", help="output directory (created if missing)")
+    parser.add_argument("-j", "--jobs", type=int, default=None, metavar="N",
+                        help="local worker processes (default: the number of cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run the items on the Dask cluster at ADDRESS (tcp://host:8786); "
+                        "OUTDIR must be reachable by every worker")
+    parser.add_argument("--lists", type=int, default=0, metavar="K",
+                        help="also write K counterbalanced presentation lists (Williams design "
+                        "over the conditions) into OUTDIR/lists")
+    parser.add_argument("--lists-seed", type=int, default=0, metavar="SEED",
+                        help="seed of the presentation lists (default 0)")
+    parser.add_argument("--force", action="store_true",
+                        help="make every item again, even those up to date")
+    parser.add_argument("--check", action="store_true",
+                        help="only check the manifest and say what would be made")
+    defaults = parser.add_argument_group("defaults for empty cells")
+    defaults.add_argument("--model", metavar="FILE", help="head model (default: bundled head)")
+    defaults.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME")
+    defaults.add_argument("--map", dest="viseme_map", default="default", metavar="NAME",
+                          help="viseme map")
+    defaults.add_argument("--view", default="front")
+    defaults.add_argument("--size", type=_size, default=(640, 480), metavar="WxH")
+    defaults.add_argument("--fps", type=float, default=25.0)
+    defaults.add_argument("--condition", choices=("av", "v", "a"), default="av")
+    defaults.add_argument("--tts", default="espeak", help="espeak, festival or festival:VOICE")
+    defaults.add_argument("--backend", default="moderngl", help="renderer backend")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the batch; print failures as they happen and a summary at the end."""
+    from ..batch import Defaults, default_jobs, run_batch
+
+    defaults = Defaults(model=args.model, coarticulation=args.coarticulation,
+                        viseme_map=args.viseme_map, view=args.view, size=args.size,
+                        fps=args.fps, condition=args.condition, tts=args.tts,
+                        backend=args.backend)
+
+    def on_failure(where: str, reason: str) -> None:
+        print(f"festvis batch: {where}: failed: {reason}", file=sys.stderr)
+
+    report = run_batch(args.manifest, args.outdir,
+                       jobs=args.jobs if args.jobs is not None else default_jobs(),
+                       scheduler=args.scheduler, force=args.force, lists=args.lists,
+                       lists_seed=args.lists_seed, defaults=defaults, check=args.check,
+                       quiet=args.quiet, debug=args.debug, on_failure=on_failure)
+    if not args.quiet:
+        for note in report.notes:
+            print(f"festvis batch: note: {note}", file=sys.stderr)
+        if report.removed_temporaries:
+            print(f"festvis batch: removed {len(report.removed_temporaries)} half-written "
+                  "file(s) of an interrupted run", file=sys.stderr)
+    where = f"; results in {report.results[0]}" if report.results else ""
+    print(f"festvis batch: {report.summary()}{where}", file=sys.stderr)
+    return 1 if report.failed else 0

@@ -1,0 +1,109 @@
+"""``festvis compare``: run several coarticulation models on one utterance and report.
+
+Writes a report directory with plots (PNG, SVG), measure tables (CSV,
+Markdown), an HTML page that works offline, and a side-by-side video; see
+:mod:`festvis.compare.report` for the layout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ._common import add_input_arguments, load_input
+
+NAME = ("compare",)
+HELP = "compare coarticulation models on one utterance: plots, measures, side-by-side video"
+
+DEFAULT_MODELS = "spline,cohen-massaro"
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, e.g. 320x240, got {text!r}"
+                                         ) from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise argparse.ArgumentTypeError(f"size {text} out of range 16..4096")
+    return w, h
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return v
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_input_arguments(parser)
+    parser.add_argument("--models", default=DEFAULT_MODELS, metavar="LIST",
+                        help="comma-separated coarticulation models; NAME@PARAMS.toml or "
+                             "PARAMS.toml uses parameters written by 'festvis fit' "
+                             f"(default: {DEFAULT_MODELS})")
+    parser.add_argument("--reference", metavar="CSV",
+                        help="reference trajectories (CSV with a time column and parameter "
+                             "and/or measure columns, e.g. 'festvis curves' output or measured "
+                             "data): RMSE and correlation per model")
+    parser.add_argument("--map", default="default", metavar="M",
+                        help="viseme map: a name in viseme_maps/ or a TOML file "
+                             "(default: default)")
+    parser.add_argument("--head", metavar="MODEL.npz",
+                        help="articulatory head model file (default: the bundled generic head)")
+    parser.add_argument("--fps", type=_positive, default=25.0, metavar="N",
+                        help="frame rate of the curves, measures and video (default: 25); "
+                             "crossing times are interpolated between frames")
+    parser.add_argument("--no-video", dest="video", action="store_false",
+                        help="leave out the side-by-side video (the slow part)")
+    parser.add_argument("--size", type=_size, default=(320, 240), metavar="WxH",
+                        help="size of each head in the video (default: 320x240)")
+    parser.add_argument("--audio", metavar="WAV",
+                        help="sound for the video (default: the input's own recording, if any)")
+    parser.add_argument("--backend", default="moderngl",
+                        help="renderer backend: moderngl (default) or pyrender")
+    parser.add_argument("--closure-mm", type=_positive, default=1.0, metavar="MM",
+                        help="lip aperture at or below which the lips count as closed "
+                             "(default: 1)")
+    parser.add_argument("--contact-mm", type=_positive, default=1.0, metavar="MM",
+                        help="lower-lip to upper-teeth distance counted as f/v contact "
+                             "(default: 1)")
+    parser.add_argument("--target-mm", type=_positive, default=1.0, metavar="MM",
+                        help="distance from a vowel target counted as reaching it (default: 1)")
+    parser.add_argument("--rest-mm", type=_positive, default=1.0, metavar="MM",
+                        help="distance from the rest position counted as at rest (default: 1)")
+    parser.add_argument("-o", "--output", required=True, metavar="REPORT_DIR",
+                        help="report directory to write (created; an earlier report there is "
+                             "replaced)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..compare.comparison import compare
+    from ..compare.metrics import Thresholds
+    from ..compare.models import parse_models
+    from ..compare.reference import read_reference
+    from ..compare.report import write_report
+    from ..model import load_model
+
+    specs = parse_models(args.models)
+    head = load_model(args.head)
+    reference = read_reference(args.reference) if args.reference else None
+    utt = load_input(args)
+    thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
+                            target_mm=args.target_mm, rest_mm=args.rest_mm)
+    comp = compare(utt, head, specs, viseme_map=args.map, fps=args.fps, reference=reference,
+                   thresholds=thresholds)
+    out = write_report(comp, args.output, video=args.video, cell=args.size, audio=args.audio,
+                       backend=args.backend, quiet=args.quiet)
+    if not args.quiet:
+        from ..compare.table import summary, summary_table, to_markdown
+
+        results = [r.result for r in comp.runs]
+        sys.stdout.write(to_markdown(summary_table(summary(results), comp.labels)))
+        for note in comp.notes:
+            print(f"festvis: note: {note}", file=sys.stderr)
+        print(f"festvis: wrote {out}/index.html", file=sys.stderr)
+    return 0

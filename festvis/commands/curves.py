@@ -1,0 +1,96 @@
+"""``festvis curves``: articulatory curves of an utterance at the video frame rate.
+
+Writes, for every frame, the six articulatory parameters and the geometric
+measures in mm (lip aperture, width, protrusion, jaw opening, lower lip to
+teeth) as CSV or JSON, and optionally the chosen visemes as a Praat TextGrid
+(tiers phones, visemes, keyframes) to inspect in Praat beside the phones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from ._common import add_input_arguments, load_input
+
+NAME = ("curves",)
+HELP = "compute articulatory curves (alpha and measures per frame) with a coarticulation model"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the input options and the curve options."""
+    add_input_arguments(parser)
+    parser.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
+                        help="coarticulation model: spline (the paper's), linear, pchip, "
+                             "cohen-massaro, ohman, or one installed as a plugin "
+                             "(default: %(default)s)")
+    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting of the coarticulation model (VALUE as JSON or text), "
+                             "e.g. --param cutoff=9 or --param params=my_dominance.toml; "
+                             "repeatable")
+    parser.add_argument("--map", default="default", metavar="MAP",
+                        help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
+                             "file (default: %(default)s)")
+    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+                        help="video frame rate in frames/s (default: %(default)s)")
+    parser.add_argument("--model", default=None, metavar="MODEL",
+                        help="articulatory model file (default: the bundled generic head)")
+    parser.add_argument("-o", "--output", default="-", metavar="FILE",
+                        help="curves file, .csv or .json ('-': CSV on standard output, "
+                             "the default)")
+    parser.add_argument("--textgrid", default=None, metavar="FILE",
+                        help="also write the chosen visemes as a TextGrid")
+
+
+def parse_params(items: list[str]) -> dict:
+    """``["cutoff=9", "bc_type=natural"]`` -> ``{"cutoff": 9, "bc_type": "natural"}``."""
+    from ..errors import UsageError
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"--param {item!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute the curves and write them."""
+    from pathlib import Path
+
+    from ..curves import compute_curves, curves_csv, viseme_textgrid, write_curves
+    from ..errors import UsageError
+    from ..fileio import atomic_path
+    from ..model import load_model
+    from ..visemes import load_viseme_map
+
+    if args.output != "-" and Path(args.output).suffix.lower() not in (".csv", ".json"):
+        raise UsageError(f"{args.output}: curves are written as .csv or .json")
+    if args.textgrid is not None and Path(args.textgrid).suffix.lower() != ".textgrid":
+        raise UsageError(f"{args.textgrid}: the viseme tiers are written as a .TextGrid")
+    params = parse_params(args.param)
+    vmap = load_viseme_map(args.map)
+    model = load_model(args.model)
+    utt = load_input(args)
+    curves = compute_curves(utt, model, viseme_map=vmap, coarticulation=args.coarticulation,
+                            fps=args.fps, params=params)
+    tg = viseme_textgrid(curves) if args.textgrid else None
+    if args.output == "-":
+        sys.stdout.write(curves_csv(curves))
+    else:
+        write_curves(curves, args.output)
+    if tg is not None:
+        with atomic_path(args.textgrid) as tmp:
+            tg.save(str(tmp), format="long_textgrid", includeBlankSpaces=True)
+    if not args.quiet:
+        for note in utt.notes:
+            print(f"festvis: note: {note}", file=sys.stderr)
+        if args.output != "-":
+            print(f"festvis: {curves.n_frames} frames ({curves.coarticulation}, map "
+                  f"{curves.viseme_map}, {curves.fps:g} fps) -> {args.output}", file=sys.stderr)
+    return 0

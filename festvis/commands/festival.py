@@ -1,0 +1,102 @@
+"""``festvis festival "TEXT" -o out.mp4``: Festival speaks, festvis shows the face.
+
+Runs Festival as a subprocess with the festvis plugin (``festvis.scm``), takes
+the segments and the wave of every utterance it synthesizes, joins them on one
+time axis and renders the head with that audio, through the same functions as
+``festvis render``. ``--keep DIR`` keeps Festival's files (numbered per
+utterance, plus the joined ``festival.segs`` and ``festival.wav``) for reuse:
+``festvis render DIR/festival.segs --audio DIR/festival.wav -o other.mp4``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ._render import add_curve_arguments, add_look_arguments, add_video_arguments
+
+NAME = ("festival",)
+HELP = "synthesize text with Festival and render the talking head with its audio"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("text", nargs="?", metavar="TEXT",
+                        help="the text to speak (or use --text-file)")
+    parser.add_argument("--text-file", metavar="FILE",
+                        help="read the text from FILE (UTF-8, or Latin-1 if it is not UTF-8; "
+                        "'-' = standard input)")
+    parser.add_argument("-o", "--output", required=True, metavar="OUT",
+                        help="video to write (.mp4, .gif, or a directory for PNG frames)")
+    parser.add_argument("--voice", metavar="NAME",
+                        help="Festival voice, e.g. kal_diphone or german_de2_os "
+                        "(default: Festival's default voice)")
+    parser.add_argument("--festival", metavar="PROGRAM", default=None,
+                        help="the Festival executable (default: festival on PATH)")
+    parser.add_argument("--keep", metavar="DIR",
+                        help="keep Festival's segment and wave files in DIR")
+    parser.add_argument("--phoneset", metavar="NAME", default=None,
+                        help="phone set of the voice's labels, a file in lexicon/ (default: "
+                        "the voice's Festival phone set where festvis has it, else detected)")
+    parser.add_argument("--unknown", choices=("error", "warn"), default="error",
+                        help="unknown phone: stop with an error (default) or map it by its "
+                        "features and list it")
+    parser.add_argument("--timeout", type=float, default=None, metavar="S",
+                        help="seconds to allow Festival (default: no limit)")
+    add_curve_arguments(parser)
+    add_look_arguments(parser)
+    add_video_arguments(parser)
+
+
+def read_text(args: argparse.Namespace) -> str:
+    """The text from the TEXT argument or ``--text-file`` (exactly one of them)."""
+    from ..errors import InputError, UsageError
+    from ..fileio import read_input_bytes
+
+    if (args.text is None) == (args.text_file is None):
+        raise UsageError("give the text either as TEXT or with --text-file, not "
+                         + ("both" if args.text is not None else "neither"))
+    if args.text is not None:
+        return args.text
+    data = read_input_bytes(args.text_file)
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        if b"\x00" in data:
+            raise InputError("not a text file (it has NUL bytes)", file=args.text_file) from None
+        return data.decode("latin-1")
+
+
+def run(args: argparse.Namespace) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from ..model import load_model
+    from ..phonesets import canonicalize, load_phoneset
+    from ..render.video import output_kind
+    from ..resources import available
+    from ..tts.festival import festival_program, run_festival, write_segs
+    from ._render import curves_from_args, look_from_args, render_and_report
+
+    # Everything that can be checked is checked before Festival runs.
+    text = read_text(args)
+    output_kind(args.output)
+    look_from_args(args)
+    festival_program(args.festival)
+    if args.phoneset is not None:
+        load_phoneset(args.phoneset)
+    model = load_model(args.model)
+    with tempfile.TemporaryDirectory(prefix="festvis-festival-") as tmp:
+        work = Path(args.keep) if args.keep else Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        result = run_festival(text, work, voice=args.voice, program=args.festival,
+                              timeout=args.timeout)
+        if args.keep:
+            write_segs(result.utterance, work / "festival.segs")
+        phoneset = args.phoneset
+        if phoneset is None and result.phoneset in available("lexicon"):
+            phoneset = result.phoneset
+        utt = canonicalize(result.utterance, phoneset, unknown=args.unknown)
+        curves = curves_from_args(utt, model, args)
+        return render_and_report(curves, model, args.output, args, audio=result.wave,
+                                 notes=list(utt.notes))

@@ -1,0 +1,71 @@
+"""``festvis render``: a phone segmentation (plus its recording) to a talking-head video.
+
+Takes every input format the readers know (TextGrid, MBROLA .pho, Festival files,
+HTK labels, standard input); the soundtrack is ``--audio``, or speech made from a
+``.pho`` by MBROLA (``--mbrola VOICE``), or none. The output kind follows ``-o``:
+``.mp4`` (H.264 + AAC), ``.gif``, or a directory of PNG frames.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ._common import add_input_arguments, load_input
+from ._render import add_curve_arguments, add_look_arguments, add_video_arguments
+
+NAME = ("render",)
+HELP = "render a segmentation (TextGrid, .pho, Festival, HTK) to video with its audio"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the input, curve, look and video options."""
+    add_input_arguments(parser)
+    parser.add_argument("-o", "--output", required=True, metavar="OUT",
+                        help="output: a video file (.mp4, .mov, .mkv), a .gif, or a directory "
+                             "(ending in /) for PNG frames")
+    sound = parser.add_mutually_exclusive_group()
+    sound.add_argument("--audio", default=None, metavar="WAV",
+                       help="the recording to mux in (WAV, or anything ffmpeg reads); "
+                            "default: the input's own audio where the reader found one")
+    sound.add_argument("--mbrola", default=None, metavar="VOICE",
+                       help="make the audio from the .pho input with MBROLA and this voice "
+                            "(de1, de2, ... or a voice file)")
+    sound.add_argument("--silent", action="store_true", help="write no audio track")
+    add_curve_arguments(parser)
+    add_look_arguments(parser)
+    add_video_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the input, compute the curves, render and encode."""
+    import tempfile
+    from pathlib import Path
+
+    from ..errors import UsageError
+    from ..model import load_model
+    from ..render.video import output_kind
+    from ._render import curves_from_args, look_from_args, render_and_report
+
+    output_kind(args.output)  # a wrong output name fails before any work
+    look_from_args(args)
+    if args.mbrola is not None and args.input == "-":
+        raise UsageError("--mbrola needs the .pho input as a file, not standard input")
+    model = load_model(args.model)
+    utt = load_input(args)
+    notes = list(utt.notes)
+    if args.mbrola is not None and utt.format != "pho":
+        raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was read as "
+                         f"{utt.format}")
+    curves = curves_from_args(utt, model, args)
+    if args.silent:
+        return render_and_report(curves, model, args.output, args, audio=None, notes=notes)
+    if args.mbrola is not None:
+        from ..tts import mbrola
+
+        with tempfile.TemporaryDirectory(prefix="festvis-mbrola-") as tmp:
+            wav = mbrola.synthesize(args.input, args.mbrola, Path(tmp) / "speech.wav")
+            return render_and_report(curves, model, args.output, args, audio=wav, notes=notes)
+    audio = args.audio if args.audio is not None else utt.audio
+    if audio is None and output_kind(args.output) == "video":
+        notes.append("no audio given (--audio WAV): the video is silent")
+    return render_and_report(curves, model, args.output, args, audio=audio, notes=notes)

@@ -1,0 +1,178 @@
+"""Running several coarticulation models on one utterance and measuring each.
+
+:func:`compare` computes every model's curves exactly as ``festvis curves``
+does (:func:`festvis.curves.compute_curves`, same viseme map, frame rate and
+head), measures them (:func:`festvis.model.measures.measure_alpha`) and
+analyses them (:func:`festvis.compare.analysis.analyse`); with a reference it
+also evaluates every model at the reference's times for the agreement figures.
+The result, a :class:`Comparison`, is plain data that
+:mod:`festvis.compare.report` writes out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..segments import Utterance
+from .analysis import PLOT_MEASURES, SHAPE_MEASURES, ModelMeasures, analyse
+from .events import Event, find_events
+from .metrics import Thresholds
+from .models import ModelSpec
+from .reference import PARAMS, Agreement, Reference, agreement
+
+#: Target roles that are vowel key frames (their undershoot is measured).
+VOWEL_ROLES = ("vowel", "long-vowel", "diphthong")
+
+
+@dataclass
+class ModelRun:
+    """One model's curves, measures and analysis.
+
+    Attributes
+    ----------
+    spec
+        The model as given to ``--models``.
+    curves
+        Its :class:`festvis.curves.Curves` (times, alpha, targets ...).
+    measures
+        Measure name -> (T,) mm at the curve's frames.
+    result
+        The comparison measures.
+    """
+
+    spec: ModelSpec
+    curves: Any
+    measures: dict[str, np.ndarray]
+    result: ModelMeasures
+
+    @property
+    def label(self) -> str:
+        """The model's label in reports."""
+        return self.spec.label
+
+
+@dataclass
+class Comparison:
+    """Everything a comparison report shows."""
+
+    utterance: Utterance
+    head: Any
+    runs: list[ModelRun]
+    events: list[Event]
+    fps: float
+    viseme_map: str
+    thresholds: Thresholds
+    reference: Reference | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def labels(self) -> list[str]:
+        """The models' labels, in order."""
+        return [r.label for r in self.runs]
+
+    @property
+    def targets(self) -> list:
+        """The key frames (the same for every model: they come from the viseme map)."""
+        return list(self.runs[0].curves.targets) if self.runs else []
+
+
+def _scalar_measures(head, alpha: np.ndarray) -> dict[str, float]:
+    from ..model.measures import measure_alpha
+
+    return {k: float(v) for k, v in measure_alpha(head, np.asarray(alpha, float)).items()}
+
+
+def reference_mask(reference: Reference, duration: float) -> np.ndarray:
+    """The reference frames that lie within the utterance, ``0 <= t <= duration``."""
+    eps = 1e-9
+    return (reference.times >= -eps) & (reference.times <= duration + eps)
+
+
+def evaluate_at(spec: ModelSpec, utt: Utterance, targets: Sequence, times: np.ndarray
+                ) -> np.ndarray:
+    """Model ``spec``'s alpha (T, 6) at arbitrary ``times`` (s), from the curves' targets."""
+    from ..coarticulation import get_model
+
+    return get_model(spec.name, **spec.params).trajectory(utt.segments, targets, times)
+
+
+def model_agreement(spec: ModelSpec, head, utt: Utterance, targets: Sequence,
+                    reference: Reference) -> list[Agreement]:
+    """RMSE and correlation of one model against the reference, per column."""
+    from ..model.measures import measure_alpha
+
+    mask = reference_mask(reference, utt.duration)
+    if not mask.any():
+        return []
+    alpha = evaluate_at(spec, utt, targets, reference.times)
+    predicted: dict[str, np.ndarray] = {p: alpha[:, k] for k, p in enumerate(PARAMS)}
+    if reference.measures:
+        predicted.update(measure_alpha(head, alpha))
+    return agreement(spec.label, predicted, reference, mask)
+
+
+def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str = "default",
+            fps: float = 25.0, reference: Reference | None = None,
+            thresholds: Thresholds | None = None) -> Comparison:
+    """Run and measure every model on ``utt``.
+
+    Parameters
+    ----------
+    utt
+        A canonicalized utterance.
+    head
+        The articulatory model (:func:`festvis.model.load_model`).
+    specs
+        The coarticulation models (:func:`festvis.compare.models.parse_models`).
+    viseme_map
+        Name or path of the viseme map.
+    fps
+        Frame rate of the curves (and of the measures computed on them), frames/s.
+    reference
+        Reference trajectories for the agreement figures, or None.
+    thresholds
+        Criteria of the event measures.
+    """
+    from ..curves import compute_curves
+    from ..model.measures import measure_alpha
+    from ..phonesets import features
+
+    thresholds = thresholds or Thresholds()
+    events = find_events(utt.segments, features)
+    corpus_alpha = np.asarray(head.viseme_alpha, dtype=float)
+    corpus_measures = measure_alpha(head, corpus_alpha)
+    rest = _scalar_measures(head, head.alpha_of("_"))
+    notes: list[str] = list(utt.notes)
+    if reference is not None:
+        if not reference_mask(reference, utt.duration).any():
+            notes.append(f"the reference {reference.source} has no frame within the utterance "
+                         f"(0 .. {utt.duration:.3f} s); no agreement figures")
+        elif reference.times[-1] < utt.duration - 1.0 / fps or reference.times[0] > 1.0 / fps:
+            notes.append(f"the reference covers {reference.times[0]:.3f} .. "
+                         f"{reference.times[-1]:.3f} s of the {utt.duration:.3f} s utterance")
+    runs: list[ModelRun] = []
+    vowel_targets: list[tuple[int, dict[str, float]]] | None = None
+    for spec in specs:
+        curves = compute_curves(utt, head, viseme_map=viseme_map, coarticulation=spec.name,
+                                fps=fps, params=spec.params or None)
+        measures = {k: np.asarray(v, dtype=float)
+                    for k, v in measure_alpha(head, curves.alpha).items()}
+        if vowel_targets is None:
+            vowel_targets = [(t.segment, _scalar_measures(head, t.alpha))
+                             for t in curves.targets if t.role in VOWEL_ROLES]
+        agree = (model_agreement(spec, head, utt, curves.targets, reference)
+                 if reference is not None else [])
+        result = analyse(spec.label, curves.times, curves.alpha, measures, events, fps=fps,
+                         corpus_alpha=corpus_alpha, corpus_measures=corpus_measures,
+                         rest_measures=rest, vowel_targets=vowel_targets,
+                         thresholds=thresholds, agreement=agree)
+        runs.append(ModelRun(spec, curves, measures, result))
+    return Comparison(utt, head, runs, events, float(fps), str(viseme_map), thresholds,
+                      reference, notes)
+
+
+__all__ = ["PLOT_MEASURES", "SHAPE_MEASURES", "Comparison", "ModelRun", "compare"]

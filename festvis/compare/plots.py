@@ -1,0 +1,166 @@
+"""Plots of a comparison: trajectories of every model over the phone segmentation.
+
+One figure per family of quantities (the six parameters; the geometric measures
+in mm), one panel per quantity with a line per model, the reference (if any)
+dashed in black, the key-frame targets as markers, and below the panels a strip
+with the phone segmentation and the key frames. Written as PNG and SVG with
+matplotlib's Agg canvas (no display, no pyplot state); the files are
+deterministic (fixed SVG hash salt, no date metadata).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..fileio import atomic_path
+
+#: Line colours for the models (colour-blind safe, Okabe-Ito), cycled.
+COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442",
+           "#000000")
+
+
+@dataclass(frozen=True)
+class Series:
+    """One model's (or the reference's) values over time.
+
+    Attributes
+    ----------
+    label
+        Legend label.
+    times
+        (T,) seconds.
+    values
+        Quantity name -> (T,) values.
+    """
+
+    label: str
+    times: np.ndarray
+    values: Mapping[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class KeyFrame:
+    """A key frame (viseme target): time in s, viseme label, and target values."""
+
+    time: float
+    label: str
+    values: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Span:
+    """A phone segment: label, start and end in s, and whether it is a pause."""
+
+    label: str
+    start: float
+    end: float
+    pause: bool = False
+
+
+def _figure(n_panels: int, width: float):
+    from matplotlib.figure import Figure
+
+    heights = [1.0] * n_panels + [0.45]
+    fig = Figure(figsize=(width, 1.55 * n_panels + 1.0), layout="constrained")
+    axes = fig.subplots(n_panels + 1, 1, sharex=True, gridspec_kw={"height_ratios": heights})
+    return fig, axes
+
+
+def _draw_segments(ax, spans: Sequence[Span], keyframes: Sequence[KeyFrame]) -> None:
+    ax.set_ylim(0, 1)
+    ax.set_yticks([])
+    for s in spans:
+        if s.pause:
+            ax.axvspan(s.start, s.end, color="0.9", lw=0)
+        ax.axvline(s.start, color="0.5", lw=0.6)
+        ax.text((s.start + s.end) / 2, 0.68, s.label, ha="center", va="center", fontsize=8,
+                clip_on=True)
+    if spans:
+        ax.axvline(spans[-1].end, color="0.5", lw=0.6)
+    for k in keyframes:
+        ax.plot([k.time], [0.22], marker="^", color="0.25", ms=4, clip_on=True)
+        ax.text(k.time, 0.04, k.label, ha="center", va="bottom", fontsize=5.5, color="0.25",
+                rotation=0, clip_on=True)
+    ax.set_ylabel("phones", fontsize=8, rotation=0, ha="right", va="center")
+    ax.set_xlabel("time (s)")
+
+
+def plot_series(target_stem: str | os.PathLike[str], quantities: Sequence[str],
+                series: Sequence[Series], spans: Sequence[Span], *,
+                keyframes: Sequence[KeyFrame] = (), reference: Series | None = None,
+                units: Mapping[str, str] | None = None, title: str = "",
+                width: float = 11.0) -> list[Path]:
+    """Plot the quantities of every series over the segmentation; write PNG and SVG.
+
+    Parameters
+    ----------
+    target_stem
+        Output path without suffix: ``<stem>.png`` and ``<stem>.svg`` are written.
+    quantities
+        The quantities, one panel each, top to bottom.
+    series
+        One per model.
+    spans
+        The phone segmentation.
+    keyframes
+        Targets; drawn as markers in every panel whose quantity they give, and in the strip.
+    reference
+        Drawn dashed in black where it has the quantity.
+    units
+        Quantity -> unit for the axis label.
+
+    Returns
+    -------
+    list of Path
+        The PNG and the SVG.
+    """
+    import matplotlib
+
+    matplotlib.rcParams["svg.hashsalt"] = "festvis"
+    units = units or {}
+    fig, axes = _figure(len(quantities), width)
+    for ax, q in zip(axes[:-1], quantities, strict=False):
+        for s in spans:
+            if s.pause:
+                ax.axvspan(s.start, s.end, color="0.95", lw=0)
+            ax.axvline(s.start, color="0.85", lw=0.5)
+        for j, s in enumerate(series):
+            if q in s.values:
+                ax.plot(s.times, s.values[q], color=COLOURS[j % len(COLOURS)], lw=1.3,
+                        label=s.label)
+        if reference is not None and q in reference.values:
+            ax.plot(reference.times, reference.values[q], color="black", lw=1.0, ls="--",
+                    label=reference.label)
+        kt = [k.time for k in keyframes if q in k.values]
+        kv = [k.values[q] for k in keyframes if q in k.values]
+        if kt:
+            ax.plot(kt, kv, ls="none", marker="o", ms=3.5, mfc="white", mec="0.2", mew=0.8,
+                    label="key frames", zorder=5)
+        unit = units.get(q, "")
+        ax.set_ylabel(f"{q}\n({unit})" if unit else q, fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(axis="y", color="0.92", lw=0.5)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        axes[0].legend(handles, labels, fontsize=7, ncols=min(len(labels), 6), loc="lower left",
+                       bbox_to_anchor=(0, 1.02), frameon=False)
+    _draw_segments(axes[-1], spans, keyframes)
+    ends = [spans[-1].end] if spans else []
+    ends += [float(s.times[-1]) for s in series if len(s.times)]
+    t_end = max(ends, default=1.0)
+    axes[-1].set_xlim(0, t_end if t_end > 0 else 1.0)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    stem = Path(target_stem)
+    out = []
+    for fmt, meta in (("png", {"Software": None}), ("svg", {"Date": None})):
+        path = stem.with_suffix(f".{fmt}")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
+        out.append(path)
+    return out

@@ -1,0 +1,100 @@
+"""The side-by-side video of a comparison: one head per model, labelled, with the audio.
+
+All models are rendered by one renderer (the same scene: mesh, texture, camera,
+lights), frame by frame, and tiled by :mod:`festvis.compare.grid`; the frames
+go through :class:`festvis.render.video.FrameWriter`, which muxes the audio in
+and writes atomically. The timeline follows :func:`festvis.render.video.plan_timeline`:
+the video lasts as long as the longer of the segmentation and the audio.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..progress import progress
+from ..segments import Segment
+from .grid import compose, layout
+
+
+def head_scene(model, size: tuple[int, int], view: str = "front"):
+    """The render scene of ``model``'s head at ``size`` = (width, height) px.
+
+    The camera frames the head over every corpus viseme, so no frame of any model
+    clips the jaw.
+    """
+    from ..render.camera import frame_camera
+    from ..render.scene import Scene
+
+    verts = model.render_vertices(np.asarray(model.viseme_alpha, dtype=float))
+    bounds = np.stack([verts.reshape(-1, 3).min(axis=0), verts.reshape(-1, 3).max(axis=0)])
+    camera = frame_camera(bounds, view, size)
+    return Scene(faces=model.faces, n_vertices=model.n_vertices, camera=camera, size=size,
+                 uv=model.uv, texture=model.texture)
+
+
+def phone_at(segments: Sequence[Segment], t: float) -> str:
+    """The canonical phone (or label) being spoken at time ``t`` s ("" outside)."""
+    for s in segments:
+        if s.start <= t < s.end:
+            return s.phone or s.label
+    return ""
+
+
+def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[str],
+                       alphas: Sequence[np.ndarray], segments: Sequence[Segment], *,
+                       fps: float, cell: tuple[int, int] = (320, 240),
+                       audio: str | os.PathLike[str] | None = None, view: str = "front",
+                       backend: str = "moderngl", quiet: bool = False) -> tuple[Path, list[str]]:
+    """Render every model's trajectory and write them as one labelled grid video.
+
+    Parameters
+    ----------
+    target
+        Output file (``.mp4``; ``.gif`` or a directory of PNGs also work).
+    model
+        The articulatory head (:class:`festvis.model.ArticulatoryModel`).
+    labels
+        One name per model.
+    alphas
+        One (T, 6) trajectory per model, sampled at ``fps`` from time 0; a trajectory
+        shorter than the timeline holds its last pose.
+    segments
+        The utterance (for the phone band under the grid).
+    cell
+        Size (width, height) of each head in pixels.
+    audio
+        Sound file to mux in, or None.
+
+    Returns
+    -------
+    (Path, list of str)
+        The written file and notes (audio/segment mismatch, ...).
+    """
+    from ..render.base import create_renderer
+    from ..render.video import FrameWriter, plan_timeline, read_audio
+
+    notes: list[str] = []
+    sound = read_audio(audio) if audio is not None else None
+    end = segments[-1].end if segments else 0.0
+    timeline = plan_timeline(end, fps, None if sound is None else sound.duration)
+    msg = timeline.describe_mismatch()
+    if msg:
+        notes.append(msg)
+    grid = layout(len(labels), cell)
+    scene = head_scene(model, (int(cell[0]), int(cell[1])), view)
+    with create_renderer(scene, backend) as renderer, \
+            FrameWriter(target, fps=fps, size=grid.size, audio=sound,
+                        n_frames=timeline.n_frames) as writer:
+        for k in progress(range(timeline.n_frames), total=timeline.n_frames,
+                          desc="side-by-side", quiet=quiet, unit="frame"):
+            frames = []
+            for a in alphas:
+                row = a[min(k, len(a) - 1)]
+                frames.append(renderer.render(model.render_vertices(row)))
+            writer.append(compose(frames, labels, grid, phone_at(segments, k / fps)))
+        notes += writer.notes
+    return Path(target), notes

@@ -1,0 +1,138 @@
+"""A synthetic person with known ground truth: to test and demonstrate individualization.
+
+:func:`make_synthetic_person` deforms a model's head by a known smooth map
+(:func:`smooth_deformation`), renders the deformed neutral head from the front and
+from the speaker's right with festvis's own renderer (a long lens: 2 degrees field of
+view, nearly orthographic, as a portrait photographer's telephoto), and "marks" the
+reference points by projecting the deformed head's reference points into those
+photos through the cameras, with Gaussian noise of ``noise_px`` pixels. Its ground
+truth is the deformed neutral shape and every deformed viseme.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .landmarks import KnownDistance, Landmarks, ViewLandmarks, write_landmarks
+from .projections import neutral_points
+from .reference import load_reference_points, points_for, resolve
+
+
+def smooth_deformation(points: np.ndarray) -> np.ndarray:
+    """The known deformation (..., 3) -> (..., 3), cm; it keeps the nose root at the origin.
+
+    A narrower neck and a broader skull (x scaled by 1.06 + 0.005 y), a shorter lower
+    face (y scaled by 0.96 + 0.002 y), a slightly deeper head (z × 1.03), a longer
+    nose (up to 3 mm more forward around y = -4.5) and a stronger chin (2.5 mm
+    forward around y = -10).
+    """
+    p = np.asarray(points, dtype=float)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    front = 1.0 / (1.0 + np.exp(-2.0 * z))  # ~1 in front of the face, ~0 behind it
+    z_new = (1.03 * z + 0.3 * np.exp(-((y + 4.5) / 2.0) ** 2) * front
+             + 0.25 * np.exp(-((y + 10.0) / 2.0) ** 2) / (1.0 + np.exp(-(z + 2.0))))
+    return np.stack([x * (1.06 + 0.005 * y), y * (0.96 + 0.002 * y), z_new], axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class SyntheticPerson:
+    """Photos, landmarks and the ground truth of a synthetic person.
+
+    Attributes
+    ----------
+    front, profile
+        (H, W, 3) uint8 rendered photos (the profile shows the speaker's right side).
+    landmarks
+        The reference points "marked" in them (projected, with noise).
+    neutral
+        (P, 3) the true neutral shape, cm.
+    visemes
+        (N, P, 3) the true shape of every corpus viseme, cm.
+    """
+
+    front: np.ndarray
+    profile: np.ndarray
+    landmarks: Landmarks
+    neutral: np.ndarray
+    visemes: np.ndarray
+
+
+def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: float = 2.0,
+                          noise_px: float = 1.0, seed: int = 0, deformation=smooth_deformation,
+                          known_distance: bool = True, backend: str = "moderngl",
+                          ) -> SyntheticPerson:
+    """Deform ``model``'s head, render two photos and mark its reference points.
+
+    Parameters
+    ----------
+    model
+        The base :class:`~festvis.model.ArticulatoryModel`.
+    size
+        Photo (width, height), pixels.
+    fov_y
+        Vertical field of view of the cameras, degrees (small: nearly orthographic).
+    noise_px
+        Standard deviation of the marking noise, pixels.
+    seed
+        Seed of the noise.
+    deformation
+        The known map applied to every point and render vertex.
+    known_distance
+        Record the true distance between the outer eye corners (as a measured
+        distance) in the landmark file; without it the scale comes from the base model.
+    """
+    from ..render.base import create_renderer
+    from ..render.camera import frame_camera
+    from ..render.scene import Scene
+
+    rng = np.random.default_rng(seed)
+    neutral = neutral_points(model)
+    index = resolve(model, neutral)
+    target = deformation(neutral)
+    verts = deformation(model.render_from_points(neutral))
+    bounds = np.array([verts.min(axis=0), verts.max(axis=0)])
+    photos: dict[str, np.ndarray] = {}
+    views: dict[str, ViewLandmarks] = {}
+    refs = load_reference_points()
+    for view, camera_view in (("front", "front"), ("profile", "profile")):
+        camera = frame_camera(bounds, camera_view, size, fov_y=fov_y, margin=0.1)
+        scene = Scene(faces=model.faces, n_vertices=len(verts), camera=camera, size=size,
+                      uv=model.uv, texture=model.texture, background=(0.85, 0.87, 0.9))
+        with create_renderer(scene, backend) as renderer:
+            photos[view] = renderer.render(verts)
+        names = [p.name for p in points_for(view, "right", refs)]
+        px = camera.project(target[[index[n] for n in names]], size)
+        px = px + rng.normal(scale=noise_px, size=px.shape)
+        px = np.clip(px, 0.0, [size[0], size[1]])
+        views[view] = ViewLandmarks(size, {n: (float(u), float(v)) for n, (u, v)
+                                           in zip(names, px, strict=True)},
+                                    image=f"{view}.png")
+    kd = None
+    if known_distance:
+        a, b = target[index["eye_outer_left"]], target[index["eye_outer_right"]]
+        kd = KnownDistance("front", "eye_outer_left", "eye_outer_right",
+                           round(float(np.linalg.norm(a - b)), 2))
+    lm = Landmarks(views["front"], views["profile"], "right", kd, "synthetic")
+    visemes = deformation(model.points(model.viseme_alpha))
+    return SyntheticPerson(photos["front"], photos["profile"], lm, target, visemes)
+
+
+def write_synthetic_person(person: SyntheticPerson, directory: str | Path) -> dict[str, Path]:
+    """Write ``front.png``, ``profile.png``, ``landmarks.json`` and ``truth.npz`` to a directory."""
+    from PIL import Image
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    paths = {"front": d / "front.png", "profile": d / "profile.png",
+             "landmarks": d / "landmarks.json", "truth": d / "truth.npz"}
+    Image.fromarray(person.front).save(paths["front"])
+    Image.fromarray(person.profile).save(paths["profile"])
+    write_landmarks(paths["landmarks"], person.landmarks)
+    np.savez(paths["truth"], neutral=person.neutral, visemes=person.visemes,
+             info=np.array(json.dumps({"deformation": "festvis.individualize.synthetic."
+                                                      "smooth_deformation"})))
+    return paths

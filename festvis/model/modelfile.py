@@ -1,0 +1,239 @@
+"""The festvis model file: a versioned ``.npz`` archive, written with deterministic bytes.
+
+Layout (format ``festvis-model``, version 1). Every member is a plain NumPy array, so the file
+loads without pickle:
+
+==================  ==================  ===================================================
+key                 shape / dtype       meaning
+==================  ==================  ===================================================
+format              () str              ``"festvis-model"``
+format_version      () int64            1
+params              (6,) str            parameter names, ``jaw1 lips1 lips2 lips3 jaw2 lar1``
+mean                (P, 3) float64      mean shape ``p_mean``, cm
+basis               (6, P, 3) float64   predictors ``m_1..m_6`` (columns of ``M``), cm
+viseme_labels       (N,) str            corpus viseme labels
+viseme_alpha        (N, 6) float64      parameters of each corpus viseme
+point_names         (P,) str            point names
+group_names         (G,) str            point-group names
+group_offsets       (G+1,) int64        group g is ``group_members[off[g]:off[g+1]]``
+group_members       (sum,) int64        point indices
+landmark_names      (L,) str            landmark names (measures use them)
+landmark_index      (L,) int64          their point indices
+guides              (6,) str            guide group of each parameter
+faces               (F, 3) int32        render triangles (indices of render vertices)
+uv                  (V, 2) float64      texture coordinates, 0..1, v up
+texture             (H, W, 3) uint8     texture image, row 0 at the top
+bind_indices        (V, K) int32        points each render vertex follows
+bind_weights        (V, K) float64      their weights (rows sum to 1)
+bind_offsets        (V, 3) float64      fixed offsets, cm
+variance_explained  (6,) float64        variance fraction per parameter
+rms_error_mm        (N,) float64        reconstruction error per viseme, mm
+metadata            () str              JSON: source, synthetic, units, festvis_version...
+==================  ==================  ===================================================
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ModelError
+from ..fileio import atomic_path
+from .articulatory import ArticulatoryModel
+from .guided_pca import PARAMS
+from .render_binding import RenderBinding
+
+FORMAT = "festvis-model"
+FORMAT_VERSION = 1
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+_REQUIRED = (
+    "format", "format_version", "params", "mean", "basis", "viseme_labels", "viseme_alpha",
+    "point_names", "group_names", "group_offsets", "group_members", "landmark_names",
+    "landmark_index", "guides", "faces", "uv", "texture", "bind_indices", "bind_weights",
+    "bind_offsets", "variance_explained", "rms_error_mm", "metadata",
+)
+
+
+def model_to_arrays(model: ArticulatoryModel) -> dict[str, np.ndarray]:
+    """The arrays that represent ``model`` in a model file (see the module docstring)."""
+    group_names = sorted(model.groups)
+    members = [np.asarray(model.groups[g], dtype=np.int64) for g in group_names]
+    offsets = np.cumsum([0] + [len(m) for m in members]).astype(np.int64)
+    lm_names = sorted(model.landmarks)
+    meta = dict(model.metadata)
+    meta.pop("path", None)
+    meta.setdefault("units", "cm")
+    meta["format_version"] = FORMAT_VERSION
+    return {
+        "format": np.array(FORMAT),
+        "format_version": np.array(FORMAT_VERSION, dtype=np.int64),
+        "params": np.array(PARAMS),
+        "mean": np.ascontiguousarray(model.mean, dtype=np.float64),
+        "basis": np.ascontiguousarray(model.basis, dtype=np.float64),
+        "viseme_labels": np.array(model.viseme_labels, dtype=str),
+        "viseme_alpha": np.ascontiguousarray(model.viseme_alpha, dtype=np.float64),
+        "point_names": np.array(model.point_names, dtype=str),
+        "group_names": np.array(group_names, dtype=str),
+        "group_offsets": offsets,
+        "group_members": (np.concatenate(members) if members else np.zeros(0)).astype(np.int64),
+        "landmark_names": np.array(lm_names, dtype=str),
+        "landmark_index": np.array([model.landmarks[n] for n in lm_names], dtype=np.int64),
+        "guides": np.array([model.guides[p] for p in PARAMS], dtype=str),
+        "faces": np.ascontiguousarray(model.faces, dtype=np.int32),
+        "uv": np.ascontiguousarray(model.uv, dtype=np.float64),
+        "texture": np.ascontiguousarray(model.texture, dtype=np.uint8),
+        "bind_indices": np.ascontiguousarray(model.binding.indices, dtype=np.int32),
+        "bind_weights": np.ascontiguousarray(model.binding.weights, dtype=np.float64),
+        "bind_offsets": np.ascontiguousarray(model.binding.offsets, dtype=np.float64),
+        "variance_explained": np.asarray(model.variance_explained, dtype=np.float64),
+        "rms_error_mm": np.asarray(model.rms_error_mm, dtype=np.float64),
+        "metadata": np.array(json.dumps(meta, sort_keys=True, ensure_ascii=False)),
+    }
+
+
+def model_bytes(model: ArticulatoryModel) -> bytes:
+    """The model file's bytes: a zip of ``.npy`` members with fixed names, order and dates."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for key, arr in model_to_arrays(model).items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.asarray(arr), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, member.getvalue(), compresslevel=6)
+    return buf.getvalue()
+
+
+def save_model(model: ArticulatoryModel, path: str | os.PathLike[str]) -> Path:
+    """Write ``model`` to ``path`` atomically (same model, same bytes)."""
+    path = Path(path)
+    data = model_bytes(model)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return path
+
+
+def _fail(path: Path, msg: str) -> ModelError:
+    return ModelError(msg, file=path)
+
+
+def _as_str(arr: np.ndarray) -> str:
+    return str(arr[()])
+
+
+def load_model_file(path: str | os.PathLike[str]) -> ArticulatoryModel:
+    """Read and validate a model file.
+
+    Raises
+    ------
+    ModelError
+        Naming the file, if it is missing, not a festvis model, of an unsupported version, or
+        inconsistent (shapes, indices, non-finite values, weights...).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise _fail(path, "no such model file" if not path.exists() else "is not a file")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+        raise _fail(path, f"not a festvis model file (cannot read it as .npz: {exc})") from None
+    return model_from_arrays(arrays, path)
+
+
+def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> ArticulatoryModel:
+    """Validate the arrays of a model file and build the model (see :func:`load_model_file`)."""
+    if "format" not in arrays or _as_str(arrays["format"]) != FORMAT:
+        raise _fail(path, f"not a festvis model file (no '{FORMAT}' format marker)")
+    version = int(arrays.get("format_version", np.array(-1))[()])
+    if version != FORMAT_VERSION:
+        raise _fail(path, f"model format version {version} is not supported by festvis "
+                          f"{__version__} (it reads version {FORMAT_VERSION}); rebuild the model")
+    missing = [k for k in _REQUIRED if k not in arrays]
+    if missing:
+        raise _fail(path, f"model file lacks {', '.join(missing)}")
+    a = arrays
+    params = tuple(str(s) for s in a["params"])
+    if params != PARAMS:
+        raise _fail(path, f"parameters are {params}, expected {PARAMS}")
+    mean, basis = a["mean"], a["basis"]
+    if mean.ndim != 2 or mean.shape[1] != 3 or mean.shape[0] < 1:
+        raise _fail(path, f"mean must be (P, 3), got {mean.shape}")
+    p = mean.shape[0]
+    if basis.shape != (len(PARAMS), p, 3):
+        raise _fail(path, f"basis must be ({len(PARAMS)}, {p}, 3), got {basis.shape}")
+    labels = tuple(str(s) for s in a["viseme_labels"])
+    alpha = a["viseme_alpha"]
+    if alpha.shape != (len(labels), len(PARAMS)):
+        raise _fail(path, f"viseme_alpha must be ({len(labels)}, 6), got {alpha.shape}")
+    if len(set(labels)) != len(labels):
+        dup = sorted({x for x in labels if labels.count(x) > 1})
+        raise _fail(path, f"duplicate viseme labels: {', '.join(dup)}")
+    names = tuple(str(s) for s in a["point_names"])
+    if len(names) != p:
+        raise _fail(path, f"{len(names)} point names for {p} points")
+    for key in ("mean", "basis", "viseme_alpha", "uv", "bind_weights", "bind_offsets"):
+        if not np.all(np.isfinite(a[key])):
+            raise _fail(path, f"{key} has non-finite values")
+    gnames = [str(s) for s in a["group_names"]]
+    goff, gmem = a["group_offsets"], a["group_members"]
+    if goff.shape != (len(gnames) + 1,) or goff[0] != 0 or goff[-1] != len(gmem) or np.any(
+            np.diff(goff) < 0):
+        raise _fail(path, "group_offsets do not match group_names and group_members")
+    if gmem.size and (gmem.min() < 0 or gmem.max() >= p):
+        raise _fail(path, f"a point group refers to a point outside 0..{p - 1}")
+    groups = {g: gmem[goff[i]:goff[i + 1]].astype(np.int64) for i, g in enumerate(gnames)}
+    lnames = [str(s) for s in a["landmark_names"]]
+    lidx = a["landmark_index"]
+    if lidx.shape != (len(lnames),) or (lidx.size and (lidx.min() < 0 or lidx.max() >= p)):
+        raise _fail(path, "landmark_index does not match landmark_names or is out of range")
+    guides_arr = [str(s) for s in a["guides"]]
+    if len(guides_arr) != len(PARAMS):
+        raise _fail(path, f"guides must name {len(PARAMS)} groups")
+    bi, bw, bo = a["bind_indices"], a["bind_weights"], a["bind_offsets"]
+    if bi.ndim != 2 or bw.shape != bi.shape or bo.shape != (bi.shape[0], 3):
+        raise _fail(path, f"render binding shapes disagree: indices {bi.shape}, weights "
+                          f"{bw.shape}, offsets {bo.shape}")
+    v = bi.shape[0]
+    if bi.size and (bi.min() < 0 or bi.max() >= p):
+        raise _fail(path, f"render binding refers to a point outside 0..{p - 1}")
+    if v and not np.allclose(bw.sum(axis=1), 1.0, atol=1e-6):
+        raise _fail(path, "render binding weights of a vertex do not sum to 1")
+    faces, uv, tex = a["faces"], a["uv"], a["texture"]
+    if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and (faces.min() < 0
+                                                                  or faces.max() >= v)):
+        raise _fail(path, f"faces must be (F, 3) indices of the {v} render vertices")
+    if uv.shape != (v, 2):
+        raise _fail(path, f"uv must be ({v}, 2), got {uv.shape}")
+    if tex.dtype != np.uint8 or tex.ndim != 3 or tex.shape[2] != 3 or tex.shape[0] < 1:
+        raise _fail(path, f"texture must be an (H, W, 3) uint8 image, got {tex.shape} {tex.dtype}")
+    ve, rms = a["variance_explained"], a["rms_error_mm"]
+    if ve.shape != (len(PARAMS),) or rms.shape != (len(labels),):
+        raise _fail(path, "variance_explained / rms_error_mm have the wrong length")
+    try:
+        meta: dict[str, Any] = json.loads(_as_str(a["metadata"]))
+    except json.JSONDecodeError as exc:
+        raise _fail(path, f"metadata is not valid JSON: {exc.msg}") from None
+    if not isinstance(meta, dict):
+        raise _fail(path, "metadata must be a JSON object")
+    meta["path"] = str(path)
+    return ArticulatoryModel(
+        mean=mean.astype(np.float64), basis=basis.astype(np.float64), viseme_labels=labels,
+        viseme_alpha=alpha.astype(np.float64), point_names=names, groups=groups,
+        landmarks={n: int(i) for n, i in zip(lnames, lidx, strict=True)},
+        guides=dict(zip(PARAMS, guides_arr, strict=True)), faces=faces.astype(np.int32),
+        uv=uv.astype(np.float64), texture=tex, binding=RenderBinding(
+            indices=bi.astype(np.int32), weights=bw.astype(np.float64),
+            offsets=bo.astype(np.float64)),
+        variance_explained=ve.astype(np.float64), rms_error_mm=rms.astype(np.float64),
+        metadata=meta,
+    )

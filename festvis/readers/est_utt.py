@@ -1,0 +1,195 @@
+"""Festival EST utterance files (``EST_File utterance``, written by ``utt.save``).
+
+The file lists every item once (``Stream_Items``: ``n id _k ; name x ; end t ;``)
+and then the relations as node tables (``node item up down next prev``). The
+segmentation is the ``Segment`` relation in ``next`` order with the items' ``end``
+times; each segment starts where the previous ended. Words come from the ``Word``
+relation, timed by the segments below them in ``SylStructure``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import InputError
+from ..segments import Utterance, Word
+from ._text import Text
+from .validate import RawSegment, build_utterance
+
+NAME = "est-utt"
+
+
+def _features(body: str, src: str, lineno: int) -> dict[str, str]:
+    """Parse ``key value ; key value ;`` with double-quoted values (backslash escapes)."""
+    feats: dict[str, str] = {}
+    i, n = 0, len(body)
+    while i < n:
+        while i < n and body[i] in " \t;":
+            i += 1
+        if i >= n:
+            break
+        j = i
+        while j < n and body[j] not in " \t":
+            j += 1
+        key = body[i:j]
+        i = j
+        while i < n and body[i] in " \t":
+            i += 1
+        if i < n and body[i] == '"':
+            i += 1
+            value = []
+            while i < n and body[i] != '"':
+                if body[i] == "\\" and i + 1 < n:
+                    i += 1
+                value.append(body[i])
+                i += 1
+            if i >= n:
+                raise InputError("unterminated quoted feature value", file=src, line=lineno)
+            i += 1
+            feats[key] = "".join(value)
+        else:
+            j = i
+            while j < n and body[j] != ";":
+                j += 1
+            feats[key] = body[i:j].strip()
+            i = j
+    return feats
+
+
+def parse(text: Text, *, tier: str | None = None) -> Utterance:
+    """Read a Festival EST utterance file.
+
+    Raises
+    ------
+    InputError
+        Without a ``Segment`` relation, or for malformed item or relation lines.
+    """
+    src = text.source
+    lines = text.lines()
+    if not lines or not lines[0].strip().startswith("EST_File utterance"):
+        raise InputError("not a Festival EST utterance file: expected 'EST_File utterance' "
+                         "on the first line", file=src, line=1)
+    items: dict[int, tuple[dict[str, str], int]] = {}
+    relations: dict[str, dict[int, tuple[int, int, int, int, int, int]]] = {}
+    section = "header"
+    current: dict[int, tuple[int, int, int, int, int, int]] | None = None
+    for lineno, line in enumerate(lines, start=1):
+        s = line.strip()
+        if not s:
+            continue
+        if section == "header":
+            if s == "Stream_Items":
+                section = "items"
+            continue
+        if section == "items":
+            if s == "End_of_Stream_Items":
+                section = "relations"
+                continue
+            num, _, body = s.partition(" ")
+            try:
+                items[int(num)] = (_features(body, src, lineno), lineno)
+            except ValueError:
+                raise InputError(f"expected 'number id ... ;' item line, found {s[:40]!r}",
+                                 file=src, line=lineno) from None
+            continue
+        if s.startswith("Relation "):
+            name = s.split()[1]
+            current = relations.setdefault(name, {})
+            continue
+        if s == "End_of_Relation":
+            current = None
+            continue
+        if s in ("Relations", "End_of_Relations", "End_of_Utterance") or current is None:
+            continue
+        fields = s.split()
+        try:
+            node, item, up, down, nxt, prev = (int(f) for f in fields[:6])
+            if len(fields) != 6:
+                raise ValueError
+        except ValueError:
+            raise InputError(f"expected relation node 'node item up down next prev', found "
+                             f"{s[:40]!r}", file=src, line=lineno) from None
+        current[node] = (node, item, up, down, nxt, prev)
+    if section == "header":
+        raise InputError("no Stream_Items section", file=src)
+    seg_rel = relations.get("Segment")
+    if not seg_rel:
+        raise InputError("no Segment relation (the utterance has no timed segments; "
+                         "synthesize it before saving)", file=src)
+    order = _chain(seg_rel, src)
+    raw: list[RawSegment] = []
+    prev_end = 0.0
+    seg_times: dict[int, tuple[float, float]] = {}
+    for node in order:
+        item = seg_rel[node][1]
+        if item not in items:
+            raise InputError(f"Segment relation names item {item}, which is not listed",
+                             file=src)
+        feats, lineno = items[item]
+        if "end" not in feats:
+            raise InputError(f"segment {feats.get('name', '?')!r} has no end time", file=src,
+                             line=lineno)
+        try:
+            end = float(feats["end"])
+        except ValueError:
+            raise InputError(f"end time {feats['end']!r} is not a number", file=src,
+                             line=lineno) from None
+        if not math.isfinite(end):
+            raise InputError(f"end time {feats['end']!r} is not finite", file=src, line=lineno)
+        if end < prev_end - 1e-6:
+            raise InputError(f"time not increasing: {end:g} s after {prev_end:g} s", file=src,
+                             line=lineno)
+        raw.append(RawSegment(feats.get("name", ""), prev_end, end, lineno))
+        seg_times[item] = (prev_end, end)
+        prev_end = max(prev_end, end)
+    words = _words(relations, items, seg_times, src)
+    return build_utterance(raw, source=src, fmt=NAME, words=words)
+
+
+def _chain(rel: dict[int, tuple[int, int, int, int, int, int]], src: str) -> list[int]:
+    """Nodes of a list relation in ``next`` order."""
+    heads = [n for n, v in rel.items() if v[5] == 0 and v[2] == 0]
+    if not heads:
+        raise InputError("the Segment relation has no first node", file=src)
+    order, seen = [], set()
+    node = min(heads)
+    while node and node not in seen:
+        if node not in rel:
+            raise InputError(f"the Segment relation links to missing node {node}", file=src)
+        seen.add(node)
+        order.append(node)
+        node = rel[node][4]
+    return order
+
+
+def _words(relations, items, seg_times, src) -> list[Word]:
+    word_rel = relations.get("Word")
+    tree = relations.get("SylStructure")
+    if not word_rel or not tree:
+        return []
+    by_item = {v[1]: v for v in tree.values()}
+    words = []
+    try:
+        order = _chain(word_rel, src)
+    except InputError:
+        return []
+    for node in order:
+        item = word_rel[node][1]
+        top = by_item.get(item)
+        if top is None:
+            continue
+        times = []
+        stack, seen = [top[3]], set()
+        while stack:
+            n = stack.pop()
+            if not n or n in seen or n not in tree:
+                continue
+            seen.add(n)
+            _, it, _, down, nxt, _ = tree[n]
+            if it in seg_times:
+                times.append(seg_times[it])
+            stack.extend([down, nxt])
+        if times and item in items:
+            words.append(Word(items[item][0].get("name", ""), min(t[0] for t in times),
+                              max(t[1] for t in times)))
+    return words

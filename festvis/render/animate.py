@@ -1,0 +1,221 @@
+"""From articulatory parameters to frames to a video: the rendering pipeline.
+
+``render_curves(curves, model, "out.mp4", audio="speech.wav")`` is the whole job:
+plan the timeline (frames against segments and audio, see
+:func:`festvis.render.video.plan_timeline`), frame the head with the chosen camera,
+turn each frame's six parameters into render vertices (one matrix product), render
+them, and stream the frames to the writer, which muxes in the audio.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UsageError
+from ..progress import progress
+from .base import DEFAULT_BACKEND, create_renderer
+from .camera import frame_camera
+from .scene import Scene
+from .video import (
+    Audio,
+    EncoderSettings,
+    FrameWriter,
+    Timeline,
+    TimelineWarning,
+    output_kind,
+    plan_timeline,
+    read_audio,
+)
+
+#: Frames whose vertices are computed in one matrix product (bounds memory for long videos).
+CHUNK_FRAMES = 64
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How frames look.
+
+    Attributes
+    ----------
+    view
+        ``"front"``, ``"profile"`` or ``"three-quarter"``.
+    size
+        (width, height) in pixels.
+    background
+        sRGB colour in 0..1.
+    backend
+        ``"moderngl"`` (default) or ``"pyrender"``.
+    samples
+        Multisampling samples per pixel (1 = off; pyrender always uses 4).
+    shading
+        ``"vertex"`` (lighting per vertex, the fast default) or ``"pixel"``.
+    fov_y
+        Vertical field of view in degrees.
+    margin
+        Free border around the head as a fraction of the image half-height.
+    """
+
+    view: str = "front"
+    size: tuple[int, int] = (640, 480)
+    background: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    backend: str = DEFAULT_BACKEND
+    samples: int = 4
+    shading: str = "vertex"
+    fov_y: float = 20.0
+    margin: float = 0.08
+
+
+@dataclass
+class RenderResult:
+    """What :func:`render_curves` wrote."""
+
+    path: Path
+    kind: str
+    timeline: Timeline
+    notes: list[str] = field(default_factory=list)
+
+
+def model_bounds(model) -> np.ndarray:
+    """(2, 3) min and max corner in cm of the render mesh over all corpus visemes.
+
+    Framing on these bounds keeps the camera fixed for the whole video and still shows
+    the widest-open jaw.
+    """
+    alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
+    verts = model.render_vertices(alphas)
+    return np.array([verts.min(axis=(0, 1)), verts.max(axis=(0, 1))])
+
+
+def model_scene(model, options: RenderOptions | None = None) -> Scene:
+    """Build the :class:`Scene` for a model: its mesh, texture and a framed camera."""
+    options = options or RenderOptions()
+    camera = frame_camera(model_bounds(model), options.view, options.size,
+                          fov_y=options.fov_y, margin=options.margin)
+    return Scene(faces=model.faces, n_vertices=int(model.render_mean.shape[0]), camera=camera,
+                 size=options.size, uv=model.uv, texture=model.texture,
+                 background=options.background, samples=options.samples,
+                 shading=options.shading)
+
+
+def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, *,
+                quiet: bool = True, desc: str = "rendering") -> Iterator[np.ndarray]:
+    """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6)."""
+    alpha = np.asarray(alpha, dtype=float)
+    if alpha.ndim != 2 or alpha.shape[1] != 6:
+        raise UsageError(f"alpha must be a (T, 6) array, got shape {alpha.shape}")
+    scene = model_scene(model, options)
+    backend = (options or RenderOptions()).backend
+    with create_renderer(scene, backend) as renderer:
+        chunks = range(0, len(alpha), CHUNK_FRAMES)
+
+        def frames() -> Iterator[np.ndarray]:
+            for start in chunks:
+                verts = model.render_vertices(alpha[start:start + CHUNK_FRAMES])
+                for v in verts:
+                    yield renderer.render(v)
+
+        yield from progress(frames(), total=len(alpha), desc=desc, quiet=quiet, unit="frame")
+
+
+def fit_frames(alpha: np.ndarray, n_frames: int) -> np.ndarray:
+    """Return ``alpha`` with exactly ``n_frames`` rows: cut, or extended holding the last row."""
+    alpha = np.asarray(alpha, dtype=float)
+    if len(alpha) == 0:
+        return np.zeros((n_frames, 6))
+    if len(alpha) >= n_frames:
+        return alpha[:n_frames]
+    return np.vstack([alpha, np.repeat(alpha[-1:], n_frames - len(alpha), axis=0)])
+
+
+def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLike[str], *,
+                     segments_end: float | None = None,
+                     audio: str | os.PathLike[str] | Audio | None = None,
+                     options: RenderOptions | None = None,
+                     encoder: EncoderSettings | None = None,
+                     quiet: bool = False) -> RenderResult:
+    """Render parameter frames ``alpha`` (T, 6) at ``fps`` to ``out``, with ``audio``.
+
+    Parameters
+    ----------
+    model
+        An :class:`~festvis.model.ArticulatoryModel`.
+    alpha
+        (T, 6) parameters; row k is the frame at time k / fps.
+    fps
+        Frames per second.
+    out
+        Video file, GIF or directory for PNG frames.
+    segments_end
+        End of the segmentation in seconds (default: ``T / fps``).
+    audio
+        Sound file (or decoded audio) for the soundtrack of a video.
+    options, encoder
+        Look of the frames and H.264 settings.
+    quiet
+        No progress bar.
+
+    Returns
+    -------
+    RenderResult
+        The path written, its kind, the timeline and notes (length mismatch ...).
+        A mismatch of more than one frame between audio and segments is also issued
+        as a :class:`~festvis.render.video.TimelineWarning`.
+    """
+    options = options or RenderOptions()
+    kind = output_kind(out)
+    notes: list[str] = []
+    decoded = None
+    if audio is not None:
+        if kind == "video":
+            decoded = audio if isinstance(audio, Audio) else read_audio(audio)
+        else:
+            notes.append(f"{kind.upper()} output has no sound; the audio is not written")
+    end = len(alpha) / fps if segments_end is None else float(segments_end)
+    timeline = plan_timeline(end, fps, None if decoded is None else decoded.duration)
+    message = timeline.describe_mismatch()
+    if message:
+        notes.append(message)
+        warnings.warn(message, TimelineWarning, stacklevel=2)
+    frames_alpha = fit_frames(alpha, timeline.n_frames)
+    with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
+                     n_frames=timeline.n_frames, encoder=encoder) as writer:
+        for frame in iter_frames(model, frames_alpha, options, quiet=quiet):
+            writer.append(frame)
+    notes.extend(n for n in writer.notes if n not in notes)
+    return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)
+
+
+def render_curves(curves, model, out: str | os.PathLike[str], *,
+                  audio: str | os.PathLike[str] | Audio | None = None, view: str = "front",
+                  size: tuple[int, int] = (640, 480), backend: str = DEFAULT_BACKEND,
+                  background: tuple[float, float, float] = (1.0, 1.0, 1.0), samples: int = 4,
+                  encoder: EncoderSettings | None = None, quiet: bool = False) -> RenderResult:
+    """Render :class:`~festvis.curves.Curves` to a video (or GIF / PNG frames).
+
+    The audio defaults to the utterance's own (``curves.utterance.audio``), if any.
+    See :func:`render_animation` for the timeline and the result.
+    """
+    utt = getattr(curves, "utterance", None)
+    if audio is None and utt is not None and getattr(utt, "audio", None) is not None:
+        audio = utt.audio
+    segments_end = None if utt is None else float(utt.end)
+    options = RenderOptions(view=view, size=tuple(size), background=tuple(background),
+                            backend=backend, samples=samples)
+    return render_animation(model, np.asarray(curves.alpha), float(curves.fps), out,
+                            segments_end=segments_end, audio=audio, options=options,
+                            encoder=encoder, quiet=quiet)
+
+
+def render_still(model, alpha: np.ndarray | None = None,
+                 options: RenderOptions | None = None) -> np.ndarray:
+    """Render one frame of ``model`` at parameters ``alpha`` (6,) (default: the rest viseme)."""
+    if alpha is None:
+        alpha = model.alpha_of("_") if model.has_viseme("_") else np.zeros(6)
+    a = np.asarray(alpha, dtype=float).reshape(1, 6)
+    return next(iter_frames(model, a, options, quiet=True))

@@ -1,0 +1,110 @@
+"""The renderer interface every backend implements, and the backend registry.
+
+A renderer is made once for a :class:`~festvis.render.scene.Scene` (mesh, texture,
+camera, lights, size) and then turns vertex positions into frames::
+
+    with create_renderer(scene, backend="moderngl") as renderer:
+        frame = renderer.render(vertices)      # (H, W, 3) uint8, row 0 at the top
+
+Backends: ``moderngl`` (the default: its own shaders on an EGL context, the fastest)
+and ``pyrender`` (the optional extra ``festvis[pyrender]``). Both draw the same
+shading model, so their frames match up to rasterization details.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+from abc import ABC, abstractmethod
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..errors import UsageError
+from .scene import Scene
+
+#: backend name -> "module:class"
+BACKENDS: dict[str, str] = {
+    "moderngl": "festvis.render.moderngl_backend:ModernGLRenderer",
+    "pyrender": "festvis.render.pyrender_backend:PyrenderRenderer",
+}
+DEFAULT_BACKEND = "moderngl"
+
+
+@runtime_checkable
+class Renderer(Protocol):
+    """What every backend offers."""
+
+    name: str
+    scene: Scene
+
+    def render(self, vertices: np.ndarray) -> np.ndarray:
+        """Render (V, 3) vertex positions in cm to an (H, W, 3) uint8 RGB frame."""
+        ...
+
+    def close(self) -> None:
+        """Release the GL context and buffers (idempotent)."""
+        ...
+
+
+class BaseRenderer(ABC):
+    """Shared behaviour: vertex checking and use as a context manager."""
+
+    name = "base"
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self._closed = False
+
+    def render(self, vertices: np.ndarray) -> np.ndarray:
+        """Render (V, 3) vertex positions in cm to an (H, W, 3) uint8 RGB frame."""
+        if self._closed:
+            raise RuntimeError(f"{self.name} renderer is closed")
+        return self._render(self.scene.check_vertices(vertices))
+
+    @abstractmethod
+    def _render(self, vertices: np.ndarray) -> np.ndarray: ...
+
+    def close(self) -> None:
+        """Release the GL context and buffers (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            self._release()
+
+    def _release(self) -> None:  # noqa: B027 - optional hook
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - best effort at interpreter exit
+        with contextlib.suppress(Exception):
+            self.close()
+
+
+def available_backends() -> tuple[str, ...]:
+    """Names of the renderer backends festvis knows (installed or not)."""
+    return tuple(BACKENDS)
+
+
+def create_renderer(scene: Scene, backend: str = DEFAULT_BACKEND) -> Renderer:
+    """Make a renderer of the named backend for ``scene``.
+
+    Raises
+    ------
+    UsageError
+        For an unknown backend name.
+    ToolError
+        When the backend's libraries or an OpenGL (EGL) context are not available.
+    """
+    try:
+        target = BACKENDS[backend]
+    except KeyError:
+        raise UsageError(f"unknown renderer backend {backend!r}; expected one of: "
+                         + ", ".join(BACKENDS)) from None
+    module_name, class_name = target.split(":")
+    cls = getattr(importlib.import_module(module_name), class_name)
+    return cls(scene)

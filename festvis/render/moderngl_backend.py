@@ -1,0 +1,262 @@
+"""The default renderer: moderngl on a headless EGL context with festvis's own shaders.
+
+Why this one is the default: it keeps the index, texture-coordinate and texture
+buffers on the GPU (Mesa's llvmpipe on a CPU-only machine) for the whole video and
+uploads only the positions and normals of each frame, then reads the resolved frame
+back straight into a NumPy array.
+
+The fragment shader implements the same metallic-roughness BRDF (metallic 0) as
+pyrender's, with the texture filtered as stored and decoded from sRGB in the shader,
+and gamma-2.2 output; rasterization, multisampling (4x) and read-back orientation are
+the same too, so on the same scene the two backends give the same frames (the tests
+compare them).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import numpy as np
+
+from ..errors import ToolError
+from .base import BaseRenderer
+from .scene import Scene, VertexNormals, srgb_to_linear
+
+MAX_LIGHTS = 4
+
+LIGHTING_GLSL = """
+const float PI = 3.141592653589793;
+const float MIN_ROUGHNESS = 0.04;
+uniform vec3 cam_pos;
+uniform float roughness;
+uniform int n_lights;
+uniform vec3 light_direction[4];  // towards the light, unit
+uniform vec3 light_radiance[4];
+
+// pyrender's metallic-roughness BRDF with metallic 0, split so that
+// colour = albedo * diffuse + specular (plus albedo * ambient)
+void light_terms(vec3 n, vec3 position, out vec3 diffuse, out vec3 specular) {
+    float r = clamp(roughness, MIN_ROUGHNESS, 1.0);
+    float k = (r + 1.0) * (r + 1.0) / 8.0;
+    float a2 = r * r * r * r;
+    vec3 v = normalize(cam_pos - position);
+    float nv = clamp(abs(dot(n, v)), 0.001, 1.0);
+    float gv = nv / (nv * (1.0 - k) + k);
+    diffuse = vec3(0.0);
+    specular = vec3(0.0);
+    for (int i = 0; i < n_lights; i++) {
+        vec3 l = light_direction[i];
+        vec3 h = normalize(l + v);
+        float nl = clamp(dot(n, l), 0.001, 1.0);
+        float nh = clamp(dot(n, h), 0.0, 1.0);
+        float vh = clamp(dot(v, h), 0.0, 1.0);
+        float m = 1.0 - vh;
+        float m2 = m * m;
+        float F = MIN_ROUGHNESS + (1.0 - MIN_ROUGHNESS) * m2 * m2 * m;
+        float G = gv * nl / (nl * (1.0 - k) + k);
+        float denom = nh * nh * (a2 - 1.0) + 1.0;
+        float D = a2 / (PI * denom * denom);
+        diffuse += nl * light_radiance[i] * ((1.0 - F) * (1.0 - MIN_ROUGHNESS) / PI);
+        specular += nl * light_radiance[i] * (F * G * D / (4.0 * nl * nv + 0.001));
+    }
+}
+"""
+
+SURFACE_GLSL = """
+uniform sampler2D base_texture;  // sRGB, filtered as stored (like pyrender), decoded below
+uniform bool use_texture;
+uniform vec3 base_color;         // linear
+uniform vec3 ambient;
+
+vec3 srgb_to_linear(vec3 c) {
+    vec3 is_high = step(vec3(0.04045), c);
+    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), is_high);
+}
+
+vec4 shade(vec2 uv, vec3 diffuse, vec3 specular) {
+    vec3 albedo = base_color;
+    if (use_texture) {
+        albedo *= srgb_to_linear(texture(base_texture, uv).rgb);
+    }
+    vec3 color = albedo * (ambient + diffuse) + specular;
+    return vec4(pow(clamp(color, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+}
+"""
+
+#: shading "pixel": the BRDF per fragment (pyrender's way; identical frames)
+PIXEL_SHADERS = ("""
+#version 330
+uniform mat4 mvp;
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+out vec3 v_position;
+out vec3 v_normal;
+out vec2 v_uv;
+void main() {
+    v_position = in_position;
+    v_normal = in_normal;
+    v_uv = in_uv;
+    gl_Position = mvp * vec4(in_position, 1.0);
+}
+""", "#version 330\n" + LIGHTING_GLSL + SURFACE_GLSL + """
+in vec3 v_position;
+in vec3 v_normal;
+in vec2 v_uv;
+out vec4 f_color;
+void main() {
+    vec3 diffuse, specular;
+    light_terms(normalize(v_normal), v_position, diffuse, specular);
+    f_color = shade(v_uv, diffuse, specular);
+}
+""")
+
+#: shading "vertex": the BRDF per vertex, interpolated (Gouraud); the texture per fragment
+VERTEX_SHADERS = ("#version 330\n" + LIGHTING_GLSL + """
+uniform mat4 mvp;
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+out vec3 v_diffuse;
+out vec3 v_specular;
+out vec2 v_uv;
+void main() {
+    light_terms(normalize(in_normal), in_position, v_diffuse, v_specular);
+    v_uv = in_uv;
+    gl_Position = mvp * vec4(in_position, 1.0);
+}
+""", "#version 330\n" + SURFACE_GLSL + """
+in vec3 v_diffuse;
+in vec3 v_specular;
+in vec2 v_uv;
+out vec4 f_color;
+void main() {
+    f_color = shade(v_uv, v_diffuse, v_specular);
+}
+""")
+
+SHADERS = {"pixel": PIXEL_SHADERS, "vertex": VERTEX_SHADERS}
+
+
+def create_context():
+    """Create a standalone headless moderngl context through EGL.
+
+    Raises
+    ------
+    ToolError
+        If moderngl or an EGL-capable OpenGL 3.3 driver is missing.
+    """
+    try:
+        import moderngl
+    except ImportError as exc:  # pragma: no cover - moderngl is a core dependency
+        raise ToolError(f"moderngl is not installed ({exc})") from None
+    try:
+        return moderngl.create_standalone_context(require=330, backend="egl")
+    except Exception as exc:
+        raise ToolError(
+            f"cannot create a headless OpenGL context through EGL ({exc}); on Debian/Ubuntu "
+            "install libegl1 libegl-mesa0 libgl1-mesa-dri") from None
+
+
+class ModernGLRenderer(BaseRenderer):
+    """Render a :class:`Scene` with moderngl (see the module docstring)."""
+
+    name = "moderngl"
+
+    def __init__(self, scene: Scene) -> None:
+        super().__init__(scene)
+        import moderngl
+
+        self._ctx = ctx = create_context()
+        self._normals = VertexNormals(scene.faces, scene.n_vertices)
+        width, height = scene.size
+        samples = min(scene.samples, max(1, ctx.max_samples))
+        self._resolve = ctx.framebuffer(color_attachments=[ctx.renderbuffer((width, height), 4)])
+        if samples > 1:
+            self._target = ctx.framebuffer(
+                color_attachments=[ctx.renderbuffer((width, height), 4, samples=samples)],
+                depth_attachment=ctx.depth_renderbuffer((width, height), samples=samples))
+        else:
+            self._target = ctx.framebuffer(
+                color_attachments=[ctx.renderbuffer((width, height), 4)],
+                depth_attachment=ctx.depth_renderbuffer((width, height)))
+        self.samples = samples
+
+        vertex_shader, fragment_shader = SHADERS[scene.shading]
+        prog = self._prog = ctx.program(vertex_shader=vertex_shader,
+                                         fragment_shader=fragment_shader)
+        cam = scene.camera
+        mvp = cam.projection_matrix(scene.aspect) @ cam.view_matrix()
+        prog["mvp"].write(mvp.T.astype("f4").tobytes())
+        self._set(prog, "cam_pos", tuple(float(c) for c in cam.eye))
+        self._set(prog, "base_color", tuple(float(c) for c in srgb_to_linear(scene.base_color)))
+        self._set(prog, "ambient", (scene.ambient,) * 3)
+        self._set(prog, "roughness", float(scene.roughness))
+        lights = scene.world_lights()[:MAX_LIGHTS]
+        self._set(prog, "n_lights", len(lights))
+        if lights and "light_direction" in prog:
+            dirs = np.zeros((MAX_LIGHTS, 3), "f4")
+            rads = np.zeros((MAX_LIGHTS, 3), "f4")
+            for i, (d, rad) in enumerate(lights):
+                dirs[i], rads[i] = -d, rad
+            prog["light_direction"].write(dirs.tobytes())
+            prog["light_radiance"].write(rads.tobytes())
+
+        n = scene.n_vertices
+        self._vbo_pos = ctx.buffer(reserve=n * 12)
+        self._vbo_nrm = ctx.buffer(reserve=n * 12)
+        self._ibo = ctx.buffer(scene.faces.astype("i4").tobytes())
+        content = [(self._vbo_pos, "3f", "in_position"), (self._vbo_nrm, "3f", "in_normal")]
+        textured = scene.texture is not None
+        self._set(prog, "use_texture", textured)
+        self._texture = None
+        if textured:
+            self._vbo_uv = ctx.buffer(scene.uv.astype("f4").tobytes())
+            content.append((self._vbo_uv, "2f", "in_uv"))
+            image = np.ascontiguousarray(scene.texture[::-1])  # GL rows start at v = 0
+            th, tw = image.shape[:2]
+            tex = self._texture = ctx.texture((tw, th), 3, image.tobytes(), alignment=1)
+            tex.build_mipmaps()
+            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+            self._set(prog, "base_texture", 0)
+        content = [c for c in content if c[2] in prog]
+        self._vao = ctx.vertex_array(prog, content, index_buffer=self._ibo, index_element_size=4)
+        self._frame_bytes = width * height * 3
+        self._bg = tuple(float(c) for c in scene.background)
+
+    @staticmethod
+    def _set(prog, name: str, value) -> None:
+        if name in prog:  # the GLSL compiler drops unused uniforms
+            prog[name].value = value
+
+    def _render(self, vertices: np.ndarray) -> np.ndarray:
+        ctx = self._ctx
+        self._vbo_pos.write(vertices)
+        self._vbo_nrm.write(self._normals(vertices))
+        self._target.use()
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.CULL_FACE)
+        ctx.clear(*self._bg, 1.0, depth=1.0)
+        if self._texture is not None:
+            self._texture.use(0)
+        self._vao.render()
+        if self._target is not self._resolve:
+            ctx.copy_framebuffer(self._resolve, self._target)
+        width, height = self.scene.size
+        frame = np.empty((height, width, 3), dtype=np.uint8)
+        self._resolve.read_into(frame, components=3, alignment=1)
+        return np.ascontiguousarray(frame[::-1])  # GL rows start at the bottom
+
+    def _release(self) -> None:
+        names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_texture", "_prog",
+                 "_target", "_resolve")
+        for name in names:
+            res = getattr(self, name, None)
+            if res is not None:
+                with contextlib.suppress(Exception):
+                    res.release()
+        ctx = getattr(self, "_ctx", None)
+        if ctx is not None:
+            ctx.release()
+            self._ctx = None

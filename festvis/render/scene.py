@@ -1,0 +1,221 @@
+"""What a renderer draws: a textured triangle mesh, a camera, lights and a background.
+
+A :class:`Scene` is fixed for a whole video: the triangulation, the texture and its
+coordinates, the camera and the lights do not change from frame to frame; only the
+vertex positions do (one matrix product from the articulatory parameters). Every
+backend takes a :class:`Scene` once and then renders vertex arrays.
+
+Shading is the same in every backend: a metallic-roughness BRDF with metallic 0
+(the model pyrender implements), textures decoded from sRGB, lighting in linear
+light, output gamma 2.2. Lights are given in camera coordinates (a key light above
+and to the left of the camera and a weaker fill from the right by default), so that a
+profile view is lit as well as a frontal one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import UsageError
+from .camera import Camera
+
+
+@dataclass(frozen=True)
+class Light:
+    """A directional light.
+
+    Attributes
+    ----------
+    direction
+        The direction the light travels, in camera coordinates (x right, y up, z towards
+        the viewer); (0, 0, -1) shines straight along the viewing direction.
+    intensity
+        Radiance scale (pyrender's ``DirectionalLight.intensity``), linear units.
+    color
+        Linear RGB in 0..1.
+    """
+
+    direction: tuple[float, float, float]
+    intensity: float = 3.0
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+SHADING = ("vertex", "pixel")
+
+DEFAULT_LIGHTS = (
+    Light(direction=(0.35, -0.45, -1.0), intensity=3.2),
+    Light(direction=(-0.6, -0.1, -1.0), intensity=1.2),
+)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A textured mesh seen by a camera, fixed for a whole sequence of frames.
+
+    Attributes
+    ----------
+    faces
+        (F, 3) vertex indices of the triangles.
+    n_vertices
+        V, the number of vertices each frame's positions array has.
+    camera
+        Where the mesh is seen from (see :mod:`festvis.render.camera`).
+    size
+        Frame (width, height) in pixels.
+    uv
+        (V, 2) texture coordinates in 0..1 with v = 0 at the bottom of the image
+        (OpenGL/trimesh convention), or ``None`` for an untextured mesh.
+    texture
+        (H, W, 3) uint8 sRGB image, row 0 at the top, or ``None``.
+    base_color
+        sRGB colour in 0..1 of an untextured mesh (multiplies the texture otherwise).
+    background
+        sRGB colour in 0..1 of the empty parts of the frame.
+    lights
+        Directional lights in camera coordinates.
+    ambient
+        Linear ambient light level (added as ``albedo * ambient``).
+    roughness
+        Perceptual roughness in 0.04..1 of the surface (skin: about 0.7).
+    samples
+        Multisampling: samples per pixel (1 = off). pyrender always uses 4.
+    shading
+        Where the lighting is computed: ``"vertex"`` (per vertex, interpolated across
+        each triangle; the texture is still sampled per pixel) or ``"pixel"`` (per
+        pixel, as pyrender always does). On a software renderer per-vertex lighting
+        is about twice as fast and on a dense face mesh looks the same.
+    """
+
+    faces: np.ndarray
+    n_vertices: int
+    camera: Camera
+    size: tuple[int, int] = (640, 480)
+    uv: np.ndarray | None = None
+    texture: np.ndarray | None = None
+    base_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    background: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    lights: tuple[Light, ...] = field(default=DEFAULT_LIGHTS)
+    ambient: float = 0.25
+    roughness: float = 0.7
+    samples: int = 4
+    shading: str = "vertex"
+
+    def __post_init__(self) -> None:
+        faces = np.ascontiguousarray(self.faces, dtype=np.int32)
+        if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0:
+            raise UsageError(f"faces must be a non-empty (F, 3) array, got shape {faces.shape}")
+        if faces.min() < 0 or faces.max() >= self.n_vertices:
+            raise UsageError(f"faces index vertices outside 0..{self.n_vertices - 1}")
+        object.__setattr__(self, "faces", faces)
+        width, height = self.size
+        if not (0 < width <= 8192 and 0 < height <= 8192):
+            raise UsageError(f"frame size must be between 1x1 and 8192x8192, got {width}x{height}")
+        object.__setattr__(self, "size", (int(width), int(height)))
+        if (self.uv is None) != (self.texture is None):
+            raise UsageError("a textured scene needs both uv coordinates and a texture image")
+        if self.uv is not None:
+            uv = np.ascontiguousarray(self.uv, dtype=np.float32)
+            if uv.shape != (self.n_vertices, 2):
+                raise UsageError(f"uv must have shape ({self.n_vertices}, 2), got {uv.shape}")
+            texture = np.asarray(self.texture)
+            if texture.ndim == 2:
+                texture = np.repeat(texture[:, :, None], 3, axis=2)
+            if texture.ndim != 3 or texture.shape[2] not in (3, 4) or texture.dtype != np.uint8:
+                raise UsageError("texture must be an (H, W, 3) uint8 image")
+            object.__setattr__(self, "uv", uv)
+            object.__setattr__(self, "texture", np.ascontiguousarray(texture[:, :, :3]))
+        if self.shading not in SHADING:
+            raise UsageError(f"shading must be one of {', '.join(SHADING)}, got {self.shading!r}")
+        if not 1 <= self.samples <= 16:
+            raise UsageError(f"samples must be between 1 and 16, got {self.samples}")
+
+    @property
+    def aspect(self) -> float:
+        """Width over height."""
+        return self.size[0] / self.size[1]
+
+    def world_lights(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Return each light as (unit direction of travel in world coordinates, radiance RGB)."""
+        right, up, back = self.camera.axes()
+        out = []
+        for light in self.lights:
+            d = np.asarray(light.direction, dtype=float)
+            world = d[0] * right + d[1] * up + d[2] * back
+            world /= np.linalg.norm(world)
+            out.append((world, np.asarray(light.color, dtype=float) * light.intensity))
+        return out
+
+    def check_vertices(self, vertices: np.ndarray) -> np.ndarray:
+        """Return ``vertices`` as a C-contiguous (V, 3) float32 array, or raise UsageError."""
+        v = np.ascontiguousarray(vertices, dtype=np.float32)
+        if v.shape != (self.n_vertices, 3):
+            raise UsageError(f"vertices must have shape ({self.n_vertices}, 3), got {v.shape}")
+        return v
+
+
+class VertexNormals:
+    """Smooth per-vertex normals of a fixed triangulation, recomputed for each frame.
+
+    The face-to-vertex incidence is built once as a sparse matrix, so one frame's
+    normals are a cross product per face and one sparse matrix product: area-weighted
+    averages of the adjacent face normals, normalized.
+    """
+
+    def __init__(self, faces: np.ndarray, n_vertices: int) -> None:
+        from scipy import sparse
+
+        faces = np.asarray(faces, dtype=np.int64)
+        n_faces = len(faces)
+        rows = faces.reshape(-1)
+        cols = np.repeat(np.arange(n_faces), 3)
+        self._faces = faces
+        self._incidence = sparse.csr_matrix(
+            (np.ones(len(rows), dtype=np.float32), (rows, cols)), shape=(n_vertices, n_faces))
+
+    def __call__(self, vertices: np.ndarray) -> np.ndarray:
+        """Return (V, 3) float32 unit normals for (V, 3) ``vertices`` (zero for lone vertices)."""
+        v = np.asarray(vertices, dtype=np.float32)
+        f = self._faces
+        face_normals = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+        normals = self._incidence @ face_normals
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        np.divide(normals, length, out=normals, where=length > 0)
+        return np.ascontiguousarray(normals, dtype=np.float32)
+
+
+def srgb_to_linear(c: np.ndarray | tuple[float, ...]) -> np.ndarray:
+    """Convert sRGB components in 0..1 to linear light (the IEC 61966-2-1 curve)."""
+    c = np.asarray(c, dtype=float)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def parse_color(text: str) -> tuple[float, float, float]:
+    """Parse a colour given on the command line to sRGB floats in 0..1.
+
+    Accepts CSS/X11 names (``white``, ``darkslategray``), ``#rgb``/``#rrggbb`` and
+    comma-separated components, either 0..255 integers (``"30,30,30"``) or 0..1 floats
+    (``"0.1,0.1,0.1"``).
+    """
+    s = text.strip()
+    if "," in s:
+        parts = s.split(",")
+        try:
+            values = [float(p) for p in parts]
+        except ValueError:
+            values = []
+        if len(values) == 3:
+            if all(0.0 <= v <= 1.0 for v in values) and any("." in p for p in parts):
+                return (values[0], values[1], values[2])
+            if all(0.0 <= v <= 255.0 for v in values):
+                return (values[0] / 255.0, values[1] / 255.0, values[2] / 255.0)
+        raise UsageError(f"cannot read colour {text!r}: expected R,G,B in 0..255 or 0..1")
+    from PIL import ImageColor
+
+    try:
+        rgb = ImageColor.getrgb(s)
+    except ValueError:
+        raise UsageError(f"unknown colour {text!r}: give a name (white), #rrggbb or R,G,B") \
+            from None
+    return (rgb[0] / 255.0, rgb[1] / 255.0, rgb[2] / 255.0)

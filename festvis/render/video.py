@@ -1,0 +1,538 @@
+"""Writing frames out: MP4 with the audio muxed in, PNG frame sequences, GIF.
+
+Everything goes through imageio and the ffmpeg that imageio-ffmpeg ships; no system
+ffmpeg is needed.
+
+Output kinds, chosen from the target path (:func:`output_kind`):
+
+``video``
+    ``.mp4``/``.m4v``/``.mov``/``.mkv``: H.264 (libx264), yuv420p, constant frame rate;
+    with an audio track (AAC) when a sound file is given, silent otherwise.
+``gif``
+    ``.gif``: an animated GIF (Pillow, an adaptive palette per frame). GIF delays are
+    whole centiseconds; the delays are rounded cumulatively so frame k still starts at
+    k/fps to within 5 ms.
+``png``
+    a directory (an existing one, a path ending in ``/``, or a path without suffix):
+    ``frame_00000.png``, ``frame_00001.png`` ... frame k shows time k/fps.
+
+Length of the video against the audio (:func:`plan_timeline`): neither the segments
+nor the recording is ever cut. The video lasts ``max(segment end, audio length)``,
+rounded to whole frames (``n_frames = max(1, round(D * fps))``); if the audio is the
+longer, the head holds its last pose to the end; if the segments are longer, the audio
+is padded with silence. The muxed audio is then padded or trimmed (by less than half a
+frame) to exactly ``n_frames / fps`` seconds, so the audio and video streams have the
+same length. A difference between segment end and audio length of more than one frame
+is reported as a warning (it usually means the wrong sound file).
+
+Every output is atomic: frames are written to a temporary file (or directory) beside
+the target and renamed into place only when the whole video has been written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, ToolError, UsageError
+
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
+GIF_SUFFIXES = (".gif",)
+KINDS = ("video", "gif", "png")
+FRAME_PATTERN = "frame_{:05d}.png"
+
+
+class TimelineWarning(UserWarning):
+    """The audio and the segmentation differ in length by more than one frame."""
+
+
+# ----------------------------------------------------------------------------------------
+# Timeline: how many frames, how long
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """How long the output is, and why.
+
+    Attributes
+    ----------
+    fps
+        Frames per second.
+    n_frames
+        Number of frames; frame k shows time k / fps.
+    segments_end
+        End of the last segment in seconds.
+    audio_duration
+        Length of the sound file in seconds, or ``None`` without audio.
+    """
+
+    fps: float
+    n_frames: int
+    segments_end: float
+    audio_duration: float | None = None
+
+    @property
+    def duration(self) -> float:
+        """Length of the video in seconds: ``n_frames / fps``."""
+        return self.n_frames / self.fps
+
+    @property
+    def mismatch(self) -> float:
+        """Audio length minus segment end in seconds (0 without audio)."""
+        return 0.0 if self.audio_duration is None else self.audio_duration - self.segments_end
+
+    @property
+    def times(self) -> np.ndarray:
+        """Frame times in seconds, (n_frames,)."""
+        return np.arange(self.n_frames) / self.fps
+
+    def describe_mismatch(self) -> str | None:
+        """A sentence about an audio/segment mismatch over one frame, else ``None``."""
+        if self.audio_duration is None or abs(self.mismatch) <= 1.0 / self.fps:
+            return None
+        longer = "audio" if self.mismatch > 0 else "segmentation"
+        fix = ("the head holds its last pose until the audio ends" if self.mismatch > 0
+               else "the audio is padded with silence")
+        return (f"audio lasts {self.audio_duration:.3f} s but the segments end at "
+                f"{self.segments_end:.3f} s ({abs(self.mismatch) * 1000:.0f} ms, "
+                f"{abs(self.mismatch) * self.fps:.1f} frames, longer {longer}); {fix}")
+
+
+def check_fps(fps: float) -> float:
+    """Return ``fps`` as a float, or raise UsageError unless 1 <= fps <= 240."""
+    fps = float(fps)
+    if not np.isfinite(fps) or not 1.0 <= fps <= 240.0:
+        raise UsageError(f"frame rate must be between 1 and 240 frames/s, got {fps:g}")
+    return fps
+
+
+def plan_timeline(segments_end: float, fps: float,
+                  audio_duration: float | None = None) -> Timeline:
+    """Decide the number of frames for segments ending at ``segments_end`` seconds.
+
+    The video covers ``max(segments_end, audio_duration)``; ``n_frames =
+    max(1, round(D * fps))``. See the module docstring for the rule and its reasons.
+    """
+    fps = check_fps(fps)
+    duration = max(float(segments_end), audio_duration or 0.0)
+    n_frames = max(1, round(duration * fps))
+    return Timeline(fps=fps, n_frames=n_frames, segments_end=float(segments_end),
+                    audio_duration=audio_duration)
+
+
+# ----------------------------------------------------------------------------------------
+# Audio
+
+
+def ffmpeg_exe() -> str:
+    """Return the path of imageio-ffmpeg's bundled ffmpeg (ToolError if unavailable)."""
+    try:
+        import imageio_ffmpeg
+
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except Exception as exc:  # ImportError, RuntimeError when the binary is missing
+        raise ToolError(f"ffmpeg from imageio-ffmpeg is not available ({exc})") from None
+
+
+@dataclass(frozen=True)
+class Audio:
+    """Decoded audio.
+
+    Attributes
+    ----------
+    samples
+        (N, C) int16 samples (C channels).
+    rate
+        Sample rate in Hz.
+    """
+
+    samples: np.ndarray
+    rate: int
+
+    @property
+    def duration(self) -> float:
+        """Length in seconds."""
+        return len(self.samples) / self.rate
+
+
+def read_audio(path: str | os.PathLike[str]) -> Audio:
+    """Read a sound file as 16-bit PCM.
+
+    WAV files are read directly (scipy; PCM of any width or IEEE float); anything else
+    that ffmpeg reads (FLAC, MP3, OGG, the audio of a video) is decoded by ffmpeg.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, empty or not audio.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such audio file", file=path)
+    if path.suffix.lower() == ".wav":
+        from scipy.io import wavfile
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", wavfile.WavFileWarning)
+                rate, data = wavfile.read(path)
+        except (ValueError, OSError, EOFError) as exc:
+            raise InputError(f"cannot read WAV audio: {exc}", file=path) from None
+        return Audio(_to_int16(np.asarray(data)), int(rate))
+    return _decode_with_ffmpeg(path)
+
+
+def _to_int16(data: np.ndarray) -> np.ndarray:
+    if data.ndim == 1:
+        data = data[:, None]
+    if data.dtype == np.int16:
+        return np.ascontiguousarray(data)
+    if data.dtype.kind == "f":
+        return (np.clip(data, -1.0, 1.0) * 32767.0).round().astype(np.int16)
+    if data.dtype == np.uint8:
+        return ((data.astype(np.int16) - 128) * 256).astype(np.int16)
+    if data.dtype.kind == "i":  # int32 (also 24-bit WAV, which scipy left-justifies)
+        shift = 8 * data.dtype.itemsize - 16
+        return (data >> shift).astype(np.int16)
+    raise ValueError(f"unsupported sample type {data.dtype}")
+
+
+def _decode_with_ffmpeg(path: Path) -> Audio:
+    exe = ffmpeg_exe()
+    probe = subprocess.run([exe, "-hide_banner", "-i", str(path)], capture_output=True,
+                           text=True, errors="replace")
+    rate = channels = None
+    for line in probe.stderr.splitlines():
+        if "Audio:" in line and rate is None:
+            for part in line.split(","):
+                part = part.strip()
+                if part.endswith(" Hz"):
+                    rate = int(part.split()[0])
+                elif part in ("mono", "stereo"):
+                    channels = 1 if part == "mono" else 2
+    if rate is None:
+        raise InputError("not an audio file (ffmpeg finds no audio stream)", file=path)
+    channels = channels or 1
+    out = subprocess.run([exe, "-v", "error", "-i", str(path), "-vn", "-f", "s16le",
+                          "-acodec", "pcm_s16le", "-ac", str(channels), "-"],
+                         capture_output=True)
+    if out.returncode != 0:
+        msg = out.stderr.decode(errors="replace").strip().splitlines()
+        raise InputError(f"cannot decode audio: {msg[-1] if msg else 'ffmpeg failed'}",
+                         file=path)
+    data = np.frombuffer(out.stdout, dtype="<i2").reshape(-1, channels)
+    return Audio(data.copy(), rate)
+
+
+def fit_audio(audio: Audio, duration: float) -> Audio:
+    """Pad with silence or trim ``audio`` to ``duration`` seconds (rounded to samples)."""
+    n = round(duration * audio.rate)
+    samples = audio.samples
+    if len(samples) >= n:
+        samples = samples[:n]
+    else:
+        pad = np.zeros((n - len(samples), samples.shape[1]), dtype=samples.dtype)
+        samples = np.concatenate([samples, pad])
+    return Audio(np.ascontiguousarray(samples), audio.rate)
+
+
+def write_wav(path: str | os.PathLike[str], audio: Audio) -> None:
+    """Write 16-bit PCM WAV (not atomic; callers pass a temporary path)."""
+    from scipy.io import wavfile
+
+    data = audio.samples[:, 0] if audio.samples.shape[1] == 1 else audio.samples
+    wavfile.write(path, audio.rate, data)
+
+
+# ----------------------------------------------------------------------------------------
+# Writers
+
+
+def output_kind(target: str | os.PathLike[str]) -> str:
+    """Return ``"video"``, ``"gif"`` or ``"png"`` for an output path (see module docstring).
+
+    Raises
+    ------
+    UsageError
+        For a file suffix festvis cannot write.
+    """
+    text = os.fspath(target)
+    path = Path(text)
+    if text.endswith(("/", os.sep)) or path.is_dir() or path.suffix == "":
+        return "png"
+    suffix = path.suffix.lower()
+    if suffix in VIDEO_SUFFIXES:
+        return "video"
+    if suffix in GIF_SUFFIXES:
+        return "gif"
+    raise UsageError(f"cannot write {text!r}: give a video file ({', '.join(VIDEO_SUFFIXES)}), "
+                     "a .gif, or a directory for PNG frames")
+
+
+@dataclass(frozen=True)
+class EncoderSettings:
+    """H.264 encoder settings.
+
+    Attributes
+    ----------
+    crf
+        x264 constant rate factor, 0 (lossless) .. 51; 18 is visually lossless.
+    preset
+        x264 speed/size trade-off (``ultrafast`` .. ``veryslow``).
+    audio_bitrate
+        AAC bit rate, e.g. ``"128k"``.
+    """
+
+    crf: int = 18
+    preset: str = "fast"
+    audio_bitrate: str = "128k"
+
+
+class FrameWriter:
+    """Write RGB frames to a video, GIF or PNG directory, atomically.
+
+    Use as a context manager; the output appears at ``target`` only when the block ends
+    without an exception::
+
+        with FrameWriter("out.mp4", fps=25, size=(640, 480), audio="speech.wav",
+                         n_frames=timeline.n_frames) as writer:
+            for frame in frames:
+                writer.append(frame)
+
+    Parameters
+    ----------
+    target
+        Output path; its kind follows :func:`output_kind` unless ``kind`` is given.
+    fps
+        Frames per second.
+    size
+        Frame (width, height) in pixels; every frame must have this size.
+    audio
+        Sound file (or decoded :class:`Audio`) to mux in (video only; ignored with a
+        note for GIF and PNG output, which have no sound).
+    n_frames
+        The number of frames that will be written, when known: the audio is fitted to
+        ``n_frames / fps`` up front. Without it the audio is fitted at :meth:`close`
+        (it is then passed to ffmpeg only after the frames, via a second mux step).
+    encoder
+        H.264 settings.
+    """
+
+    def __init__(self, target: str | os.PathLike[str], *, fps: float, size: tuple[int, int],
+                 audio: str | os.PathLike[str] | Audio | None = None,
+                 n_frames: int | None = None, kind: str | None = None,
+                 encoder: EncoderSettings | None = None) -> None:
+        self.target = Path(target)
+        self.kind = kind or output_kind(target)
+        if self.kind not in KINDS:
+            raise UsageError(f"unknown output kind {self.kind!r}; expected one of {KINDS}")
+        self.fps = check_fps(fps)
+        self.size = (int(size[0]), int(size[1]))
+        self.encoder = encoder or EncoderSettings()
+        self.n_written = 0
+        self.notes: list[str] = []
+        self._audio: Audio | None = None
+        if audio is not None:
+            if self.kind == "video":
+                self._audio = audio if isinstance(audio, Audio) else read_audio(audio)
+            else:
+                self.notes.append(f"{self.kind.upper()} output has no sound; audio not written")
+        if self.kind == "video" and (self.size[0] % 2 or self.size[1] % 2):
+            raise UsageError(f"H.264 video (yuv420p) needs an even width and height, "
+                             f"got {self.size[0]}x{self.size[1]}")
+        self._expected = n_frames
+        self._tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.",
+                                             dir=self._parent()))
+        self._writer = None
+        self._gif_frames: list[np.ndarray] = []
+        self._closed = False
+        try:
+            self._open()
+        except BaseException:
+            shutil.rmtree(self._tmpdir, ignore_errors=True)
+            raise
+
+    def _parent(self) -> Path:
+        parent = self.target.resolve().parent
+        parent.mkdir(parents=True, exist_ok=True)
+        return parent
+
+    # -- opening ---------------------------------------------------------------------------
+
+    def _open(self) -> None:
+        if self.kind == "png":
+            (self._tmpdir / "frames").mkdir()
+        elif self.kind == "video":
+            audio_path = None
+            if self._audio is not None and self._expected is not None:
+                audio_path = self._prepare_audio(self._expected)
+            self._writer = self._open_ffmpeg(self._tmpdir / f"video{self._suffix()}", audio_path)
+
+    def _suffix(self) -> str:
+        return self.target.suffix.lower() or ".mp4"
+
+    def _prepare_audio(self, n_frames: int) -> str:
+        fitted = fit_audio(self._audio, n_frames / self.fps)
+        path = self._tmpdir / "audio.wav"
+        write_wav(path, fitted)
+        return str(path)
+
+    def _open_ffmpeg(self, path: Path, audio_path: str | None):
+        import imageio.v2 as imageio
+
+        ffmpeg_exe()  # a clear ToolError if the binary is missing
+        output_params = ["-crf", str(self.encoder.crf), "-preset", self.encoder.preset,
+                         "-map_metadata", "-1"]
+        if path.suffix in (".mp4", ".m4v", ".mov"):
+            output_params += ["-movflags", "+faststart"]
+        if audio_path is not None:
+            output_params += ["-b:a", self.encoder.audio_bitrate]
+        try:
+            return imageio.get_writer(
+                str(path), format="FFMPEG", mode="I", fps=Fraction(self.fps).limit_denominator(),
+                codec="libx264", pixelformat="yuv420p", quality=None, macro_block_size=1,
+                ffmpeg_log_level="error", output_params=output_params,
+                audio_path=audio_path, audio_codec="aac" if audio_path else None)
+        except Exception as exc:
+            raise ToolError(f"cannot start ffmpeg: {exc}") from None
+
+    # -- writing ---------------------------------------------------------------------------
+
+    def append(self, frame: np.ndarray) -> None:
+        """Add one (H, W, 3) uint8 RGB frame."""
+        if self._closed:
+            raise RuntimeError("writer is closed")
+        frame = np.asarray(frame)
+        width, height = self.size
+        if frame.shape != (height, width, 3) or frame.dtype != np.uint8:
+            raise ValueError(f"frame must be ({height}, {width}, 3) uint8, "
+                             f"got {frame.shape} {frame.dtype}")
+        if self.kind == "video":
+            try:
+                self._writer.append_data(frame)
+            except (OSError, BrokenPipeError) as exc:
+                raise ToolError(f"ffmpeg failed while encoding {self.target}: {exc}") from None
+        elif self.kind == "png":
+            import imageio.v3 as iio
+
+            iio.imwrite(self._tmpdir / "frames" / FRAME_PATTERN.format(self.n_written), frame)
+        else:
+            self._gif_frames.append(frame.copy())
+        self.n_written += 1
+
+    def close(self) -> Path:
+        """Finish the output and move it into place; return the target path."""
+        if self._closed:
+            return self.target
+        self._closed = True
+        try:
+            if self.n_written == 0:
+                raise UsageError(f"no frames to write to {self.target}")
+            if self.kind == "video":
+                self._finish_video()
+            elif self.kind == "gif":
+                self._finish_gif()
+            else:
+                self._finish_png()
+        finally:
+            self._cleanup()
+        return self.target
+
+    def abort(self) -> None:
+        """Stop without writing anything at ``target``."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._writer is not None:
+            with contextlib.suppress(Exception):
+                self._writer.close()
+        self._cleanup()
+
+    def _cleanup(self) -> None:
+        shutil.rmtree(self._tmpdir, ignore_errors=True)
+
+    def __enter__(self) -> FrameWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    # -- finishing -------------------------------------------------------------------------
+
+    def _finish_video(self) -> None:
+        video = self._tmpdir / f"video{self._suffix()}"
+        try:
+            self._writer.close()
+        except Exception as exc:
+            raise ToolError(f"ffmpeg failed while finishing {self.target}: {exc}") from None
+        if self._audio is not None and self._expected is None:
+            audio_path = self._prepare_audio(self.n_written)
+            muxed = self._tmpdir / f"muxed{self._suffix()}"
+            cmd = [ffmpeg_exe(), "-v", "error", "-y", "-i", str(video), "-i", audio_path,
+                   "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy", "-c:a", "aac",
+                   "-b:a", self.encoder.audio_bitrate, "-map_metadata", "-1", str(muxed)]
+            result = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
+            if result.returncode != 0:
+                raise ToolError(f"ffmpeg could not add the audio: {result.stderr.strip()}")
+            video = muxed
+        elif self._expected is not None and self._audio is not None \
+                and self.n_written != self._expected:
+            raise RuntimeError(f"wrote {self.n_written} frames, announced {self._expected}")
+        os.replace(video, self.target)
+
+    def _finish_gif(self) -> None:
+        from PIL import Image
+
+        # GIF delays are centiseconds; round the cumulative start times so that frame k
+        # starts within 5 ms of k / fps
+        starts = np.round(np.arange(len(self._gif_frames) + 1) * 100.0 / self.fps)
+        delays = [int(d) * 10 for d in np.maximum(np.diff(starts), 1)]
+        images = [Image.fromarray(f) for f in self._gif_frames]
+        tmp = self._tmpdir / "out.gif"
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=delays, loop=0,
+                       optimize=False, disposal=1)
+        self._gif_frames = []
+        os.replace(tmp, self.target)
+
+    def _finish_png(self) -> None:
+        frames = self._tmpdir / "frames"
+        target = self.target
+        if target.exists():
+            if not target.is_dir():
+                raise UsageError(f"{target} exists and is not a directory")
+            foreign = [p.name for p in target.iterdir() if not _is_frame_name(p.name)]
+            if foreign:
+                raise UsageError(f"{target} holds files other than frame_*.png "
+                                 f"({foreign[0]}, ...); refusing to replace it")
+            old = self._tmpdir / "old"
+            os.replace(target, old)
+            os.replace(frames, target)
+        else:
+            os.replace(frames, target)
+
+
+def _is_frame_name(name: str) -> bool:
+    return name.startswith("frame_") and name.endswith(".png") and name[6:-4].isdigit()
+
+
+def write_frames(target: str | os.PathLike[str], frames, *, fps: float, size: tuple[int, int],
+                 audio: str | os.PathLike[str] | Audio | None = None,
+                 n_frames: int | None = None, encoder: EncoderSettings | None = None) -> Path:
+    """Write an iterable of frames to ``target`` (any kind); return the path."""
+    with FrameWriter(target, fps=fps, size=size, audio=audio, n_frames=n_frames,
+                     encoder=encoder) as writer:
+        for frame in frames:
+            writer.append(frame)
+    return writer.target

@@ -1,0 +1,166 @@
+"""ctypes binding of the espeak-ng library that the ``espeakng-loader`` wheel ships.
+
+This module talks to the C API (``speak_lib.h``) and nothing else: no NumPy, no festvis
+imports, so that it starts fast when run as a worker process::
+
+    python -m festvis.tts._espeak_lib  < request.json  > header-line + raw samples
+
+Why a worker process: espeak-ng keeps synthesis state in static variables that neither
+``espeak_Terminate`` nor a new ``espeak_Initialize`` resets (the second synthesis of a
+text in one process differs from the first by a few samples). A fresh process for each
+synthesis gives the same audio for the same text every time, which festvis promises.
+
+The request is JSON ``{"text", "voice", "rate", "pitch"}``; the reply is one JSON line
+``{"ok": true, "rate", "n_samples", "phonemes": [[name, ms, textpos], ...], "words":
+[[textpos, length, ms], ...]}`` followed by the 16-bit little-endian mono samples, or
+``{"ok": false, "kind": "usage"|"tool", "message"}``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import sys
+
+# speak_lib.h
+AUDIO_OUTPUT_SYNCHRONOUS = 2
+POS_CHARACTER = 1
+ESPEAK_CHARS_UTF8 = 1  # espeakCHARS_UTF8
+ESPEAK_ENDPAUSE = 0x1000  # espeakENDPAUSE
+ESPEAK_INITIALIZE_PHONEME_EVENTS = 0x0001  # espeakINITIALIZE_PHONEME_EVENTS
+ESPEAK_INITIALIZE_DONT_EXIT = 0x8000  # espeakINITIALIZE_DONT_EXIT
+EVENT_LIST_TERMINATED = 0
+EVENT_WORD = 1
+EVENT_PHONEME = 7
+ESPEAK_RATE = 1  # espeakRATE
+ESPEAK_PITCH = 3  # espeakPITCH
+EE_OK = 0
+
+
+class _EventId(ctypes.Union):
+    _fields_ = [("number", ctypes.c_int), ("name", ctypes.c_char_p),
+                ("string", ctypes.c_char * 8)]
+
+
+class _Event(ctypes.Structure):
+    """``espeak_EVENT``."""
+
+    _fields_ = [("type", ctypes.c_int), ("unique_identifier", ctypes.c_uint),
+                ("text_position", ctypes.c_int), ("length", ctypes.c_int),
+                ("audio_position", ctypes.c_int), ("sample", ctypes.c_int),
+                ("user_data", ctypes.c_void_p), ("id", _EventId)]
+
+
+_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int,
+                             ctypes.POINTER(_Event))
+
+
+class EspeakError(Exception):
+    """A failure with its kind: ``"usage"`` (the caller's mistake) or ``"tool"``."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+def load_library():
+    """Load and initialize espeak-ng from espeakng-loader; return (lib, sample rate)."""
+    try:
+        import espeakng_loader
+    except ImportError:
+        raise EspeakError("tool", "the espeak-ng front end needs the Python package "
+                                    "espeakng-loader (pip install espeakng-loader)") from None
+    try:
+        data_path = espeakng_loader.get_data_path()
+        lib = ctypes.CDLL(espeakng_loader.get_library_path())
+    except (OSError, RuntimeError) as exc:
+        raise EspeakError("tool", f"cannot load espeak-ng from espeakng-loader ({exc})") \
+            from None
+    lib.espeak_Initialize.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
+    lib.espeak_Initialize.restype = ctypes.c_int
+    lib.espeak_SetVoiceByName.argtypes = [ctypes.c_char_p]
+    lib.espeak_SetVoiceByName.restype = ctypes.c_int
+    lib.espeak_SetSynthCallback.argtypes = [_CALLBACK]
+    lib.espeak_SetSynthCallback.restype = None
+    lib.espeak_SetParameter.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
+    lib.espeak_SetParameter.restype = ctypes.c_int
+    lib.espeak_Synth.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_uint, ctypes.c_int,
+                                 ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_uint),
+                                 ctypes.c_void_p]
+    lib.espeak_Synth.restype = ctypes.c_int
+    lib.espeak_Synchronize.restype = ctypes.c_int
+    lib.espeak_Terminate.restype = ctypes.c_int
+    # the data directory is given explicitly: no system espeak-ng data is ever used
+    rate = lib.espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, os.fsencode(data_path),
+                                 ESPEAK_INITIALIZE_PHONEME_EVENTS | ESPEAK_INITIALIZE_DONT_EXIT)
+    if rate <= 0:
+        raise EspeakError("tool", f"espeak-ng failed to initialize with its data at "
+                                    f"{data_path}")
+    return lib, rate
+
+
+def speak(text: str, voice: str, rate_wpm: int, pitch: int) -> tuple[dict, bytes]:
+    """Synthesize ``text``; return (header dict, raw int16 samples)."""
+    lib, sample_rate = load_library()
+    try:
+        if lib.espeak_SetVoiceByName(voice.encode("utf-8")) != EE_OK:
+            raise EspeakError("usage", f"espeak-ng has no voice {voice!r} "
+                                         "(try 'de', 'de+f3', 'de+m2')")
+        lib.espeak_SetParameter(ESPEAK_RATE, int(rate_wpm), 0)
+        lib.espeak_SetParameter(ESPEAK_PITCH, int(pitch), 0)
+        chunks: list[bytes] = []
+        phonemes: list[list] = []
+        words: list[list] = []
+
+        def callback(wav, n_samples, events) -> int:
+            if n_samples > 0 and wav:
+                chunks.append(ctypes.string_at(wav, n_samples * 2))
+            i = 0
+            while events[i].type != EVENT_LIST_TERMINATED:
+                ev = events[i]
+                if ev.type == EVENT_PHONEME:
+                    name = ev.id.string.decode("utf-8", errors="replace")
+                    phonemes.append([name, ev.audio_position, ev.text_position])
+                elif ev.type == EVENT_WORD:
+                    words.append([ev.text_position, ev.length, ev.audio_position])
+                i += 1
+            return 0
+
+        c_callback = _CALLBACK(callback)  # kept alive until the synthesis has finished
+        lib.espeak_SetSynthCallback(c_callback)
+        data = text.encode("utf-8") + b"\0"
+        buf = ctypes.create_string_buffer(data, len(data))
+        uid = ctypes.c_uint(0)
+        err = lib.espeak_Synth(buf, len(data), 0, POS_CHARACTER, 0,
+                               ESPEAK_CHARS_UTF8 | ESPEAK_ENDPAUSE, ctypes.byref(uid), None)
+        if err != EE_OK:
+            raise EspeakError("tool", f"espeak-ng could not synthesize the text (error {err})")
+        lib.espeak_Synchronize()
+    finally:
+        lib.espeak_Terminate()
+    audio = b"".join(chunks)
+    header = {"ok": True, "rate": sample_rate, "n_samples": len(audio) // 2,
+              "phonemes": phonemes, "words": words}
+    return header, audio
+
+
+def main() -> int:
+    """Worker entry point: a JSON request on stdin, the reply on stdout."""
+    out = sys.stdout.buffer
+    try:
+        request = json.loads(sys.stdin.buffer.read().decode("utf-8"))
+        header, audio = speak(request["text"], request["voice"], request["rate"],
+                              request["pitch"])
+    except EspeakError as exc:
+        out.write(json.dumps({"ok": False, "kind": exc.kind, "message": str(exc)}).encode()
+                  + b"\n")
+        return 3
+    out.write(json.dumps(header).encode("utf-8") + b"\n")
+    out.write(audio)
+    out.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

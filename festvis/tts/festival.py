@@ -1,0 +1,528 @@
+"""Running Festival as a subprocess and collecting what its festvis plugin saved.
+
+Festival is driven with the shipped plugin (``festvis/assets/festvis.scm``) and a
+fixed driver script (``festvis_run.scm``). Nothing the user supplies is ever put
+into Scheme or a shell line: the text goes to Festival in a file that its own
+tokenizer reads (as with ``festival --tts FILE``), and file names and the voice
+name travel in environment variables. Festival reads 8-bit text; the text is
+written twice, as ISO-8859-1 for voices that read it (IMS German) and
+transliterated to ASCII for English voices (which would spell out each letter of
+a word with an umlaut); the driver picks the one for the voice's language.
+
+The plugin writes each utterance Festival synthesizes as ``uttNNNN.segs``,
+``uttNNNN.utt`` and ``uttNNNN.wav``; :func:`collect` joins them into one
+:class:`~festvis.segments.Utterance` on the time axis of the joined wave.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import unicodedata
+import wave
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..errors import InputError, ToolError, UsageError
+from ..fileio import atomic_path
+from ..resources import asset_path
+from ..segments import Segment, Utterance, Word
+
+#: Name pattern a voice must have (Festival voices are ``voice_NAME`` functions).
+VOICE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
+#: Default prefix of the plugin's numbered files.
+PREFIX = "utt"
+
+_INSTALL_HINT = (
+    "install Festival and a voice (Debian/Ubuntu: apt-get install festival festvox-kallpc16k), "
+    "or name the program with --festival PATH"
+)
+
+# Typographic characters that Festival's tokenizers do not know, as the ASCII
+# they stand for. Applied before encoding for either Latin-1 or ASCII.
+_PUNCTUATION = {
+    "\u2018": "'", "\u2019": "'", "\u201a": "'", "\u201b": "'", "\u2032": "'",
+    "\u201c": '"', "\u201d": '"', "\u201e": '"', "\u201f": '"', "\u2033": '"',
+    "\u2039": "'", "\u203a": "'",
+    "\u2010": "-", "\u2011": "-", "\u2012": "-", "\u2013": "-", "\u2014": " - ",
+    "\u2015": " - ", "\u2212": "-",
+    "\u2026": "...", "\u2022": "*", "\u00a0": " ", "\u2009": " ", "\u200a": " ",
+    "\u202f": " ", "\u2007": " ", "\u200b": "", "\ufeff": "", "\u20ac": " EUR ",
+}
+# Letters that do not decompose into an ASCII base letter plus accents.
+_ASCII_LETTERS = {
+    "ß": "ss", "ẞ": "SS", "æ": "ae", "Æ": "AE", "œ": "oe", "Œ": "OE", "ø": "o", "Ø": "O",
+    "ð": "d", "Ð": "D", "þ": "th", "Þ": "Th", "ł": "l", "Ł": "L", "đ": "d", "Đ": "D",
+    "ı": "i", "«": '"', "»": '"', "¡": "!", "¿": "?", "°": " degrees ", "×": "x",
+}
+
+
+@dataclass(frozen=True)
+class FestivalText:
+    """The text as Festival gets it.
+
+    Attributes
+    ----------
+    latin1, ascii
+        The text encoded as ISO-8859-1 and as ASCII.
+    replaced_latin1, replaced_ascii
+        The characters (distinct, in order of appearance) that had no equivalent
+        in that encoding and were replaced by a space.
+    """
+
+    latin1: bytes
+    ascii: bytes
+    replaced_latin1: tuple[str, ...] = ()
+    replaced_ascii: tuple[str, ...] = ()
+
+
+@dataclass
+class FestivalRun:
+    """What one run of Festival produced.
+
+    Attributes
+    ----------
+    utterance
+        The segments of all utterances Festival made of the text, joined on the
+        time axis of :attr:`wave` (raw Festival phone labels; ``audio`` is set).
+    wave
+        The joined wave of all utterances.
+    parts
+        Base paths (without suffix) of the per-utterance files in the work directory.
+    voice, language, phoneset
+        What Festival used (``phoneset`` is Festival's name, e.g. ``"radio"``).
+    text_encoding
+        ``"latin-1"`` or ``"ascii"``: which version of the text Festival read.
+    notes
+        Things the user should know (replaced characters ...).
+    stderr
+        What Festival printed on standard error.
+    """
+
+    utterance: Utterance
+    wave: Path
+    parts: tuple[Path, ...]
+    voice: str
+    language: str
+    phoneset: str
+    text_encoding: str
+    notes: list[str] = field(default_factory=list)
+    stderr: str = ""
+
+
+def plugin_path() -> Path:
+    """Return the path of the shipped Festival plugin ``festvis.scm``."""
+    return asset_path("festvis.scm")
+
+
+def festival_program(program: str | os.PathLike[str] | None = None) -> str:
+    """Return the Festival executable to run.
+
+    Parameters
+    ----------
+    program
+        A program name or path; ``None`` means ``festival`` on ``PATH``.
+
+    Raises
+    ------
+    ToolError
+        If it cannot be found; the message says what to install.
+    """
+    name = "festival" if program is None else os.fspath(program)
+    found = shutil.which(name)
+    if found is None:
+        where = "on PATH" if os.sep not in name else "there"
+        raise ToolError(f"Festival ('{name}') is not installed or not found {where}; "
+                        + _INSTALL_HINT)
+    return found
+
+
+def scheme_string(text: str) -> str:
+    """Return ``text`` as a Scheme (SIOD) string literal, quotes and backslashes escaped.
+
+    Used only for configuration snippets shown to the user (file names); user
+    text never becomes Scheme.
+    """
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _clean(text: str) -> str:
+    # NFC, typographic punctuation to ASCII, control characters (not newline/tab) to spaces.
+    text = unicodedata.normalize("NFC", text).replace("\r\n", "\n").replace("\r", "\n")
+    out = []
+    for ch in text:
+        ch = _PUNCTUATION.get(ch, ch)
+        if len(ch) == 1 and ch not in "\n\t" and unicodedata.category(ch) in ("Cc", "Cf"):
+            ch = " "
+        out.append(ch)
+    return "".join(out)
+
+
+def _transliterate(text: str, limit: int) -> tuple[str, tuple[str, ...]]:
+    # Characters above code point `limit` to their base letters (é -> e), others to a space.
+    out: list[str] = []
+    replaced: dict[str, None] = {}
+    for ch in text:
+        if ord(ch) <= limit:
+            out.append(ch)
+            continue
+        sub = _ASCII_LETTERS.get(ch)
+        if sub is None:
+            base = "".join(c for c in unicodedata.normalize("NFKD", ch)
+                           if not unicodedata.combining(c))
+            sub = base if base and all(ord(c) <= limit for c in base) else None
+        if sub is None or (not sub.strip() and ch.strip()):
+            replaced[ch] = None
+            sub = " "
+        out.append(sub)
+    return "".join(out), tuple(replaced)
+
+
+def festival_text(text: str) -> FestivalText:
+    """Prepare ``text`` for Festival's 8-bit tokenizer.
+
+    Parameters
+    ----------
+    text
+        Any Unicode text. Quotes, backslashes, parentheses and newlines are kept
+        as they are: they are text to Festival, never code.
+
+    Returns
+    -------
+    FestivalText
+        The Latin-1 and ASCII versions and what could not be represented.
+    """
+    clean = _clean(text)
+    latin1, lost1 = _transliterate(clean, 0xFF)
+    ascii_, lost2 = _transliterate(clean, 0x7F)
+    return FestivalText(latin1.encode("latin-1"), ascii_.encode("ascii"), lost1, lost2)
+
+
+def _read_info(path: Path) -> dict[str, str]:
+    info: dict[str, str] = {}
+    if path.is_file():
+        for line in path.read_text(encoding="latin-1").splitlines():
+            key, _, value = line.partition(" ")
+            info[key] = value.strip()
+    return info
+
+
+def _tail(text: str, lines: int = 6) -> str:
+    kept = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return " | ".join(kept[-lines:])
+
+
+def run_festival(
+    text: str,
+    workdir: str | os.PathLike[str],
+    *,
+    voice: str | None = None,
+    program: str | os.PathLike[str] | None = None,
+    timeout: float | None = None,
+) -> FestivalRun:
+    """Synthesize ``text`` with Festival and its festvis plugin; join the result.
+
+    Parameters
+    ----------
+    text
+        The text to speak (any Unicode; see :func:`festival_text`).
+    workdir
+        An existing directory for Festival's numbered files and the joined wave
+        (``festival.wav``). Existing numbered files there are not overwritten:
+        the plugin numbers on from the first free number, and only this run's
+        files are joined.
+    voice
+        A Festival voice name without the ``voice_`` prefix (``"kal_diphone"``,
+        ``"german_de2_os"``); ``None`` for Festival's default voice.
+    program
+        The Festival executable; default ``festival`` on ``PATH``.
+    timeout
+        Seconds to allow Festival, or ``None`` for no limit.
+
+    Returns
+    -------
+    FestivalRun
+
+    Raises
+    ------
+    UsageError
+        For empty text or an unknown or malformed voice name.
+    ToolError
+        If Festival is missing, fails, or saves no utterance.
+    """
+    festival = festival_program(program)
+    if not text.strip():
+        raise UsageError("no text to synthesize (the text is empty)")
+    if voice is not None:
+        voice = voice.removeprefix("voice_")
+        if not VOICE_NAME.fullmatch(voice):
+            raise UsageError(f"not a Festival voice name: {voice!r}")
+    work = Path(workdir).resolve()
+    prepared = festival_text(text)
+    latin1_file = work / "festvis-text.latin1.txt"
+    ascii_file = work / "festvis-text.ascii.txt"
+    info_file = work / "festvis-festival.info"
+    latin1_file.write_bytes(prepared.latin1 + b"\n")
+    ascii_file.write_bytes(prepared.ascii + b"\n")
+    info_file.unlink(missing_ok=True)
+    before = {p.name for p in work.glob(f"{PREFIX}[0-9][0-9][0-9][0-9]*.wav")}
+
+    env = dict(os.environ)
+    env.update(
+        FESTVIS_PLUGIN=str(plugin_path()),
+        FESTVIS_OUT=str(work),
+        FESTVIS_TEXT_LATIN1=str(latin1_file),
+        FESTVIS_TEXT_ASCII=str(ascii_file),
+        FESTVIS_INFO=str(info_file),
+    )
+    env.pop("FESTVIS_VOICE", None)
+    if voice is not None:
+        env["FESTVIS_VOICE"] = voice
+    try:
+        proc = subprocess.run(
+            [festival, "-b", str(asset_path("festvis_run.scm"))],
+            env=env, stdin=subprocess.DEVNULL, capture_output=True, timeout=timeout,
+            cwd=work, check=False,
+        )
+    except subprocess.TimeoutExpired:
+        raise ToolError(f"Festival did not finish within {timeout:g} s") from None
+    except OSError as exc:
+        raise ToolError(f"cannot run Festival ({festival}): {exc.strerror}") from None
+    stderr = proc.stderr.decode("latin-1")
+    if proc.returncode == 3 and "unknown voice" in stderr:
+        raise UsageError(_tail(stderr, 1).replace("festvis-run: ", ""))
+    if proc.returncode != 0:
+        raise ToolError(f"Festival failed (exit status {proc.returncode}): {_tail(stderr)}")
+
+    if "festvis.scm: could not save" in stderr or "festvis.scm: cannot create" in stderr:
+        # An utterance whose files could not be written would be missing from the video.
+        raise ToolError(f"Festival could not save every utterance in {work}: {_tail(stderr, 3)}")
+    info = _read_info(info_file)
+    new = sorted(p for p in work.glob(f"{PREFIX}[0-9][0-9][0-9][0-9]*.wav") if p.name not in before)
+    if not new:
+        raise ToolError("Festival ran but no utterance was saved"
+                        + (f": {_tail(stderr)}" if stderr.strip() else
+                           " (the text has nothing Festival can say?)"))
+    bases = tuple(p.with_suffix("") for p in new)
+    silences = tuple(info.get("silences", "").split())
+    joined_wave = work / "festival.wav"
+    utt, notes = collect(bases, joined_wave, silences=silences)
+    encoding = info.get("text", "latin-1")
+    lost = prepared.replaced_ascii if encoding == "ascii" else prepared.replaced_latin1
+    if lost:
+        notes.append(f"{len(lost)} character(s) that Festival cannot read were replaced by "
+                     f"spaces: {''.join(lost)!r}")
+    if encoding == "ascii" and any(ord(c) > 0x7F for c in prepared.latin1.decode("latin-1")):
+        notes.append("the voice is English: accented letters were transliterated to ASCII "
+                     "(Festival's English voices spell out letters they do not know)")
+    utt.notes.extend(notes)
+    return FestivalRun(
+        utterance=utt, wave=joined_wave, parts=bases, voice=info.get("voice", voice or "?"),
+        language=info.get("language", "unknown"), phoneset=info.get("phoneset", ""),
+        text_encoding=encoding, notes=notes, stderr=stderr,
+    )
+
+
+def numbered_parts(directory: str | os.PathLike[str], prefix: str = PREFIX) -> tuple[Path, ...]:
+    """Return the base paths of the plugin's numbered files in ``directory``, in order.
+
+    A part is a ``PREFIXNNNN.wav`` with a ``.utt`` or ``.segs`` beside it.
+
+    Raises
+    ------
+    InputError
+        If ``directory`` holds no such files.
+    """
+    d = Path(directory)
+    if not d.is_dir():
+        raise InputError("no such directory", file=d)
+    pattern = re.compile(re.escape(prefix) + r"(\d+)\.wav")
+    found = []
+    for p in d.iterdir():
+        m = pattern.fullmatch(p.name)
+        if m and (p.with_suffix(".utt").is_file() or p.with_suffix(".segs").is_file()):
+            found.append((int(m.group(1)), p.with_suffix("")))
+    if not found:
+        raise InputError(f"no {prefix}NNNN.wav with a .segs or .utt beside it "
+                         "(written by festvis.scm)", file=d)
+    return tuple(base for _, base in sorted(found))
+
+
+def wave_seconds(path: str | os.PathLike[str]) -> float:
+    """Return the duration of a PCM wave file in seconds.
+
+    Raises
+    ------
+    InputError
+        If it is not a readable PCM RIFF wave.
+    """
+    try:
+        with wave.open(os.fspath(path), "rb") as w:
+            return w.getnframes() / float(w.getframerate())
+    except (wave.Error, EOFError, OSError) as exc:
+        raise InputError(f"not a readable PCM wave file: {exc}", file=path) from None
+
+
+def join_utterances(
+    parts: Sequence[tuple[Utterance, float]],
+    *,
+    silences: Sequence[str] = ("pau",),
+    source: str | None = None,
+) -> tuple[Utterance, list[float]]:
+    """Join utterances that are played one after another on one time axis.
+
+    Parameters
+    ----------
+    parts
+        ``(utterance, seconds)`` pairs: each utterance's segments (times from 0)
+        and the length in seconds of its wave.
+    silences
+        The phone set's silence labels. Each part is made to last exactly as long
+        as its slot: a trailing silence is stretched to the end of the wave, or a
+        ``silences[0]`` segment is added where the wave goes on after a phone.
+    source
+        What to record as the joined utterance's source.
+
+    Returns
+    -------
+    utterance, slots
+        The joined utterance (raw labels, contiguous from 0) and each part's slot
+        length in seconds: ``max(wave length, end of its last segment)``; a wave
+        shorter than its segments is to be padded with silence to its slot.
+    """
+    pause = silences[0] if silences else "pau"
+    segments: list[Segment] = []
+    words: list[Word] = []
+    notes: list[str] = []
+    slots: list[float] = []
+    offset = 0.0
+    for utt, seconds in parts:
+        slot = max(seconds, utt.end)
+        for s in utt.segments:
+            segments.append(replace(s, start=s.start + offset, end=s.end + offset))
+        for w in utt.words:
+            words.append(replace(w, start=w.start + offset, end=w.end + offset))
+        end = offset + slot
+        if not segments or segments[-1].end < end - 1e-9:
+            last = segments[-1] if segments else None
+            if last is not None and last.label in silences:
+                segments[-1] = replace(last, end=end)
+            else:
+                segments.append(Segment(pause, last.end if last else offset, end))
+        for note in utt.notes:
+            if note not in notes:
+                notes.append(note)
+        slots.append(slot)
+        offset = end
+    first = parts[0][0] if parts else Utterance([])
+    joined = Utterance(segments, phoneset=first.phoneset, source=source, format=first.format,
+                       words=words, notes=notes)
+    return joined, slots
+
+
+def _open_wave(path: Path) -> wave.Wave_read:
+    try:
+        return wave.open(os.fspath(path), "rb")
+    except (wave.Error, EOFError, OSError) as exc:
+        raise InputError(f"not a readable PCM wave file: {exc}", file=path) from None
+
+
+def join_waves(waves: Sequence[Path], slots: Sequence[float], out: Path) -> Path:
+    """Concatenate PCM waves, each padded with silence to its slot length (s).
+
+    Raises
+    ------
+    InputError
+        If a wave cannot be read or the waves differ in rate, width or channels.
+    """
+    params = None
+    with atomic_path(out) as tmp, wave.open(os.fspath(tmp), "wb") as dst:
+        for path, slot in zip(waves, slots, strict=True):
+            with _open_wave(path) as src:
+                p = (src.getnchannels(), src.getsampwidth(), src.getframerate())
+                if params is None:
+                    params = p
+                    dst.setnchannels(p[0])
+                    dst.setsampwidth(p[1])
+                    dst.setframerate(p[2])
+                elif p != params:
+                    raise InputError(f"wave format {p} differs from the first part's {params} "
+                                     "(channels, bytes per sample, rate)", file=path)
+                n = src.getnframes()
+                dst.writeframes(src.readframes(n))
+                pad = round(slot * p[2]) - n
+                if pad > 0:
+                    dst.writeframes(b"\x00" * (pad * p[0] * p[1]))
+    return out
+
+
+def collect(
+    bases: Sequence[Path],
+    wave_out: Path,
+    *,
+    silences: Sequence[str] = ("pau", "h#", "brth"),
+) -> tuple[Utterance, list[str]]:
+    """Join the plugin's numbered files into one utterance and one wave.
+
+    Parameters
+    ----------
+    bases
+        Base paths (``.../utt0001``): the segments are read from each ``.segs``
+        (else ``.utt``), the words from the ``.utt`` where there is one, and the
+        ``.wav`` files are joined, in the given order.
+    wave_out
+        Where to write the joined wave (a single part's wave is copied there too).
+    silences
+        The phone set's silence labels (Festival ``PhoneSet.silences``).
+
+    Returns
+    -------
+    utterance, notes
+        The joined utterance, its ``audio`` set to ``wave_out``, and notes.
+    """
+    from ..errors import FestvisError
+    from ..readers import read
+
+    parts = []
+    notes: list[str] = []
+    for base in bases:
+        utt_file, segs_file = base.with_suffix(".utt"), base.with_suffix(".segs")
+        if segs_file.is_file():
+            utt = read(segs_file, "festival-segs")
+            if utt_file.is_file():
+                # The words are a bonus: a reader problem with them must not stop the video.
+                try:
+                    utt.words = list(read(utt_file, "est-utt").words)
+                except FestvisError as exc:
+                    notes.append(f"words not read: {exc}")
+        else:
+            utt = read(utt_file, "est-utt")
+        parts.append((utt, wave_seconds(base.with_suffix(".wav"))))
+    source = str(bases[0].parent) if len(bases) > 1 else str(bases[0])
+    joined, slots = join_utterances(parts, silences=silences or ("pau",), source=source)
+    join_waves([b.with_suffix(".wav") for b in bases], slots, wave_out)
+    joined.audio = wave_out
+    if len(bases) > 1:
+        notes.append(f"Festival made {len(bases)} utterances of the text; they are joined")
+    return joined, notes
+
+
+def format_segs(utt: Utterance) -> str:
+    """Return ``utt``'s segments as an xlabel file, as Festival's ``utt.save.segs`` writes it.
+
+    End times in seconds with 4 decimals, colour field 100, the raw labels.
+    """
+    lines = ["#"]
+    lines += [f"{s.end:.4f} 100 {s.label}" for s in utt.segments]
+    return "\n".join(lines) + "\n"
+
+
+def write_segs(utt: Utterance, path: str | os.PathLike[str]) -> Path:
+    """Write ``utt``'s segments to ``path`` as a Festival segment (xlabel) file, atomically."""
+    from ..fileio import write_text_atomic
+
+    write_text_atomic(path, format_segs(utt), encoding="latin-1")
+    return Path(path)

@@ -1,0 +1,109 @@
+"""Benchmark: frames/s of rendering, of encoding, and end to end, for both backends.
+
+A 10 s German utterance (espeak-ng, the built-in front end; the curves of the bundled
+generic head with the default coarticulation model) is rendered at 640x480, 25 fps:
+
+* render   -- alpha -> vertices (one matrix product) -> RGB frame, nothing written;
+* encode   -- the rendered frames -> H.264/AAC MP4 with the utterance's audio;
+* end2end  -- ``render_animation``: render and encode together (ffmpeg runs in its own
+  process, so the two overlap on a multi-core machine), audio muxed in.
+
+Run::
+
+    python scripts/bench_render.py [--size 640x480] [--seconds 10] [--backends moderngl pyrender]
+
+Figures are printed, one line per measurement; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TEXT = ("Zwölf Boxkämpfer jagen Viktor quer über den großen Sylter Deich. "
+        "Guten Tag, wie geht es Ihnen? Mama baut eine Mauer, und der Hund bellt im Garten. "
+        "Die Sonne scheint, und wir gehen heute Nachmittag spazieren.")
+
+
+def make_curves(seconds: float, fps: float):
+    """Curves of an espeak-ng utterance, cut or extended (rest) to exactly ``seconds``."""
+    from festvis.curves import compute_curves
+    from festvis.model import load_model
+    from festvis.phonesets import canonicalize
+    from festvis.tts.espeak import synthesize
+
+    model = load_model()
+    tmp = Path(tempfile.mkdtemp(prefix="bench-render-"))
+    utt, wav = synthesize(TEXT, wav_out=tmp / "speech.wav")
+    curves = compute_curves(canonicalize(utt), model, fps=fps)
+    n = round(seconds * fps)
+    alpha = curves.alpha[:n]
+    if len(alpha) < n:
+        alpha = np.vstack([alpha, np.repeat(alpha[-1:], n - len(alpha), axis=0)])
+    return model, alpha, wav, utt.end
+
+
+def bench(backend: str, model, alpha, wav, size, fps, shading: str, samples: int) -> dict:
+    from festvis.render import RenderOptions, iter_frames, render_animation
+    from festvis.render.video import EncoderSettings, FrameWriter, read_audio
+
+    options = RenderOptions(size=size, backend=backend, shading=shading, samples=samples)
+    n = len(alpha)
+    # warm-up: context creation, shader compilation (not part of the per-frame cost)
+    next(iter_frames(model, alpha[:1], options))
+
+    t0 = time.perf_counter()
+    frames = list(iter_frames(model, alpha, options))
+    t_render = time.perf_counter() - t0
+
+    audio = read_audio(wav)
+    out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "out.mp4"
+    t0 = time.perf_counter()
+    with FrameWriter(out, fps=fps, size=size, audio=audio, n_frames=n,
+                     encoder=EncoderSettings()) as writer:
+        for f in frames:
+            writer.append(f)
+    t_encode = time.perf_counter() - t0
+    del frames
+
+    t0 = time.perf_counter()
+    render_animation(model, alpha, fps, out, segments_end=n / fps, audio=audio,
+                     options=options, quiet=True)
+    t_total = time.perf_counter() - t0
+    return {"render": n / t_render, "encode": n / t_encode, "end2end": n / t_total,
+            "bytes": out.stat().st_size}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="640x480")
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--fps", type=float, default=25.0)
+    parser.add_argument("--backends", nargs="+", default=["moderngl", "pyrender"])
+    parser.add_argument("--shading", default="vertex", choices=("vertex", "pixel"))
+    parser.add_argument("--samples", type=int, default=4)
+    args = parser.parse_args()
+    w, h = (int(x) for x in args.size.lower().split("x"))
+    model, alpha, wav, speech = make_curves(args.seconds, args.fps)
+    n = len(alpha)
+    print(f"utterance: {args.seconds:g} s ({n} frames at {args.fps:g} fps; speech "
+          f"{speech:.2f} s), {w}x{h}, shading {args.shading}, samples {args.samples}, "
+          f"mesh {model.render_mean.shape[0]} vertices / {len(model.faces)} triangles, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
+    for backend in args.backends:
+        r = bench(backend, model, alpha, wav, (w, h), args.fps, args.shading, args.samples)
+        print(f"{backend:9s} render {r['render']:7.1f} frames/s   encode {r['encode']:7.1f} "
+              f"frames/s   end2end {r['end2end']:7.1f} frames/s   "
+              f"({r['end2end'] / args.fps:.1f}x real time; mp4 {r['bytes'] / 1e6:.2f} MB)")
+        sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

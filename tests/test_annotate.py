@@ -1,0 +1,339 @@
+"""festvis annotate: the local page, driven in headless Chromium, and the server's safety."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import require_tool
+from PIL import Image, ImageDraw
+
+from festvis.annotate import AnnotationServer, check_bind_address, make_saver, page_config
+from festvis.errors import UsageError
+from festvis.individualize.landmarks import read_landmarks
+from festvis.individualize.reference import points_for
+from festvis.model import load_model
+
+FRONT_SIZE = (600, 760)
+PROFILE_SIZE = (640, 720)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture()
+def photos(tmp_path):
+    """Two small photos (drawn, not rendered: the page only needs images)."""
+    paths = []
+    for name, size in (("front.png", FRONT_SIZE), ("profile.jpg", PROFILE_SIZE)):
+        im = Image.new("RGB", size, (90, 110, 140))
+        d = ImageDraw.Draw(im)
+        d.ellipse([size[0] * 0.2, size[1] * 0.1, size[0] * 0.8, size[1] * 0.9], fill=(220, 180, 150))
+        p = tmp_path / name
+        im.save(p)
+        paths.append(p)
+    return paths
+
+
+def _server(model, photos, out, side="right", **kw):
+    front, profile = photos
+    return AnnotationServer(front, profile, out, page_config(model, side),
+                            make_saver(out, front, profile, side), **kw)
+
+
+def _get(port: int, path: str, host: str | None = None) -> tuple[int, bytes]:
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    headers = {"Host": host} if host else {}
+    conn.putrequest("GET", path, skip_host=bool(host), skip_accept_encoding=True)
+    for k, v in headers.items():
+        conn.putheader(k, v)
+    conn.endheaders()
+    resp = conn.getresponse()
+    body = resp.read()
+    conn.close()
+    return resp.status, body
+
+
+# ---------------------------------------------------------------------- server safety
+def test_serves_its_files_and_the_two_photos(model, photos, tmp_path):
+    with _server(model, photos, tmp_path / "lm.json") as srv:
+        for path in ("/", "/index.html", "/app.js", "/app.css"):
+            status, body = _get(srv.port, path)
+            assert status == 200 and body, path
+        assert b"festvis annotate" in _get(srv.port, "/")[1]
+        assert _get(srv.port, "/photo/front")[1] == photos[0].read_bytes()
+        assert _get(srv.port, "/photo/profile")[1] == photos[1].read_bytes()
+        cfg = json.loads(_get(srv.port, "/api/config")[1])
+        assert cfg["photos"]["front"]["size"] == list(FRONT_SIZE)
+        assert [s["name"] for s in cfg["steps"] if s["view"] == "front"] == [
+            p.name for p in points_for("front", "right")]
+        # the page loads nothing from the network
+        for path in ("/", "/app.js", "/app.css"):
+            text = _get(srv.port, path)[1].decode()
+            assert "http://" not in text and "https://" not in text and "//cdn" not in text
+
+
+TRAVERSALS = [
+    "/../etc/passwd",
+    "/../../../../etc/passwd",
+    "/%2e%2e/%2e%2e/etc/passwd",
+    "/%2E%2E/%2E%2E/etc/passwd",
+    "/%2e%2e%2f%2e%2e%2fetc%2fpasswd",
+    "/..%2f..%2fetc%2fpasswd",
+    "/%252e%252e/etc/passwd",
+    "/.%2e/.%2e/etc/passwd",
+    "/app.js/../../etc/passwd",
+    "/photo/front/../../etc/passwd",
+    "/photo/%2e%2e/%2e%2e/etc/passwd",
+    "/photo/../index.html",
+    "/static/app.js",
+    "/etc/passwd",
+    "//etc/passwd",
+    "/festvis/annotate/server.py",
+    "/server.py",
+    "/__init__.py",
+    "/index.html%00.png",
+    "/photo/front.png",
+    "/photo/profile.jpg",
+    "/..\\..\\etc\\passwd",
+]
+
+
+def test_paths_outside_its_files_get_404(model, photos, tmp_path):
+    with _server(model, photos, tmp_path / "lm.json") as srv:
+        absolute = [str(photos[0].resolve()), "/" + str(photos[0].resolve()),
+                    "/photo/" + str(photos[0].resolve()), str(Path(__file__).resolve()),
+                    f"http://127.0.0.1:{srv.port}/../etc/passwd",
+                    f"http://127.0.0.1:{srv.port}/%2e%2e/%2e%2e/etc/passwd"]
+        for path in TRAVERSALS + absolute:
+            status, body = _get(srv.port, path)
+            assert status == 404, (path, status)
+            assert b"root:" not in body and b"import" not in body
+
+
+def test_refuses_to_bind_to_anything_but_loopback(model, photos, tmp_path):
+    for host in ("0.0.0.0", "", "::", "::1", "192.168.1.10", "10.0.0.1", "example.org"):
+        with pytest.raises(UsageError, match="127.0.0.1"):
+            check_bind_address(host)
+        with pytest.raises(UsageError):
+            _server(model, photos, tmp_path / "lm.json", host=host)
+    assert check_bind_address("localhost") == "127.0.0.1"
+    with _server(model, photos, tmp_path / "lm.json", host="127.0.0.1") as srv:
+        assert srv.httpd.server_address[0] == "127.0.0.1"
+    result = subprocess.run(
+        [sys.executable, "-m", "festvis", "annotate", str(photos[0]), str(photos[1]), "-o",
+         str(tmp_path / "x.json"), "--host", "0.0.0.0", "--no-browser"],
+        capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "127.0.0.1" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_foreign_host_header_and_missing_token_are_refused(model, photos, tmp_path):
+    out = tmp_path / "lm.json"
+    with _server(model, photos, out) as srv:
+        assert _get(srv.port, "/", host="evil.example:80")[0] == 403
+        assert _get(srv.port, "/api/config", host=f"attacker.test:{srv.port}")[0] == 403
+        req = urllib.request.Request(srv.url + "api/save", data=b'{"front": {}}', method="POST")
+        with pytest.raises(urllib.error.HTTPError) as err:
+            urllib.request.urlopen(req, timeout=10)
+        assert err.value.code == 403
+        bad = urllib.request.Request(
+            srv.url + "api/save", method="POST", headers={"X-Festvis-Token": srv.token},
+            data=json.dumps({"front": {"nose_root": [5000, 1]}, "profile": {}}).encode())
+        with pytest.raises(urllib.error.HTTPError) as err:
+            urllib.request.urlopen(bad, timeout=10)
+        assert err.value.code == 400
+        assert "outside" in json.loads(err.value.read())["error"]
+    assert not out.exists()  # nothing half written
+
+
+# ---------------------------------------------------------------------- Chromium (CDP)
+class DevTools:
+    """A minimal Chrome DevTools Protocol client over one page's websocket."""
+
+    def __init__(self, ws_url: str) -> None:
+        import websocket
+
+        self.ws = websocket.create_connection(ws_url, timeout=30, suppress_origin=True)
+        self.next_id = 0
+
+    def call(self, method: str, **params):
+        self.next_id += 1
+        self.ws.send(json.dumps({"id": self.next_id, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self.next_id:
+                if "error" in msg:
+                    raise RuntimeError(f"{method}: {msg['error']}")
+                return msg.get("result", {})
+
+    def js(self, expression: str):
+        res = self.call("Runtime.evaluate", expression=expression, returnByValue=True,
+                        awaitPromise=True)
+        if "exceptionDetails" in res:
+            raise RuntimeError(f"{expression}: {res['exceptionDetails']}")
+        return res["result"].get("value")
+
+    def wait_for(self, expression: str, timeout: float = 30.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            value = self.js(expression)
+            if value:
+                return value
+            time.sleep(0.1)
+        raise TimeoutError(expression)
+
+    def mouse(self, kind: str, x: float, y: float, **extra) -> None:
+        self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, **extra)
+
+    def click(self, x: float, y: float) -> None:
+        self.mouse("mouseMoved", x, y)
+        self.mouse("mousePressed", x, y, button="left", buttons=1, clickCount=1)
+        self.mouse("mouseReleased", x, y, button="left", buttons=0, clickCount=1)
+
+    def drag(self, x0: float, y0: float, x1: float, y1: float, steps: int = 6) -> None:
+        self.mouse("mouseMoved", x0, y0)
+        self.mouse("mousePressed", x0, y0, button="left", buttons=1, clickCount=1)
+        for k in range(1, steps + 1):
+            t = k / steps
+            self.mouse("mouseMoved", x0 + t * (x1 - x0), y0 + t * (y1 - y0), button="left",
+                       buttons=1)
+        self.mouse("mouseReleased", x1, y1, button="left", buttons=0, clickCount=1)
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+@pytest.fixture()
+def chromium(tmp_path):
+    exe = require_tool("chromium", "the annotation page is tested in headless Chromium")
+    profile = tmp_path / "chromium-profile"
+    profile.mkdir()
+    proc = subprocess.Popen(
+        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync",
+         "--disable-dev-shm-usage", f"--user-data-dir={profile}", "--remote-debugging-port=0",
+         "--remote-debugging-address=127.0.0.1", "--window-size=1280,900", "about:blank"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        port_file = profile / "DevToolsActivePort"
+        end = time.monotonic() + 60
+        while not (port_file.exists() and port_file.read_text().strip()):
+            if proc.poll() is not None or time.monotonic() > end:
+                pytest.fail("chromium did not start its DevTools endpoint")
+            time.sleep(0.1)
+        port = int(port_file.read_text().split()[0])
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
+            pages = [t for t in json.load(r) if t["type"] == "page"]
+        tools = DevTools(pages[0]["webSocketDebuggerUrl"])
+        yield tools
+        tools.close()
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _truth(steps) -> dict[str, dict[str, tuple[float, float]]]:
+    """Where the simulated user clicks each point: on a jittered grid, well apart, in the photo."""
+    rng = np.random.default_rng(3)
+    out: dict[str, dict[str, tuple[float, float]]] = {"front": {}, "profile": {}}
+    for view, size in (("front", FRONT_SIZE), ("profile", PROFILE_SIZE)):
+        names = [st["name"] for st in steps if st["view"] == view]
+        cols = 5
+        for k, name in enumerate(names):
+            gx = (k % cols + 0.5) / cols * size[0]
+            gy = (k // cols + 0.5) / (len(names) // cols + 1) * size[1]
+            out[view][name] = (float(gx + rng.uniform(-15, 15)), float(gy + rng.uniform(-15, 15)))
+    return out
+
+
+def _click_button(cdp: DevTools, element_id: str) -> None:
+    box = cdp.js(f"(() => {{ const r = document.getElementById('{element_id}')"
+                 ".getBoundingClientRect(); return {x: r.x + r.width / 2,"
+                 " y: r.y + r.height / 2}; })()")
+    cdp.click(box["x"], box["y"])
+
+
+def test_the_page_in_chromium_places_every_point_and_saves(model, photos, tmp_path, chromium):
+    out = tmp_path / "landmarks.json"
+    cdp = chromium
+    with _server(model, photos, out) as srv:
+        cdp.call("Page.enable")
+        cdp.call("Page.navigate", url=srv.url)
+        cdp.wait_for("window.festvisAnnotate && window.festvisAnnotate.ready")
+        steps = cdp.js("festvisAnnotate.state.cfg.steps")
+        truth = _truth(steps)
+        n_front = sum(1 for s in steps if s["view"] == "front")
+        for k, _ in enumerate(steps):
+            step = cdp.js("festvisAnnotate.step()")
+            assert step == steps[k], "the page asks for the points in turn"
+            view, name = step["view"], step["name"]
+            assert cdp.js("document.getElementById('prompt').textContent").startswith(
+                f"Point {k + 1} of {len(steps)}")
+            if k == 3:  # zoom in with the wheel around the point's place, then click it
+                x, y = truth[view][name]
+                c = cdp.js(f"festvisAnnotate.imageToClient('{view}', {x}, {y})")
+                s0 = cdp.js(f"festvisAnnotate.state.xf['{view}'].s")
+                cdp.mouse("mouseWheel", c["x"], c["y"], deltaX=0, deltaY=-400)
+                s1 = cdp.wait_for(f"festvisAnnotate.state.xf['{view}'].s > {s0} && "
+                                  f"festvisAnnotate.state.xf['{view}'].s")
+                assert s1 > 1.5 * s0
+            if k == n_front:
+                assert cdp.js("festvisAnnotate.state.view") == "profile"
+            x, y = truth[view][name]
+            c = cdp.js(f"festvisAnnotate.imageToClient('{view}', {x}, {y})")
+            cdp.click(c["x"], c["y"])
+            if k == 3:  # back to the whole photo
+                _click_button(cdp, "zoom-fit")
+                fitted = cdp.js(
+                    f"(() => {{ const r = document.getElementById('photo').getBoundingClientRect();"
+                    f" const z = festvisAnnotate.state.cfg.photos['{view}'].size;"
+                    f" return Math.min(r.width / z[0], r.height / z[1]) * 0.98; }})()")
+                assert cdp.js(f"festvisAnnotate.state.xf['{view}'].s") == pytest.approx(fitted)
+        placed = cdp.js("festvisAnnotate.state.marks")
+        assert sum(len(v) for v in placed.values()) == len(steps)
+
+        # drag the last profile point to a new place (the correction the user makes)
+        last = steps[-1]
+        x0, y0 = placed[last["view"]][last["name"]]
+        new = (x0 - 25.0, y0 + 30.0)
+        c0 = cdp.js(f"festvisAnnotate.imageToClient('{last['view']}', {x0}, {y0})")
+        c1 = cdp.js(f"festvisAnnotate.imageToClient('{last['view']}', {new[0]}, {new[1]})")
+        cdp.drag(c0["x"], c0["y"], c1["x"], c1["y"])
+        truth[last["view"]][last["name"]] = new
+
+        _click_button(cdp, "save")
+        status = cdp.wait_for("(() => { const t = document.getElementById('status')"
+                              ".textContent; return t.startsWith('Saved') && t; })()")
+        assert f"Saved {len(steps)} of {len(steps)} points" in status
+        assert srv.save_count == 1
+        scale = {v: cdp.js(f"festvisAnnotate.state.xf['{v}'].s") for v in ("front", "profile")}
+
+    lm = read_landmarks(out)
+    assert lm.side == "right"
+    assert lm.front.size == FRONT_SIZE and lm.profile.size == PROFILE_SIZE
+    assert lm.front.image == photos[0].name
+    for view in ("front", "profile"):
+        marked = lm.view(view).points
+        assert set(marked) == set(truth[view])
+        # a click lands within one screen pixel of the target
+        tol = 1.0 / scale[view] + 0.5
+        for name, (x, y) in truth[view].items():
+            assert abs(marked[name][0] - x) <= tol and abs(marked[name][1] - y) <= tol, name
+    on_disk = json.loads(out.read_text())
+    assert on_disk["format"] == "festvis-landmarks"
+    assert not [p for p in os.listdir(tmp_path) if ".part" in p]  # atomic: no temp left over

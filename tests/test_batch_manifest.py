@@ -1,0 +1,254 @@
+"""Batch manifests: reading CSV as spreadsheets write it and JSON Lines; resolving rows."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from festvis.batch.config import (
+    Defaults,
+    ItemConfig,
+    RowFailure,
+    default_seed,
+    resolve_manifest,
+)
+from festvis.batch.layout import check_id, remove_temporaries
+from festvis.batch.manifest import normalize_column, read_manifest
+from festvis.errors import InputError
+
+
+def _write(path: Path, data: bytes | str) -> Path:
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    path.write_bytes(data)
+    return path
+
+
+def _resolve(path: Path, tmp_path: Path) -> list[ItemConfig | RowFailure]:
+    return resolve_manifest(read_manifest(path), tmp_path / "out", Defaults())
+
+
+def test_excel_csv_with_bom_crlf_quotes_and_semicolons(tmp_path):
+    text = ('\ufeffID;Input;Head model;SNR (dB);noise;Notes\r\n'
+            's1;"Guten Tag; wie geht es?";;-5;white;erste\r\n'
+            '\r\n'
+            ';;;;;\r\n'
+            's2;"Zwei\r\nZeilen";;;;"mit ""Zitat"""\r\n'
+            's3;Mama;;2,5;speech-shaped;\r\n')
+    manifest = read_manifest(_write(tmp_path / "m.csv", text))
+    assert manifest.format == "csv"
+    assert [r.id for r in manifest.rows] == ["s1", "s2", "s3"]
+    assert [r.line for r in manifest.rows] == [2, 5, 7]
+    first, second, _third = manifest.rows
+    assert first.values == {"id": "s1", "input": "Guten Tag; wie geht es?", "snr_db": "-5",
+                            "noise": "white"}
+    assert first.extra == {"Notes": "erste"}
+    assert second.values["input"] == "Zwei\r\nZeilen"
+    assert second.extra == {"Notes": 'mit "Zitat"'}
+    assert manifest.extra_columns == ["Notes"]
+    configs = resolve_manifest(manifest, tmp_path / "out")
+    assert all(isinstance(c, ItemConfig) for c in configs)
+    assert configs[0].snr_db == -5.0 and configs[0].noise == "white"
+    assert configs[1].video.text == "Zwei\r\nZeilen"
+    assert configs[2].snr_db == 2.5 and configs[2].noise == "speech-shaped"
+
+
+def test_windows_1252_is_read_with_a_note(tmp_path):
+    path = _write(tmp_path / "m.csv", "id,input\nb1,Bäcker über Öl\n".encode("cp1252"))
+    manifest = read_manifest(path)
+    assert manifest.rows[0].values["input"] == "Bäcker über Öl"
+    assert manifest.notes and "Windows-1252" in manifest.notes[0]
+
+
+def test_utf16_export(tmp_path):
+    path = _write(tmp_path / "m.csv", "id\tinput\r\nx\tFüße\r\n".encode("utf-16"))
+    assert read_manifest(path).rows[0].values == {"id": "x", "input": "Füße"}
+
+
+def test_column_names_are_matched_loosely():
+    assert normalize_column("Head model") == "model"
+    assert normalize_column(" SNR (dB) ") == "snr_db"
+    assert normalize_column("Audio-From") == "audio_from"
+    assert normalize_column("Viseme map") == "viseme_map"
+
+
+def test_typo_in_a_column_name_is_refused_with_its_line(tmp_path):
+    path = _write(tmp_path / "m.csv", "# stimuli\nid,input,coarticulaton\nx,Hallo,spline\n")
+    with pytest.raises(InputError) as info:
+        read_manifest(path)
+    assert info.value.line == 2 and "coarticulation" in str(info.value)
+    assert str(path) in str(info.value)
+
+
+def test_missing_required_column(tmp_path):
+    with pytest.raises(InputError, match="needs the column"):
+        read_manifest(_write(tmp_path / "m.csv", "id,text2\nx,Hallo\n"))
+
+
+def test_empty_manifest(tmp_path):
+    with pytest.raises(InputError, match="empty"):
+        read_manifest(_write(tmp_path / "m.csv", "\r\n\r\n"))
+
+
+def test_unclosed_quote_is_a_clear_error(tmp_path):
+    path = _write(tmp_path / "m.csv", 'id,input\nx,"Hallo\n')
+    with pytest.raises(InputError, match="malformed CSV"):
+        read_manifest(path)
+
+
+def test_too_many_cells_fails_that_row_only(tmp_path):
+    path = _write(tmp_path / "m.csv", "id,input\na,Hallo,extra\nb,Tschüss,\n")
+    configs = _resolve(path, tmp_path)
+    assert isinstance(configs[0], RowFailure) and "3 cells" in configs[0].reason
+    assert configs[0].line == 2
+    assert isinstance(configs[1], ItemConfig)
+
+
+def test_json_lines(tmp_path):
+    rows = [{"id": "j1", "input": "Hallo", "size": [96, 72], "fps": 10, "seed": 7},
+            {"id": "j2", "input": "Welt", "condition": "v", "extra_info": 3}]
+    text = "\n".join(json.dumps(r) for r in rows) + "\n\n"
+    manifest = read_manifest(_write(tmp_path / "m.jsonl", text))
+    assert manifest.format == "jsonl" and manifest.extra_columns == ["extra_info"]
+    first, second = resolve_manifest(manifest, tmp_path / "out")
+    assert (first.width, first.height, first.fps, first.seed) == (96, 72, 10.0, 7)
+    assert second.condition == "v" and second.audio is None
+    assert second.extra == {"extra_info": "3"}
+
+
+def test_json_lines_errors_name_the_line(tmp_path):
+    path = _write(tmp_path / "m.jsonl", '{"id": "a", "input": "x"}\n{"id": "b",\n')
+    with pytest.raises(InputError) as info:
+        read_manifest(path)
+    assert info.value.line == 2
+    path = _write(tmp_path / "n.jsonl", '{"id": "a", "input": "x"}\n[1, 2]\n')
+    configs = _resolve(path, tmp_path)
+    assert isinstance(configs[1], RowFailure) and "JSON object" in configs[1].reason
+
+
+@pytest.mark.parametrize("bad", ["../escape", "/etc/passwd", "a/../../b", "a/./b", ".hidden",
+                                 "a\\b", "C:stuff", "", "a//b", "ok/", "x y"])
+def test_ids_that_leave_outdir_are_refused(tmp_path, bad):
+    assert check_id(bad, tmp_path) is not None
+
+
+@pytest.mark.parametrize("good", ["s01", "list1/s01", "Bär_2.v", "a-b"])
+def test_good_ids(tmp_path, good):
+    assert check_id(good, tmp_path) is None
+
+
+def test_id_through_a_symlink_out_of_outdir_is_refused(tmp_path):
+    outdir = tmp_path / "out"
+    outdir.mkdir()
+    (outdir / "link").symlink_to(tmp_path)
+    assert "link" in check_id("link/x", outdir)
+
+
+def test_row_failures_keep_the_others(tmp_path):
+    text = ("id,input,noise,snr_db,condition,audio_from,size,fps,seed,tts\n"
+            "ok1,Hallo,,,,,,,,\n"
+            "../bad,Hallo,,,,,,,,\n"
+            "OK1,Hallo,,,,,,,,\n"
+            "n1,Hallo,white,,,,,,,\n"
+            "n2,Hallo,,5,,,,,,\n"
+            "n3,Hallo,white,5,v,,,,,\n"
+            "n4,Hallo,pink.wav,5,,,,,,\n"
+            "f1,Hallo,white,abc,,,,,,\n"
+            "f2,Hallo,,,,,95x72,,,\n"
+            "f3,Hallo,,,,,,0,,\n"
+            "f4,Hallo,,,,,,,-1,\n"
+            "f5,Hallo,,,,,,,,google\n"
+            "x1,Hallo,,,,nobody,,,,\n"
+            "x2,Hallo,,,,n1,,,,\n"
+            "x3,Hallo,,,v,ok1,,,,\n"
+            "x4,missing.TextGrid,,,,,,,,\n"
+            "good,Hallo,white,-3,a,,96x72,12.5,42,espeak\n")
+    path = _write(tmp_path / "m.csv", text)
+    configs = _resolve(path, tmp_path)
+    reasons = {c.id: c.reason for c in configs if isinstance(c, RowFailure)}
+    assert set(reasons) == {"../bad", "OK1", "n1", "n2", "n3", "n4", "f1", "f2", "f3", "f4",
+                            "f5", "x1", "x2", "x3", "x4"}
+    assert "outside" in reasons["../bad"]
+    assert "line 2" in reasons["OK1"]
+    assert "snr_db" in reasons["n1"] and "no noise" in reasons["n2"]
+    assert "silent video" in reasons["n3"] and "no such file" in reasons["n4"]
+    assert "expected a number" in reasons["f1"] and "even" in reasons["f2"]
+    assert "fps" in reasons["f3"] and "seed" in reasons["f4"] and "tts" in reasons["f5"]
+    assert "no row" in reasons["x1"] and "(line 5) is invalid" in reasons["x2"]
+    assert "condition av" in reasons["x3"] and "no such file" in reasons["x4"]
+    good = [c for c in configs if isinstance(c, ItemConfig)]
+    assert [c.id for c in good] == ["ok1", "good"]
+    g = good[1]
+    assert (g.condition, g.noise, g.snr_db, g.width, g.height, g.fps, g.seed) == \
+        ("a", "white", -3.0, 96, 72, 12.5, 42)
+    failure = next(c for c in configs if isinstance(c, RowFailure) and c.id == "f1")
+    assert failure.where == f"{path}:9"
+
+
+def test_audio_from_uses_the_other_rows_source(tmp_path):
+    path = _write(tmp_path / "m.csv", "id,input,audio_from\nba,Ba,\nga,Ga,ba\n")
+    ba, ga = _resolve(path, tmp_path)
+    assert ga.audio == ba.video and ga.video.text == "Ga" and ga.audio_from == "ba"
+    assert ba.audio == ba.video
+
+
+def test_inputs_text_files_and_prefixes(tmp_path):
+    (tmp_path / "words.txt").write_text("Guten\n  Morgen\n", encoding="utf-8")
+    (tmp_path / "x.TextGrid").write_text("not read yet", encoding="utf-8")
+    (tmp_path / "x.wav").write_bytes(b"RIFF")
+    text = ("id,input,audio\n"
+            "t1,words.txt,\n"
+            "t2,text:a/b.lab,\n"
+            "t3,file:x.TextGrid,x.wav\n"
+            "t4,Es ist 3.5 Grad.,\n"
+            "t5,Hallo,x.wav\n")
+    t1, t2, t3, t4, t5 = _resolve(_write(tmp_path / "m.csv", text), tmp_path)
+    assert t1.video.kind == "text" and t1.video.text == "Guten Morgen"
+    assert t1.video.written == "words.txt"
+    assert t2.video.kind == "text" and t2.video.text == "a/b.lab"
+    assert t3.video.kind == "file" and t3.video.audio_path == str((tmp_path / "x.wav").resolve())
+    assert t4.video.kind == "text"
+    assert isinstance(t5, RowFailure) and "audio" in t5.reason
+
+
+def test_config_hash_tracks_contents_not_locations(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "words.txt").write_text("Hallo", encoding="utf-8")
+    text = "id,input,noise,snr_db\nx,words.txt,white,0\n"
+    path = _write(tmp_path / "a" / "m.csv", text)
+    first = _resolve(path, tmp_path)[0]
+    moved = tmp_path / "b"
+    (tmp_path / "a").rename(moved)
+    second = _resolve(moved / "m.csv", tmp_path)[0]
+    assert first.config_hash == second.config_hash
+    (moved / "words.txt").write_text("Hallo!", encoding="utf-8")
+    third = _resolve(moved / "m.csv", tmp_path)[0]
+    assert third.config_hash != first.config_hash
+    _write(moved / "m.csv", "id,input,noise,snr_db\nx,words.txt,white,1\n")
+    assert _resolve(moved / "m.csv", tmp_path)[0].config_hash != third.config_hash
+
+
+def test_default_seed_follows_the_id(tmp_path):
+    path = _write(tmp_path / "m.csv", "id,input\nx,Hallo\ny,Hallo\n")
+    x, y = _resolve(path, tmp_path)
+    assert x.seed == default_seed("x") and y.seed == default_seed("y") and x.seed != y.seed
+    assert ItemConfig.from_dict(x.to_dict()) == x
+    assert ItemConfig.from_dict(x.to_dict()).config_hash == x.config_hash
+
+
+def test_temporaries_of_a_killed_run_are_removed(tmp_path):
+    (tmp_path / "sub").mkdir()
+    stale = [tmp_path / ".a.k2j3.part.wav", tmp_path / "sub" / ".b.x.part.json"]
+    for p in stale:
+        p.write_bytes(b"half")
+    writer_dir = tmp_path / ".a.mp4.ab12_xyz"
+    writer_dir.mkdir()
+    (writer_dir / "video.mp4").write_bytes(b"half")
+    keep = [tmp_path / "a.mp4", tmp_path / ".festvis-batch.lock", tmp_path / ".notes"]
+    for p in keep:
+        p.write_bytes(b"keep")
+    removed = remove_temporaries(tmp_path)
+    assert sorted(removed) == sorted([*stale, writer_dir])
+    assert all(p.exists() for p in keep) and not any(p.exists() for p in stale)

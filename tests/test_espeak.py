@@ -1,0 +1,175 @@
+"""The built-in German front end: espeak-ng (from espeakng-loader) through ctypes."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.io import wavfile
+
+from festvis.errors import UsageError
+from festvis.phonesets import canonicalize, load_phoneset
+from festvis.tts.espeak import (
+    PhonemeEvent,
+    events_to_segments,
+    synthesize,
+    synthesize_events,
+)
+
+PAUSES = frozenset({"_", "_:", "_|"})
+
+
+# ---- events -> segments (pure) ----------------------------------------------------------
+
+
+def ev(name: str, t: float, pos: int = 1) -> PhonemeEvent:
+    return PhonemeEvent(name, t, pos)
+
+
+def test_segments_are_contiguous_and_cover_the_audio():
+    events = [ev("g", 0.012), ev("'u:", 0.033), ev("t", 0.182), ev("_:", 0.30), ev("_", 0.40),
+              ev("_|", 0.42), ev("v", 0.42), ev("i:", 0.50), ev("_", 0.60)]
+    segs = events_to_segments(events, 0.70, pauses=PAUSES)
+    assert [s.label for s in segs] == ["_", "g", "'u:", "t", "_", "v", "i:", "_"]
+    assert segs[0].start == 0.0 and segs[-1].end == 0.70
+    assert all(a.end == b.start for a, b in itertools.pairwise(segs))
+    # the two pauses merged; the zero-length word marker "_|" dropped
+    assert segs[4].start == 0.30 and segs[4].end == 0.42
+
+
+def test_language_switch_prefixes_the_phones():
+    events = [ev("d", 0.0), ev("a", 0.05), ev("(en)", 0.1), ev("k", 0.1), ev("'u:", 0.15),
+              ev("l", 0.3), ev("(de)", 0.35), ev("_", 0.35)]
+    segs = events_to_segments(events, 0.5, pauses=PAUSES)
+    assert [s.label for s in segs] == ["d", "a", "en:k", "en:'u:", "en:l", "_"]
+
+
+def test_no_events_is_one_pause():
+    segs = events_to_segments([], 0.2, pauses=PAUSES)
+    assert [(s.label, s.start, s.end) for s in segs] == [("_", 0.0, 0.2)]
+
+
+# ---- the phone set ----------------------------------------------------------------------
+
+
+GERMAN_NAMES = ["@", "3", "a", "A", "A:", "E", "E2", "E:", "e:", "I", "I:", "i:", "i2", "O",
+                "o:", "U", "UR", "u:", "y", "y:", "Y:", "W", "aI", "aU", "OY", "iR", "EI", "oU",
+                "A~", "O~", "W~", "p", "b", "t", "d", "k", "g", "?", "pF", "ts", "tS", "dZ",
+                "f", "v", "s", "z", "S", "Z", "C", "x", "h", "g#", "m", "n", "N", "r", "R",
+                "l", "l/", "l2", "j", "_!", "_", "_:", "_|"]
+
+
+@pytest.mark.parametrize("stress", ["", "'", ",", "%", "'!", "="])
+def test_every_german_phoneme_name_maps(stress):
+    ps = load_phoneset("espeak_de")
+    canonical = load_phoneset("sampa_de").features
+    for name in GERMAN_NAMES:
+        label = name if name.startswith("_") else stress + name
+        phones = ps.lookup(label)
+        assert phones, f"{label!r} unmapped"
+        assert all(p in canonical for p in phones), (label, phones)
+
+
+def test_espeak_specific_symbols():
+    ps = load_phoneset("espeak_de")
+    assert ps.lookup("'A:") == ("a:",)
+    assert ps.lookup("3") == ("6",)          # vocalic r
+    assert ps.lookup("W") == ("9",)          # short ö
+    assert ps.lookup("Y:") == ("2:",)        # long ö
+    assert ps.lookup("y") == ("Y",)          # short ü
+    assert ps.lookup("pF") == ("pf",)
+    assert ps.lookup("_!") == ("?",)         # glottalized vowel onset, not silence
+    assert ps.lookup("_:") == ("_",)
+    assert ps.lookup("en:'eI") == ("e:", "I")
+
+
+# ---- the real library -------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def guten_tag():
+    return synthesize_events("Guten Tag, wie geht es Ihnen?")
+
+
+def test_synthesis_gives_speech_and_phoneme_events(guten_tag):
+    s = guten_tag
+    assert s.rate == 22050
+    assert 1.0 < s.duration < 4.0
+    x = s.samples.astype(float) / 32768
+    assert np.sqrt(np.mean(x**2)) > 0.02  # speech, not silence
+    names = [p.name for p in s.phonemes]
+    assert names[:5] == ["g", "'u:", "t", "@", "n"]
+    times = [p.time for p in s.phonemes]
+    assert times == sorted(times) and times[-1] <= s.duration + 1e-3
+    assert [w.length for w in s.words][:2] == [5, 3]  # "Guten", "Tag"
+
+
+def test_synthesis_is_deterministic(guten_tag):
+    again = synthesize_events("Guten Tag, wie geht es Ihnen?")
+    assert np.array_equal(again.samples, guten_tag.samples)
+    assert again.phonemes == guten_tag.phonemes
+
+
+def test_synthesize_returns_utterance_and_wav(tmp_path):
+    wav = tmp_path / "gt.wav"
+    utt, path = synthesize("Guten Tag, wie geht es Ihnen?", wav_out=wav)
+    assert path == wav and utt.audio == wav and utt.phoneset == "espeak_de"
+    rate, data = wavfile.read(wav)
+    assert rate == 22050 and data.dtype == np.int16
+    assert utt.end == pytest.approx(len(data) / rate)
+    segs = utt.segments
+    assert segs[0].start == 0.0
+    assert all(a.end == pytest.approx(b.start) for a, b in itertools.pairwise(segs))
+    canon = canonicalize(utt)
+    phones = [s.phone for s in canon.segments]
+    assert phones[:11] == ["_", "g", "u:", "t", "@", "n", "t", "a:", "k", "_", "v"]
+    assert [w.text for w in utt.words] == ["Guten", "Tag", "wie", "geht", "es", "Ihnen"]
+    assert utt.words[1].start == pytest.approx(segs[6].start)  # "Tag" starts at its /t/
+
+
+@pytest.mark.parametrize("text", [
+    "Zwölf Boxkämpfer jagen Viktor quer über den großen Sylter Deich.",
+    "Das Restaurant hat Parfum und Bonbons. Ich habe Pfeffer, Quark und Chips.",
+    "Fähre, Öl, Mühle, schön, müssen, Hütte, lustig, König, vier, nur, Uhr.",
+    "Das Update für die Software ist cool, okay? Er sagte: 123 Euro!",
+])
+def test_real_german_maps_without_unknown_phones(text):
+    utt, path = synthesize(text)
+    try:
+        canon = canonicalize(utt, unknown="error")
+    finally:
+        path.unlink()
+    phones = {s.phone for s in canon.segments}
+    assert phones <= set(load_phoneset("sampa_de").features)
+    assert len(canon.segments) > 10
+
+
+def test_glottal_onset_and_vocalic_r():
+    utt, path = synthesize("Öl und Mauer")
+    path.unlink()
+    phones = [s.phone for s in canonicalize(utt).segments]
+    assert "?" in phones and "6" in phones
+
+
+def test_voice_variant_and_rate():
+    slow = synthesize_events("Guten Tag", rate_wpm=100)
+    fast = synthesize_events("Guten Tag", rate_wpm=300)
+    assert slow.duration > 1.5 * fast.duration
+    female = synthesize_events("Guten Tag", "de+f3")
+    assert female.duration > 0.3
+
+
+@pytest.mark.parametrize(("text", "voice", "message"), [
+    ("", "de", "empty"), ("   ", "de", "empty"), ("Hallo", "xx-nonexistent", "no voice"),
+])
+def test_user_errors(text, voice, message):
+    with pytest.raises(UsageError, match=message):
+        synthesize_events(text, voice)
+
+
+def test_out_of_range_settings():
+    with pytest.raises(UsageError, match="rate"):
+        synthesize_events("Hallo", rate_wpm=10)
+    with pytest.raises(UsageError, match="pitch"):
+        synthesize_events("Hallo", pitch=200)

@@ -1,0 +1,251 @@
+"""The Festival plugin festvis.scm, run inside real Festival (festival --tts, -b, text2wave)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import wave
+from pathlib import Path
+
+import pytest
+from conftest import require_tool
+
+from festvis.commands.festival_plugin import snippet
+from festvis.readers import read
+from festvis.tts.festival import plugin_path, scheme_string
+
+# Festival plays audio in --tts mode and after SayText; tests make playing a no-op.
+SILENT_AUDIO = ("(Parameter.set 'Audio_Method 'Audio_Command)\n"
+                "(Parameter.set 'Audio_Command \"true\")\n")
+PROGRAM = (sys.executable, "-m", "festvis")
+
+
+@pytest.fixture
+def festival_env(tmp_path: Path) -> dict[str, str]:
+    """An environment whose HOME (and so ~/.festivalrc) is a fresh temporary directory."""
+    require_tool("festival")
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / ".festivalrc").write_text(SILENT_AUDIO)
+    return dict(os.environ, HOME=str(home))
+
+
+def run(cmd: list[str], env: dict[str, str], **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, env=env, capture_output=True, timeout=120, check=False, **kw)
+
+
+def frames(path: Path) -> tuple[int, int]:
+    with wave.open(str(path), "rb") as w:
+        return w.getnframes(), w.getframerate()
+
+
+def wave_data(path: Path) -> bytes:
+    with wave.open(str(path), "rb") as w:
+        return w.readframes(w.getnframes())
+
+
+def test_festival_plugin_path_command():
+    out = subprocess.run([*PROGRAM, "festival-plugin", "--path"], capture_output=True,
+                         text=True, check=True).stdout.strip()
+    assert Path(out) == plugin_path()
+    assert Path(out).is_file()
+    assert "(define (festvis.install dir)" in Path(out).read_text()
+
+
+def test_festival_tts_with_festivalrc_saves_every_utterance(festival_env, tmp_path):
+    # ~/.festivalrc is loaded *before* Festival selects its default voice (which resets
+    # after_synth_hooks), so this also proves the hook survives a later voice selection.
+    out = tmp_path / "out dir"
+    rc = Path(festival_env["HOME"]) / ".festivalrc"
+    rc.write_text(SILENT_AUDIO + snippet(out, program=PROGRAM))
+    text = tmp_path / "my text.txt"
+    text.write_text("Bob will pay. Mama made maps.\n")
+    proc = run(["festival", "--tts", str(text)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["utt0001.segs", "utt0001.utt", "utt0001.wav",
+                     "utt0002.segs", "utt0002.utt", "utt0002.wav"]
+    words = []
+    for i in (1, 2):
+        segs = read(out / f"utt000{i}.segs")
+        n, rate = frames(out / f"utt000{i}.wav")
+        assert segs.segments[0].label == "pau"
+        # The wave covers the segments: it ends within 100 ms after the last one.
+        assert segs.end <= n / rate <= segs.end + 0.1
+        words += [w.text.lower() for w in read(out / f"utt000{i}.utt").words]
+    assert words == ["bob", "will", "pay", "mama", "made", "maps"]
+
+
+def test_batch_script_keeps_voice_hooks_and_user_hooks(festival_env, tmp_path):
+    # install, then select the voice (which resets the hooks and sets kal's rescale),
+    # then add a hook of the user's own: all three must run.
+    out = tmp_path / "segs"
+    marker = tmp_path / "user hook ran"
+    text = tmp_path / "more text.txt"
+    text.write_text("Mama made maps.\n")
+    script = tmp_path / "say.scm"
+    script.write_text(
+        f"(load {scheme_string(str(plugin_path()))})\n"
+        f"(festvis.install {scheme_string(str(out))})\n"
+        "(voice_kal_diphone)\n"
+        "(define (my_hook utt) (let ((fd (fopen "
+        f"{scheme_string(str(marker))} \"w\"))) (format fd \"yes\\n\") (fclose fd)) utt)\n"
+        "(set! after_synth_hooks (list after_synth_hooks my_hook))\n"
+        "(set! u (SayText \"Bob paid me.\"))\n"
+        f"(utt.save.wave u {scheme_string(str(tmp_path / 'direct.wav'))} 'riff)\n"
+        f"(tts {scheme_string(str(text))} nil)\n"
+        "(format t \"installed=%l\\n\" (festvis.installed))\n"
+    )
+    proc = run(["festival", "-b", str(script)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert b"installed=t" in proc.stdout
+    assert marker.read_text() == "yes\n"
+    # The saved wave is the wave Festival produced, after the voice's own rescale hook.
+    assert wave_data(out / "utt0001.wav") == wave_data(tmp_path / "direct.wav")
+    assert read(out / "utt0001.segs").labels()[:3] == ["pau", "b", "aa"]
+    assert read(out / "utt0002.segs").labels()[:3] == ["pau", "m", "aa"]  # from (tts FILE)
+
+
+def test_text2wave_eval_joined_stream_matches_the_joined_wave(festival_env, tmp_path):
+    out = tmp_path / "parts"
+    stream = tmp_path / "all.segs"
+    text = tmp_path / "in.txt"
+    text.write_text("Mama bought a map. Papa paid.\n")
+    joined = tmp_path / "spoken.wav"
+    proc = run(["text2wave", str(text), "-o", str(joined),
+                "-eval", str(plugin_path()),
+                "-eval", f"(festvis.install {scheme_string(str(out))})",
+                "-eval", f"(festvis.stream {scheme_string(str(stream))})"], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    parts = sorted(out.glob("utt*.wav"))
+    assert len(parts) == 2
+    # text2wave's wave is exactly the per-utterance waves one after the other.
+    assert wave_data(joined) == b"".join(wave_data(p) for p in parts)
+    all_segs = read(stream)
+    offset, expected = 0.0, []
+    for p in parts:
+        n, rate = frames(p)
+        expected += [(s.label, s.end + offset) for s in read(p.with_suffix(".segs")).segments]
+        offset += n / rate
+    assert [s.label for s in all_segs.segments] == [e[0] for e in expected]
+    for seg, (_, end) in zip(all_segs.segments, expected, strict=True):
+        assert seg.end == pytest.approx(end, abs=2e-4)
+    n, rate = frames(joined)
+    assert n / rate - 0.1 < all_segs.end <= n / rate
+
+
+def test_text2wave_to_stdout_stays_a_clean_wave(festival_env, tmp_path):
+    # The plugin never writes to standard output: `text2wave -o -` remains a valid wave.
+    text = tmp_path / "in.txt"
+    text.write_text("Bob.\n")
+    ref = run(["text2wave", str(text)], festival_env)  # the same, without the plugin
+    assert ref.returncode == 0
+    proc = run(["text2wave", str(text), "-eval", str(plugin_path()),
+                "-eval", f"(festvis.install {scheme_string(str(tmp_path / 'o'))})",
+                "-eval", "(set! festvis_verbose t)"], festival_env)
+    assert proc.returncode == 0
+    assert proc.stdout[:4] == b"RIFF" and len(proc.stdout) > 1000
+    assert proc.stdout == ref.stdout
+    assert b"festvis: " in proc.stderr  # the verbose line went to standard error
+
+
+def test_stream_to_stdout_is_a_segment_file(festival_env, tmp_path):
+    proc = run(["festival", "-b", str(plugin_path()), "(festvis.install nil)",
+                "(festvis.stream \"-\")", "(utt.synth (Utterance Text \"Bob.\"))"],
+               festival_env)
+    assert proc.returncode == 0, proc.stderr
+    (tmp_path / "from_stdout.segs").write_bytes(proc.stdout)
+    utt = read(tmp_path / "from_stdout.segs")
+    assert utt.format == "festival-segs"
+    assert utt.labels() == ["pau", "b", "aa", "b", "pau"]
+
+
+def test_failing_render_is_reported_once_and_festival_goes_on(festival_env, tmp_path):
+    text = tmp_path / "in.txt"
+    text.write_text("Bob paid.\n")
+    ref = run(["text2wave", str(text), "-o", str(tmp_path / "ref.wav")], festival_env)
+    assert ref.returncode == 0
+    out = tmp_path / "parts"
+    cfg = tmp_path / "cfg.scm"
+    cfg.write_text(snippet(out, render=True, program=PROGRAM,
+                           render_args=("--size", "0x0")))
+    proc = run(["text2wave", str(text), "-o", str(tmp_path / "spoken.wav"),
+                "-eval", str(cfg)], festival_env)
+    stderr = proc.stderr.decode("latin-1")
+    assert proc.returncode == 0, stderr
+    # Festival's own output is complete and unchanged ...
+    assert (tmp_path / "spoken.wav").read_bytes() == (tmp_path / "ref.wav").read_bytes()
+    # ... the segments and wave of the utterance are kept, and no video was left ...
+    assert sorted(p.name for p in out.iterdir()) == ["utt0001.segs", "utt0001.utt",
+                                                    "utt0001.wav"]
+    # ... and the failure was printed once: festvis's own error line and one note.
+    assert stderr.count("0x0") == 1, stderr
+    assert stderr.count("festvis: error:") == 1, stderr
+    assert stderr.count("rendering ") == 1
+    assert "Festival goes on" in stderr
+
+
+def test_unwritable_output_directory_never_stops_synthesis(festival_env, tmp_path):
+    (tmp_path / "a file").write_text("not a directory")
+    bad = tmp_path / "a file" / "sub"
+    text = tmp_path / "in.txt"
+    text.write_text("Bob paid. Mama made maps.\n")
+    ref = run(["text2wave", str(text), "-o", str(tmp_path / "ref.wav")], festival_env)
+    proc = run(["text2wave", str(text), "-o", str(tmp_path / "spoken.wav"),
+                "-eval", str(plugin_path()),
+                "-eval", f"(festvis.install {scheme_string(str(bad))})"], festival_env)
+    stderr = proc.stderr.decode("latin-1")
+    assert proc.returncode == 0, stderr
+    assert ref.returncode == 0
+    assert (tmp_path / "spoken.wav").read_bytes() == (tmp_path / "ref.wav").read_bytes()
+    assert stderr.count("cannot create the directory") == 1
+    assert stderr.count("could not save utterance") == 2  # once per utterance, each once
+
+
+def test_reloading_and_reinstalling_adds_one_hook(festival_env, tmp_path):
+    out = tmp_path / "o"
+    plugin = scheme_string(str(plugin_path()))
+    script = tmp_path / "twice.scm"
+    script.write_text(
+        f"(load {plugin}) (festvis.install {scheme_string(str(out))})\n"
+        f"(load {plugin}) (festvis.install {scheme_string(str(out))})\n"
+        f"(festvis.install {scheme_string(str(out))})\n"
+        "(set! u (utt.synth (Utterance Text \"Bob.\")))\n"
+        # A synthesis method may apply after_synth_hooks a second time (MBROLA_Synth does).
+        "(apply_hooks after_synth_hooks u)\n"
+        "(format t \"hooks=%d\\n\" (length after_synth_hooks))\n"
+    )
+    proc = run(["festival", "-b", str(script)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert b"hooks=2" in proc.stdout  # kal's rescale and festvis, once
+    assert sorted(p.name for p in out.iterdir()) == ["utt0001.segs", "utt0001.utt",
+                                                    "utt0001.wav"]
+
+
+def test_numbering_continues_and_never_overwrites(festival_env, tmp_path):
+    out = tmp_path / "o"
+    for _ in range(2):
+        proc = run(["festival", "-b", str(plugin_path()),
+                    f"(festvis.install {scheme_string(str(out))})",
+                    "(utt.synth (Utterance Text \"Bob.\"))"], festival_env)
+        assert proc.returncode == 0
+    assert sorted(p.name for p in out.glob("*.wav")) == ["utt0001.wav", "utt0002.wav"]
+
+
+def test_pho_files_are_what_mbrola_would_get(festival_env, tmp_path):
+    # festvis_save pho writes Festival's own MBROLA input (save_segments_mbrola);
+    # festvis reads it like any .pho, with the same phones and durations as the segs.
+    out = tmp_path / "o"
+    proc = run(["festival", "-b", str(plugin_path()),
+                "(set! festvis_save '(segs pho))",
+                f"(festvis.install {scheme_string(str(out))})",
+                "(utt.synth (Utterance Text \"Mama paid.\"))"], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    pho = read(out / "utt0001.pho")
+    segs = read(out / "utt0001.segs")
+    assert pho.format == "pho"
+    assert pho.labels() == segs.labels()
+    for a, b in zip(pho.segments, segs.segments, strict=True):
+        assert a.end == pytest.approx(b.end, abs=0.005 * len(segs.segments))
+    assert any(s.pitch for s in pho.segments)  # the F0 targets came along

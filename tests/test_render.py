@@ -1,0 +1,209 @@
+"""The renderer on a plain textured mesh: cameras, framing, shading, texture orientation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from _render_helpers import RADIUS, silhouette, sphere_texture, sphere_uv
+
+from festvis.errors import UsageError
+from festvis.render import Scene, VertexNormals, create_renderer, frame_camera, parse_color
+from festvis.render.camera import Camera
+
+SIZE = (160, 120)
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=RADIUS)
+    return np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces)
+
+
+def make_scene(sphere, view="front", size=SIZE, **kw) -> Scene:
+    v, f = sphere
+    cam = frame_camera(np.array([v.min(0), v.max(0)]), view, size)
+    return Scene(faces=f, n_vertices=len(v), camera=cam, size=size, uv=sphere_uv(v),
+                 texture=sphere_texture(), **kw)
+
+
+# ---- cameras ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("view", ["front", "profile", "three-quarter"])
+@pytest.mark.parametrize("size", [(160, 120), (120, 160), (200, 200)])
+def test_framing_fits_the_box_with_margin(view, size):
+    bounds = np.array([[-7.0, -12.0, -9.0], [7.0, 6.0, 3.0]])
+    cam = frame_camera(bounds, view, size, margin=0.1)
+    corners = np.array([[x, y, z] for x in bounds[:, 0] for y in bounds[:, 1]
+                        for z in bounds[:, 2]])
+    px = cam.project(corners, size)
+    w, h = size
+    assert np.all(px[:, 0] >= 0) and np.all(px[:, 0] <= w)
+    assert np.all(px[:, 1] >= 0) and np.all(px[:, 1] <= h)
+    # tight: on the limiting side a corner reaches the margin (5% of the size each side)
+    slack_x = min(px[:, 0].min(), w - px[:, 0].max()) / w
+    slack_y = min(px[:, 1].min(), h - px[:, 1].max()) / h
+    assert min(slack_x, slack_y) == pytest.approx(0.05, abs=0.01)
+
+
+def test_view_orientations():
+    bounds = np.array([[-5.0, -5.0, -5.0], [5.0, 5.0, 5.0]])
+    size = (200, 200)
+    front = frame_camera(bounds, "front", size)
+    # speaker's left (+x) appears on the image's right; up (+y) at the top
+    left, up = front.project(np.array([[4.0, 0, 0], [0, 4.0, 0]]), size)
+    assert left[0] > 100 and up[1] < 100
+    profile = frame_camera(bounds, "profile", size)
+    nose = profile.project(np.array([[0, 0, 4.0]]), size)[0]
+    assert nose[0] > 100  # the face looks to the right of a profile image
+    tq = frame_camera(bounds, "three-quarter", size)
+    nose_tq = tq.project(np.array([[0, 0, 4.0]]), size)[0]
+    assert 100 < nose_tq[0] < nose[0]  # turned halfway: the nose is off centre, less so
+
+
+def test_bad_camera_input():
+    with pytest.raises(UsageError, match="unknown view"):
+        frame_camera(np.array([[0.0, 0, 0], [1, 1, 1]]), "top")
+    with pytest.raises(UsageError):
+        frame_camera(np.array([[0, 0, np.nan], [1, 1, 1]]))
+    with pytest.raises(UsageError):
+        Camera(eye=(0, 0, 0), target=(0, 0, 0)).view_matrix()
+
+
+# ---- scene and helpers ------------------------------------------------------------------
+
+
+def test_vertex_normals_of_a_sphere_point_outwards(sphere):
+    v, f = sphere
+    n = VertexNormals(f, len(v))(v)
+    assert n.shape == v.shape and n.dtype == np.float32
+    np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-5)
+    cos = np.sum(n * v / RADIUS, axis=1)
+    assert cos.min() > 0.99
+
+
+def test_scene_validation(sphere):
+    v, f = sphere
+    cam = frame_camera(np.array([v.min(0), v.max(0)]))
+    with pytest.raises(UsageError, match="faces"):
+        Scene(faces=f + len(v), n_vertices=len(v), camera=cam)
+    with pytest.raises(UsageError, match="uv"):
+        Scene(faces=f, n_vertices=len(v), camera=cam, uv=np.zeros((3, 2)),
+              texture=sphere_texture())
+    with pytest.raises(UsageError, match="both"):
+        Scene(faces=f, n_vertices=len(v), camera=cam, uv=sphere_uv(v))
+    with pytest.raises(UsageError, match="size"):
+        Scene(faces=f, n_vertices=len(v), camera=cam, size=(0, 10))
+
+
+@pytest.mark.parametrize(("text", "rgb"), [
+    ("white", (1.0, 1.0, 1.0)), ("#ff0000", (1.0, 0.0, 0.0)), ("0,128,255", (0, 128 / 255, 1)),
+    ("0.5,0.5,0.5", (0.5, 0.5, 0.5)), ("Black", (0, 0, 0)),
+])
+def test_parse_color(text, rgb):
+    assert parse_color(text) == pytest.approx(rgb)
+
+
+@pytest.mark.parametrize("text", ["nocolour", "1,2", "300,0,0", "#12"])
+def test_parse_color_errors(text):
+    with pytest.raises(UsageError):
+        parse_color(text)
+
+
+# ---- the default backend -----------------------------------------------------------------
+
+
+def test_moderngl_frame_content(sphere):
+    v, _ = sphere
+    bg = (0.2, 0.2, 0.2)
+    scene = make_scene(sphere, background=bg)
+    with create_renderer(scene, "moderngl") as r:
+        frame = r.render(v)
+    h, w = SIZE[1], SIZE[0]
+    assert frame.shape == (h, w, 3) and frame.dtype == np.uint8
+    # the background is exactly the background colour where the sphere is not
+    for corner in (frame[0, 0], frame[0, -1], frame[-1, 0], frame[-1, -1]):
+        assert tuple(corner) == (51, 51, 51)
+    # the silhouette is the projected disk of the sphere
+    mask = silhouette(frame, bg)
+    cam = scene.camera
+    centre = cam.project(np.zeros((1, 3)), SIZE)[0]
+    edge = cam.project(np.array([[0.0, RADIUS, 0.0]]), SIZE)[0]
+    dist = np.linalg.norm(np.asarray(cam.eye))
+    # apparent radius of a sphere seen from distance d: d * tan(asin(R / d)) at the centre
+    radius_px = abs(centre[1] - edge[1]) * (dist / np.sqrt(dist**2 - RADIUS**2))
+    yy, xx = np.mgrid[0:h, 0:w] + 0.5
+    disk = (xx - centre[0]) ** 2 + (yy - centre[1]) ** 2 <= radius_px**2
+    iou = (mask & disk).sum() / (mask | disk).sum()
+    assert iou > 0.95
+    # texture orientation: red above, blue below, the green band (+x) on the image's right
+    cy, cx = int(centre[1]), int(centre[0])
+    top, bottom = frame[cy - 15, cx].astype(int), frame[cy + 15, cx].astype(int)
+    assert top[0] > top[2] + 50 and bottom[2] > bottom[0] + 50
+    green = (frame[:, :, 1].astype(int) - frame[:, :, 0] > 60) & mask
+    cols = np.nonzero(green.any(axis=0))[0]
+    assert cols.size and cols.min() > cx
+    # lit from the upper left of the camera: upper-left quadrant brighter than lower-right
+    lum = frame.astype(float).mean(axis=2)
+    ul = lum[cy - 20:cy - 5, cx - 20:cx - 5].mean()
+    lr = lum[cy + 5:cy + 20, cx + 5:cx + 20].mean()
+    assert ul > lr
+
+
+def test_moderngl_is_deterministic_and_follows_the_vertices(sphere):
+    v, _ = sphere
+    scene = make_scene(sphere, background=(1, 1, 1))
+    with create_renderer(scene) as r:
+        a = r.render(v)
+        b = r.render(v)
+        moved = r.render(v + np.array([3.0, 0.0, 0.0]))
+    assert np.array_equal(a, b)
+    ma, mm = silhouette(a, (1, 1, 1)), silhouette(moved, (1, 1, 1))
+    xa = np.nonzero(ma.any(axis=0))[0].mean()
+    xm = np.nonzero(mm.any(axis=0))[0].mean()
+    assert xm > xa + 5  # +x is the image's right in the frontal view
+
+
+def test_multisampling_approaches_a_supersampled_reference(sphere):
+    v, _ = sphere
+    big = (SIZE[0] * 4, SIZE[1] * 4)
+    with create_renderer(make_scene(sphere, size=big, samples=1)) as r:
+        ref = r.render(v).astype(float)
+    ref = ref.reshape(SIZE[1], 4, SIZE[0], 4, 3).mean(axis=(1, 3))
+    # edge pixels: partly covered in the reference (neither pure background nor surface)
+    with create_renderer(make_scene(sphere, size=big, samples=1, background=(0, 0, 0))) as r:
+        black = r.render(v).astype(float)
+    with create_renderer(make_scene(sphere, size=big, samples=1, background=(1, 1, 1))) as r:
+        white = r.render(v).astype(float)
+    covered = (np.abs(black - white).max(axis=2) < 1).reshape(SIZE[1], 4, SIZE[0], 4)
+    frac = covered.mean(axis=(1, 3))
+    edge = (frac > 0.1) & (frac < 0.9)
+    assert edge.sum() > 50
+    errors = {}
+    for samples in (1, 4):
+        with create_renderer(make_scene(sphere, samples=samples)) as r:
+            frame = r.render(v).astype(float)
+        errors[samples] = np.abs(frame - ref)[edge].mean()
+    assert errors[4] < 0.6 * errors[1]
+
+
+def test_profile_view_shows_the_side(sphere):
+    v, _ = sphere
+    scene = make_scene(sphere, view="profile", background=(1, 1, 1))
+    with create_renderer(scene) as r:
+        frame = r.render(v)
+    # from the speaker's right (-x) the green band on +x is hidden
+    green = (frame[:, :, 1].astype(int) - frame[:, :, 0] > 60) & silhouette(frame, (1, 1, 1))
+    assert green.sum() == 0
+
+
+def test_render_rejects_wrong_vertices(sphere):
+    scene = make_scene(sphere)
+    with create_renderer(scene) as r, pytest.raises(UsageError, match="vertices"):
+        r.render(np.zeros((3, 3)))
+
+
+def test_unknown_backend(sphere):
+    with pytest.raises(UsageError, match="unknown renderer backend"):
+        create_renderer(make_scene(sphere), "povray")
