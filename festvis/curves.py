@@ -94,7 +94,8 @@ class Curves:
 
     def phones_at_frames(self) -> list[str]:
         """The canonical phone shown at each frame (the segment containing its time)."""
-        segs = self.utterance.segments
+        segs = [s for s in self.utterance.segments if s.end > s.start] or \
+            self.utterance.segments
         if not segs:
             return [""] * self.n_frames
         starts = np.array([s.start for s in segs])

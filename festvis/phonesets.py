@@ -202,10 +202,26 @@ PhoneSet.__hash__ = object.__hash__  # type: ignore[method-assign]
 
 
 def available_phonesets() -> list[str]:
-    """Names of the phone sets shipped in ``lexicon/``."""
+    """Names of the phone sets shipped in ``lexicon/``.
+
+    Every ``*.toml`` there is a phone set unless it has none of the phone-set keys
+    (``phones``, ``features``, ``inherit``, ``pause``): other data may share the
+    folder (a pronunciation lexicon, say) without being taken for a phone set.
+    """
     from .resources import available
 
-    return available("lexicon")
+    return [n for n in available("lexicon") if _is_phoneset_file(n)]
+
+
+@cache
+def _is_phoneset_file(name: str) -> bool:
+    from .resources import data_file
+
+    try:
+        data = tomllib.loads(data_file("lexicon", name).read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+        return True  # a broken phone-set file must fail loudly in load_phoneset
+    return any(key in data for key in ("phones", "features", "inherit", "pause"))
 
 
 def load_phoneset(name: str) -> PhoneSet:
@@ -404,31 +420,53 @@ _MODIFIERS = "ːˑʰʲʷˠˤ̩̪̥̬̯̃̚ˈˌ'\"0123456789=~^:_-+*"
 
 
 def guess_phone(label: str, phoneset: PhoneSet | None = None) -> tuple[str, ...] | None:
-    """Guess canonical phones for a label no phone set knows as written.
+    """Guess canonical phones for a label the phone set does not know.
 
-    Tries, in order: every shipped phone set (the given one first) on the label,
-    then on the label with diacritics, length and stress marks stripped from its
-    end one by one, then on its first character. The guess for IPA symbols goes
-    through the IPA feature table (``lexicon/ipa.toml``), i.e. by features.
-    Returns ``None`` if nothing resembles it.
+    See :func:`explain_guess`, which also says how the guess was made.
+    """
+    guess = explain_guess(label, phoneset)
+    return None if guess is None else guess[0]
+
+
+def explain_guess(label: str, phoneset: PhoneSet | None = None
+                  ) -> tuple[tuple[str, ...], str] | None:
+    """Guess canonical phones for an unknown label, and say how.
+
+    Tries, in order: every shipped phone set (the given one first) on the label
+    as written; then on the label with diacritics, length and stress marks
+    stripped from its end one by one; then with all of them stripped; then on
+    its first character. The IPA chart set (``lexicon/ipa.toml``) maps its
+    symbols by their articulatory features, so an IPA symbol that no specific
+    set lists is mapped to the German phone nearest in features.
+
+    Returns
+    -------
+    (phones, how) or None
+        ``how`` is a short phrase for the run's notes, e.g. ``"as in phone set
+        radio"`` or ``"by the features of IPA 'ɣ'"``; ``None`` if nothing
+        resembles the label.
     """
     sets = ([phoneset] if phoneset is not None else []) + [
         load_phoneset(n) for n in available_phonesets()
         if phoneset is None or n != phoneset.name]
     s = label.strip()
-    candidates = [s]
+    candidates = [(s, "")]
     while len(s) > 1 and s[-1] in _MODIFIERS:
         s = s[:-1]
-        candidates.append(s)
+        candidates.append((s, f"read as {s!r}"))
     stripped = "".join(c for c in label.strip() if c not in _MODIFIERS)
     if stripped:
-        candidates.append(stripped)
-        candidates.append(stripped[0])
-    for cand in candidates:
+        candidates.append((stripped, f"read as {stripped!r}"))
+        candidates.append((stripped[0], f"by its first character {stripped[0]!r}"))
+    for cand, how in candidates:
         for ps in sets:
             found = ps.lookup(cand)
             if found is not None and found != (PAUSE,):
-                return found
+                if ps.name == "ipa" and ps.features:
+                    by = f"by the features of IPA {cand!r}"
+                else:
+                    by = f"as in phone set {ps.name}"
+                return found, f"{how}, {by}" if how else by
     return None
 
 
@@ -525,7 +563,7 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
     canonical = _canonical_features()
     where = "<stdin>" if utt.source == "-" else utt.source
     out: list[Segment] = []
-    guessed: dict[str, tuple[tuple[str, ...], list[int | None]]] = {}
+    guessed: dict[str, tuple[tuple[str, ...], str, list[int | None]]] = {}
     noise: dict[str, int] = {}
     for seg in utt.segments:
         if seg.phone is not None and seg.phone in canonical:
@@ -543,21 +581,22 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
                     f"unknown phone {seg.label!r} in phone set {name}{hint}; choose another "
                     f"set with --phoneset or map it by its features with --unknown warn",
                     file=where, line=seg.line)
-            phones = guess_phone(seg.label, ps)
-            if phones is None:
+            guess = explain_guess(seg.label, ps)
+            if guess is None:
                 raise UnknownPhoneError(
                     f"unknown phone {seg.label!r} in phone set {name}, and it resembles no "
                     f"known phone, so it cannot be mapped by its features; choose another "
                     f"set with --phoneset", file=where, line=seg.line)
-            guessed.setdefault(seg.label, (phones, []))[1].append(seg.line)
+            phones, how = guess
+            guessed.setdefault(seg.label, (phones, how, []))[2].append(seg.line)
         out.extend(_split(seg, phones))
-    for label, (phones, lines) in guessed.items():
+    for label, (phones, how, lines) in guessed.items():
         numbered = [f"line {ln}" for ln in lines if ln is not None]
         where = ", ".join(numbered[:20]) or f"{len(lines)} segment(s)"
         if len(numbered) > 20:
             where += f" and {len(numbered) - 20} more"
-        notes.append(f"unknown phone {label!r} ({where}) mapped by its features to "
-                     f"{' '.join(phones)!r}")
+        notes.append(f"unknown phone {label!r} ({where}) mapped to {' '.join(phones)!r} "
+                     f"({how})")
     for label, count in noise.items():
         notes.append(f"non-speech label {label!r} ({count}x) shown as a pause")
     return replace(utt, segments=out, phoneset=name, notes=notes)

@@ -37,7 +37,8 @@ def sentences(n: int) -> list[str]:
     """``n`` different German sentences of about 3 s of speech each."""
     out = []
     for i in range(n):
-        out.append(f"{SUBJECTS[i % 10]} {VERBS[(i // 10) % 10]} {OBJECTS[(i * 3 + i // 10) % 10]}.")
+        out.append(f"{SUBJECTS[i % 10]} {VERBS[(i // 10) % 10]} heute früh "
+                   f"{OBJECTS[(i * 3 + i // 10) % 10]}.")
     return out
 
 

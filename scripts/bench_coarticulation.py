@@ -6,7 +6,10 @@ durations, a pause every few words) of 60 s and 600 s, selects their targets
 with the default viseme map, and times every coarticulation model's
 ``trajectory`` at 25 and 100 frames/s. Prints phones/s and microseconds per
 phone; the cost per phone must not grow with the length (the ratio column
-compares 600 s with 60 s).
+compares 600 s with 60 s). Each figure is the best of ``--repeat`` runs of as
+many calls as take at least 0.2 s (``timeit``), timed in CPU time of this
+process (``time.process_time``), so that short runs and other processes on a
+busy machine disturb the figures less.
 
 Usage::
 
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import timeit
 
 import numpy as np
 
@@ -66,7 +70,8 @@ def pseudo_german(seconds: float, seed: int = 0) -> Utterance:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3, help="timing runs (best is reported)")
+    ap.add_argument("--repeat", type=int, default=5,
+                    help="timing runs of >= 0.2 s each (the best is reported)")
     ap.add_argument("--models", default=",".join(available_models()),
                     help="comma-separated model names (default: all)")
     ap.add_argument("--lengths", default="60,600", help="utterance lengths in seconds")
@@ -78,7 +83,7 @@ def main() -> None:
     vis = RandomVisemes()
 
     print(f"{'model':<14} {'speech':>7} {'fps':>4} {'phones':>7} {'frames':>7} "
-          f"{'seconds':>8} {'phones/s':>10} {'us/phone':>9} {'ratio':>6}")
+          f"{'cpu s':>8} {'phones/s':>10} {'us/phone':>9} {'ratio':>6}")
     per_phone: dict[tuple[str, float, float], float] = {}
     warm = pseudo_german(2.0, seed=1)  # import scipy etc. before timing
     warm_targets = attach_alpha(place_targets(warm, "default", 25.0), vis)
@@ -87,21 +92,22 @@ def main() -> None:
     for fps in rates:
         for length in lengths:
             utt = pseudo_german(length)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             targets = attach_alpha(place_targets(utt, "default", fps), vis)
-            select_s = time.perf_counter() - t0
+            select_s = time.process_time() - t0
             times = np.arange(n_frames(utt.duration, fps)) / fps
             n = len(utt.segments)
             print(f"{'(selection)':<14} {length:>6.0f}s {fps:>4.0f} {n:>7} {len(times):>7} "
                   f"{select_s:>8.3f} {n / select_s:>10.0f} {1e6 * select_s / n:>9.1f}")
             for name in models:
                 model = get_model(name)
-                best = np.inf
-                for _ in range(args.repeat):
-                    t0 = time.perf_counter()
-                    out = model.trajectory(utt.segments, targets, times)
-                    best = min(best, time.perf_counter() - t0)
+                out = model.trajectory(utt.segments, targets, times)
                 assert out.shape == (len(times), 6) and np.all(np.isfinite(out))
+                timer = timeit.Timer(
+                    lambda m=model, u=utt, k=targets, t=times: m.trajectory(u.segments, k, t),
+                    timer=time.process_time)
+                loops, _ = timer.autorange()  # enough calls for >= 0.2 s per measurement
+                best = min(timer.repeat(repeat=args.repeat, number=loops)) / loops
                 us = 1e6 * best / n
                 per_phone[(name, fps, length)] = us
                 base = per_phone.get((name, fps, lengths[0]))

@@ -10,7 +10,8 @@ For the test utterances in ``tests/data`` and the bundled generic head (or
    (parameters in alpha units, measures in mm), for both viseme maps;
 3. in "Stuhl" and "Strumpf": how many ms before the rounded vowel's onset the
    lip protrusion starts to rise (10 % and 50 % of its rise from rest) under
-   each model.
+   each model, and when it first differs (by 10 % of the largest difference)
+   from the same utterance with the unrounded vowel ("Stiel", "Strimpf").
 
 Usage::
 
@@ -20,6 +21,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +34,7 @@ from festvis.readers import read
 from festvis.visemes import select_targets
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data"
+CONTROL = {"u:": "i:", "U": "I"}
 RUNNING = ["mama.pho", "oma.pho", "abend.pho", "lampe.pho", "guten_tag_wie_geht_es_ihnen.pho"]
 
 
@@ -60,7 +63,8 @@ def main() -> None:
     models = sorted(BUILTIN)
 
     print(f"1. smallest lip aperture (mm) within each bilabial, map {args.map!r}")
-    print(f"   {'utterance':<32} {'phone':<5} {'start':>6}  " + " ".join(f"{m:>13}" for m in models))
+    print(f"   {'utterance':<32} {'phone':<5} {'start':>6}  "
+          + " ".join(f"{m:>13}" for m in models))
     for name in RUNNING:
         utt = canonicalize(read(DATA / name))
         curves = {m: dense(utt, model, m, args.map) for m in models}
@@ -75,7 +79,7 @@ def main() -> None:
 
     print("\n2. where spline leaves the corpus range (100 fps frames)")
     for vmap in ("default", "paper"):
-        for name in RUNNING + ["guten_tag_paper.pho"]:
+        for name in [*RUNNING, "guten_tag_paper.pho"]:
             utt = canonicalize(read(DATA / name))
             c = compute_curves(utt, model, viseme_map=vmap, coarticulation="spline", fps=100.0)
             exc = excursions(c)
@@ -109,8 +113,18 @@ def main() -> None:
             t, meas = dense(utt, model, m, args.map)
             lead10, rise = rise_lead(t, meas["lip_protrusion_mm"], utt, vowel, 0.1)
             lead50, _ = rise_lead(t, meas["lip_protrusion_mm"], utt, vowel, 0.5)
+            # control: the same utterance with the unrounded vowel (Stiel, Strimpf); the
+            # rounding is the difference between the two, its onset where that difference
+            # first reaches 10 % of its largest value
+            ctrl = utt.with_segments([replace(sg, phone=CONTROL[vowel_phone])
+                                      if sg is vowel else sg for sg in utt.segments])
+            _, cmeas = dense(ctrl, model, m, args.map)
+            diff = meas["lip_protrusion_mm"] - cmeas["lip_protrusion_mm"]
+            k = np.flatnonzero(diff > 0.1 * diff.max())[0]
             print(f"   {name:<12} {vowel_phone:<3} onset {vowel.start:.3f} s  {m:<14} "
-                  f"10%: {lead10:6.0f} ms  50%: {lead50:6.0f} ms  (rise {rise:.1f} mm)")
+                  f"10%: {lead10:6.0f} ms  50%: {lead50:6.0f} ms  (rise {rise:.1f} mm)  "
+                  f"vs {CONTROL[vowel_phone]}: {1000 * (vowel.start - t[k]):6.0f} ms "
+                  f"(max difference {diff.max():.1f} mm)")
 
 
 if __name__ == "__main__":

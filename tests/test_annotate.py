@@ -38,7 +38,8 @@ def photos(tmp_path):
     for name, size in (("front.png", FRONT_SIZE), ("profile.jpg", PROFILE_SIZE)):
         im = Image.new("RGB", size, (90, 110, 140))
         d = ImageDraw.Draw(im)
-        d.ellipse([size[0] * 0.2, size[1] * 0.1, size[0] * 0.8, size[1] * 0.9], fill=(220, 180, 150))
+        d.ellipse([size[0] * 0.2, size[1] * 0.1, size[0] * 0.8, size[1] * 0.9],
+                  fill=(220, 180, 150))
         p = tmp_path / name
         im.save(p)
         paths.append(p)
@@ -123,7 +124,7 @@ def test_paths_outside_its_files_get_404(model, photos, tmp_path):
 
 def test_refuses_to_bind_to_anything_but_loopback(model, photos, tmp_path):
     for host in ("0.0.0.0", "", "::", "::1", "192.168.1.10", "10.0.0.1", "example.org"):
-        with pytest.raises(UsageError, match="127.0.0.1"):
+        with pytest.raises(UsageError, match=r"127\.0\.0\.1"):
             check_bind_address(host)
         with pytest.raises(UsageError):
             _server(model, photos, tmp_path / "lm.json", host=host)

@@ -153,17 +153,22 @@ def test_video_read_back(made, row):
 
 
 def _clean_speech(row: tuple, inputs: Path, tmp: Path) -> np.ndarray:
-    """The row's speech made independently of the batch (TTS again, or the WAV given)."""
-    from festvis.tts import espeak
+    """The row's speech made independently of the batch (TTS again, or the WAV given).
 
+    espeak-ng's output depends on what the process synthesized before, so the text is
+    synthesized first thing in a new interpreter, as the batch does.
+    """
     source = row
     if row[12]:
         source = next(r for r in ROWS if r[0] == row[12])
     if source[2]:
         _, data = wavfile.read(inputs / source[2])
     else:
-        _, wav = espeak.synthesize(source[1], wav_out=tmp / "clean.wav")
-        _rate, data = wavfile.read(wav)
+        wav = tmp / "clean.wav"
+        code = ("import sys; from festvis.tts import espeak; "
+                "espeak.synthesize(sys.argv[1], wav_out=sys.argv[2])")
+        subprocess.run([sys.executable, "-c", code, source[1], str(wav)], check=True)
+        _, data = wavfile.read(wav)
     return data.astype(np.float64) / 32768.0
 
 
@@ -322,12 +327,13 @@ def test_failing_rows_do_not_stop_the_others(made, tmp_path, capsys):
     folder = tmp_path / "in"
     small = _small_manifest(folder, manifest.parent, ("ba", "pho_av"))
     (folder / "bad.pho").write_text("_ 50\nm 80\nQQ 100\n_ 50\n", encoding="utf-8")
+    shutil.copy(folder / "mama.pho", folder / "lonely.pho")  # no lonely.wav beside it
     with small.open("a", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(["../escape", "Ba", *[""] * 13, ""])
         writer.writerow(["unknown_phone", "bad.pho", "mama.wav", *[""] * 4, SIZE, FPS, "av",
                          *[""] * 5, ""])
-        writer.writerow(["no_audio", "mama.pho", *[""] * 5, SIZE, FPS, "av", *[""] * 5, ""])
+        writer.writerow(["no_audio", "lonely.pho", *[""] * 5, SIZE, FPS, "av", *[""] * 5, ""])
         writer.writerow(["bad_snr", "Ba", *[""] * 8, "white", "loud", *[""] * 3, ""])
     outdir = tmp_path / "out"
     capsys.readouterr()

@@ -252,3 +252,15 @@ def test_temporaries_of_a_killed_run_are_removed(tmp_path):
     removed = remove_temporaries(tmp_path)
     assert sorted(removed) == sorted([*stale, writer_dir])
     assert all(p.exists() for p in keep) and not any(p.exists() for p in stale)
+
+
+def test_a_second_batch_on_the_same_outdir_is_refused(tmp_path):
+    from festvis.batch.layout import batch_lock
+    from festvis.errors import UsageError
+
+    with batch_lock(tmp_path):
+        second = batch_lock(tmp_path)
+        with pytest.raises(UsageError, match="another festvis batch"):
+            second.__enter__()
+    with batch_lock(tmp_path):  # released
+        pass

@@ -66,12 +66,12 @@ def test_registry_lists_the_built_in_models():
     for name in MODELS:
         model = get_model(name)
         assert isinstance(model, CoarticulationModel) and model.name == name
-        assert "Reference" in type(model).__module__ or model.__doc__
-        # equations and references are in every module's docstring
+        # equations (and, beyond the straight line, references) in every module's docstring
         import importlib
 
         doc = importlib.import_module(type(model).__module__).__doc__
-        assert doc and ("math::" in doc or "\\alpha" in doc), name
+        assert doc and "math::" in doc, name
+        assert name == "linear" or "References" in doc, name
 
 
 def test_unknown_model_or_setting_is_a_usage_error():
@@ -194,17 +194,24 @@ utterances = st.lists(
     min_size=1, max_size=12)
 
 
-def _max_jump_after_zoom(model, utt, targets, levels=3, n=400):
-    """Zoom three times into the largest step between samples; return the last step."""
+def _looks_continuous(model, utt, targets, span, levels=4, n=400):
+    """Zoom into the largest step between samples, ``levels`` times.
+
+    At a jump the largest step stays the size of the jump however far one zooms;
+    for a continuous curve it shrinks with the sampling interval (by about ``n``
+    per level where the curve is smooth at that scale, even if it is steep).
+    """
     lo, hi = -0.05, utt.duration + 0.05
+    steps_seen = []
     for _ in range(levels):
         t = np.linspace(lo, hi, n)
         out = model.trajectory(utt.segments, targets, t)
         steps = np.abs(np.diff(out, axis=0)).max(axis=1)
         i = int(np.argmax(steps))
+        steps_seen.append(float(steps[i]))
         lo, hi = t[i], t[i + 1]
-    t = np.linspace(lo, hi, n)
-    return np.abs(np.diff(model.trajectory(utt.segments, targets, t), axis=0)).max()
+    last, before = steps_seen[-1], steps_seen[-2]
+    return last <= 1e-6 * span or last <= before / 20, steps_seen
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -224,7 +231,8 @@ def test_every_model_is_finite_and_continuous_for_any_utterance(pairs, vmap, fps
         assert np.all(np.isfinite(out)), name
         if name in CONVEX:
             assert np.all(out >= lo - 1e-9) and np.all(out <= hi + 1e-9), name
-        assert _max_jump_after_zoom(model, utt, targets) <= 1e-6 * span, name
+        ok, steps = _looks_continuous(model, utt, targets, span)
+        assert ok, (name, steps)
 
 
 @settings(max_examples=30, deadline=None)
@@ -410,7 +418,7 @@ def test_cosi_resistance_and_shift():
     b = plain.trajectory([], targets, [0.2, 0.25])
     assert np.allclose(a, b, atol=1e-3) and not np.allclose(a, plain.trajectory(
         [], targets, [0.15, 0.2]), atol=1e-2)
-    lo, hi = shifted.vector_bounds()
+    _lo, hi = shifted.vector_bounds()
     names = shifted.vector_names()
     assert hi[names.index("bilabial.resistance.lips1")] < 1.0
 

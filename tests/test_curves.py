@@ -29,6 +29,9 @@ from festvis.visemes import select_targets
 
 DATA = Path(__file__).parent / "data"
 RUNNING = ["mama.pho", "oma.pho", "abend.pho", "lampe.pho", "guten_tag_wie_geht_es_ihnen.pho"]
+#: p, b, m in each (the last has none: its labial is the /v/ of "wie", see the f/v test)
+N_BILABIALS = {"mama.pho": 2, "oma.pho": 1, "abend.pho": 1, "lampe.pho": 2,
+               "guten_tag_wie_geht_es_ihnen.pho": 0}
 BILABIALS = {"p", "b", "m"}
 PARAMS = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
 BUILTIN = ["spline", "linear", "pchip", "cohen-massaro", "ohman"]
@@ -107,7 +110,7 @@ def test_lips_close_during_every_bilabial(model, name, coarticulation):
         assert aperture[inside].min() <= 1.0, (seg, aperture[inside].min())
         in_frames = (frames >= seg.start) & (frames < seg.end)
         assert frame_ap[in_frames].min() <= 1.0, (seg, frame_ap[in_frames].min())
-    assert found >= 1
+    assert found == N_BILABIALS[name]
 
 
 def test_lips_are_open_on_the_open_vowels(model):
@@ -206,7 +209,7 @@ def test_textgrid_of_the_visemes(model, tmp_path):
     c = compute_curves(utt, model, viseme_map="paper", coarticulation="spline")
     path = write_textgrid(c, tmp_path / "v.TextGrid")
     tg = textgrid.openTextgrid(str(path), includeEmptyIntervals=True)
-    assert tg.tierNames == ["phones", "visemes", "keyframes"]
+    assert list(tg.tierNames) == ["phones", "visemes", "keyframes"]
     visemes = [e.label for e in tg.getTier("visemes").entries]
     assert visemes == ["_", "/ugu/", "u:", "/utu/ /iti/", "@", "/9n9/", "/ata/", "a:", "/aka/",
                        "_"]

@@ -107,34 +107,69 @@ def test_unknown_and_malformed_voice_names(festival, tmp_path):
         run_festival(" \n ", tmp_path)
 
 
+TRICKY = 'Bob said "no" (twice),\nthen \\ Zürich\'s map.'
+
+
+def saved_token_names(utt_file: Path) -> list[str]:
+    """The Token items' names in an EST utterance file, read here without festvis's reader.
+
+    Token items are the ones with a ``whitespace`` feature; a quoted value may span lines.
+    """
+    import re
+
+    text = utt_file.read_text(encoding="latin-1")
+    names = []
+    value = r'("(?:[^"\\]|\\.)*"|[^"\s]\S*)'
+    for m in re.finditer(rf"^\d+ id _\d+ ; name {value} ; (?:punc {value} ; )?whitespace ",
+                         text, flags=re.M):
+        name = m.group(1)
+        if name.startswith('"'):
+            name = re.sub(r"\\(.)", r"\1", name[1:-1])
+        names.append(name)
+    return names
+
+
 def test_text_with_quotes_backslashes_newlines_reaches_festival_intact(festival, tmp_path):
     work = tmp_path / "work dir"
     work.mkdir()
-    text = 'Bob said "no" (twice),\nthen \\ Zürich\'s map.'
-    result = run_festival(text, work, voice="kal_diphone")
-    words = [w.text.lower() for w in result.utterance.words]
-    assert words == ["bob", "said", "no", "twice", "then", "zurich's", "map"]
+    result = run_festival(TRICKY, work, voice="kal_diphone")
+    tokens = [t for p in result.parts for t in saved_token_names(p.with_suffix(".utt"))]
+    assert tokens == ["Bob", "said", "no", "twice", "then", "\\", "Zurich's", "map"]
     assert result.voice == "kal_diphone" and result.phoneset == "radio"
     assert result.text_encoding == "ascii"
     assert any("transliterated" in n for n in result.notes)
+    # the Latin-1 version, for non-English voices, keeps the umlaut
+    assert "Zürich".encode("latin-1") in (work / "festvis-text.latin1.txt").read_bytes()
     # the segments run to the end of the wave Festival made
     assert result.utterance.end == pytest.approx(wave_seconds(result.wave), abs=1e-6)
 
 
-def test_hostile_long_text_is_synthesized_as_text_and_nothing_runs(festival, tmp_path):
-    sentinel = tmp_path / "pwned"
-    unit = (f'He said ")(system "touch {sentinel}")" and (quit) twice; '
-            'back\\slash "\\" ok. ')
+def test_words_of_text_with_line_breaks_come_through(festival, tmp_path):
+    # Festival saves the whitespace before each token, line breaks included, in the .utt
+    result = run_festival(TRICKY, tmp_path)
+    words = [w.text.lower() for w in result.utterance.words]
+    assert words == ["bob", "said", "no", "twice", "then", "zurich's", "map"], \
+        result.utterance.notes
+
+
+@pytest.mark.slow
+def test_hostile_long_text_is_synthesized_as_text_and_nothing_runs(festival, tmp_path,
+                                                                    monkeypatch):
+    # Scheme and shell that would create a file "pwned" in the working directory (the
+    # test's and Festival's), if any of it were ever run instead of read as text.
+    monkeypatch.chdir(tmp_path)
+    unit = ('He said ")(system "touch pwned")" and (quit)\\ "\\" `touch pwned` $(touch pwned) '
+            "ok.\n" + " " * 30)
     text = (unit * (10_000 // len(unit) + 1))[:10_000]
     assert len(text) == 10_000
     work = tmp_path / "w"
     work.mkdir()
     result = run_festival(text, work)
-    assert not sentinel.exists()
-    words = [w.text.lower() for w in result.utterance.words]
+    assert not (tmp_path / "pwned").exists() and not (work / "pwned").exists()
     n_units = 10_000 // len(unit)
-    assert words.count("system") >= n_units and words.count("touch") >= n_units
-    assert words.count("quit") >= n_units
+    tokens = [t for p in result.parts for t in saved_token_names(p.with_suffix(".utt"))]
+    assert tokens.count(')(system') == tokens.count("(quit)\\") >= n_units
+    assert tokens.count("pwned") >= 3 * n_units  # every "touch pwned" was read as words
     assert len(result.parts) >= n_units  # one utterance per sentence, all of them joined
     assert result.utterance.end == pytest.approx(wave_seconds(result.wave), abs=1e-6)
 
@@ -176,7 +211,7 @@ def test_bilabials_close_the_lips(festival, tmp_path):
     curves = compute_curves(utt, model, fps=100.0)
     aperture = measure_alpha(model, curves.alpha)["lip_aperture_mm"]
     bilabial = [s for s in utt.segments if s.phone in ("p", "b", "m")]
-    assert len(bilabial) >= 8
+    assert len(bilabial) >= 7  # b b m p m b m: the b of "bomb" is silent
     vowel_open = []
     for s in utt.segments:
         inside = (curves.times >= s.start) & (curves.times <= s.end)

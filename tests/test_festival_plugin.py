@@ -249,3 +249,53 @@ def test_pho_files_are_what_mbrola_would_get(festival_env, tmp_path):
     for a, b in zip(pho.segments, segs.segments, strict=True):
         assert a.end == pytest.approx(b.end, abs=0.005 * len(segs.segments))
     assert any(s.pitch for s in pho.segments)  # the F0 targets came along
+
+
+def assert_video_matches_wave(video: Path, wav: Path) -> None:
+    from festvis.render.probe import probe
+
+    n, rate = frames(wav)
+    info = probe(video)
+    assert info.n_frames > 0 and info.audio_rate is not None
+    assert abs(info.n_frames / info.fps - n / rate) <= 1 / info.fps
+    assert abs(info.audio_samples / info.audio_rate - n / rate) <= 1 / info.fps
+
+
+def test_festival_tts_renders_a_video_per_utterance(festival_env, tmp_path):
+    out = tmp_path / "videos"
+    rc = Path(festival_env["HOME"]) / ".festivalrc"
+    rc.write_text(SILENT_AUDIO + snippet(out, render=True, program=PROGRAM,
+                                         render_args=("--size", "96x72")))
+    text = tmp_path / "in.txt"
+    text.write_text("Bob paid me a map.\n")
+    proc = run(["festival", "--tts", str(text)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["utt0001.mp4", "utt0001.segs",
+                                                    "utt0001.utt", "utt0001.wav"]
+    assert_video_matches_wave(out / "utt0001.mp4", out / "utt0001.wav")
+
+
+def test_text2wave_eval_renders_a_video_and_the_joined_stream_renders_too(festival_env,
+                                                                          tmp_path):
+    out = tmp_path / "parts"
+    text = tmp_path / "in.txt"
+    text.write_text("Mama made a map.\n")
+    cfg = tmp_path / "festvis setup.scm"
+    cfg.write_text(snippet(out, render=True, program=PROGRAM, stream="-",
+                           render_args=("--size", "96x72")))
+    spoken = tmp_path / "spoken.wav"
+    # the joined segments go down a pipe into festvis render, beside text2wave's wave
+    pipeline = (f"text2wave {_sh(text)} -o {_sh(spoken)} -eval {_sh(cfg)} | "
+                f"{' '.join(map(_sh, PROGRAM))} render - --audio {_sh(spoken)} "
+                f"-o {_sh(tmp_path / 'piped.mp4')} --size 96x72")
+    proc = subprocess.run(pipeline, shell=True, env=festival_env, capture_output=True,
+                          timeout=300, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert_video_matches_wave(out / "utt0001.mp4", out / "utt0001.wav")
+    assert_video_matches_wave(tmp_path / "piped.mp4", spoken)
+
+
+def _sh(word: object) -> str:
+    import shlex
+
+    return shlex.quote(str(word))

@@ -91,8 +91,12 @@ def test_unknown_phoneset_name():
 
 
 def test_loader_is_generic_any_toml_in_lexicon():
-    names = {p.stem for p in data_dir("lexicon").glob("*.toml")}
+    names = {p.stem for p in data_dir("lexicon").glob("*.toml")
+             if {"phones", "features", "inherit", "pause"} & set(
+                 tomllib.loads(p.read_text(encoding="utf-8")))}
     assert names == set(available_phonesets())
+    assert {"sampa_de", "mbrola_de", "webmaus_sampa", "mfa_de_ipa", "radio", "arpabet",
+            "mfa_en_ipa", "sampa_en", "ipa"} <= names
 
 
 def test_mbrola_variants():

@@ -10,6 +10,7 @@ import pytest
 
 from festvis.cli import main
 from tests.conftest import REALDATA, require_tool
+from tests.test_readers_real import EXPECTED_FAILURES, real_files
 
 PHO = REALDATA / "pho" / "mbrolav_de1_demo.pho"
 UTF16 = REALDATA / "textgrid" / "praat_utf16be_ipa_long.TextGrid"
@@ -64,7 +65,8 @@ def test_unknown_warn_lists_phone(capsys):
     path = REALDATA / "textgrid/praatio_bobby_phones_elan.TextGrid"
     assert main(["segments", str(path), "--unknown", "warn", "--output-format", "json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert any(n.startswith("unknown phone 'PT' (line 44) mapped by its features")
+    assert any(n == "unknown phone 'PT' (line 44) mapped to 'p' (by its first character 'P', "
+               "as in phone set arpabet)"
                for n in data["notes"])
     pt = [s for s in data["segments"] if s["label"] == "PT"]
     assert pt and pt[0]["phone"] not in (None, "_")
@@ -120,3 +122,17 @@ def test_praat_written_utf16_textgrid(tmp_path):
     assert utt.phones() == ["_", "S", "OY", "C"]
     assert utt.segments[-1].end == pytest.approx(0.6)
     assert [w.text for w in utt.words] == ["scheuch"]
+
+
+@pytest.mark.parametrize("name", real_files())
+def test_segments_on_every_real_file(name, capsys):
+    """The inspection command on each real file: a table, or exit 2 with one line."""
+    status = main(["segments", str(REALDATA / name)])
+    captured = capsys.readouterr()
+    if name in EXPECTED_FAILURES:
+        assert status == 2 and captured.out == ""
+        assert captured.err.count("\n") == 1
+        assert captured.err.startswith(f"festvis: error: {REALDATA / name}")
+    else:
+        assert status == 0, captured.err
+        assert captured.out.startswith(f"# source: {REALDATA / name}\n# format: ")

@@ -56,14 +56,16 @@ def page_config(model, side: str, initial: Landmarks | None = None) -> dict[str,
 
     refs = load_reference_points()
     neutral = neutral_points(model)
-    index = resolve(model, neutral, refs)
+    anchors = resolve(model, neutral, refs)
+    mesh = model.render_from_points(neutral)
+    step = max(1, len(mesh) // 1500)  # the head's outline, thinned
     diagram = {}
     for view in ("front", "profile"):
-        proj = project(neutral, view)
         diagram[view] = {
-            "points": np.round(proj, 2).tolist(),
-            "refs": {p.name: np.round(proj[index[p.name]], 3).tolist() for p in refs
-                     if p.in_view(view, side)},
+            "points": np.round(project(neutral, view), 2).tolist(),
+            "mesh": np.round(project(mesh[::step], view), 2).tolist(),
+            "refs": {p.name: np.round(project(anchors[p.name].position, view), 3).tolist()
+                     for p in refs if p.in_view(view, side)},
         }
     points = [{"name": p.name, "label": p.label, "help": p.help, "views": list(p.views)}
               for p in refs]

@@ -254,6 +254,7 @@ class AnnotationServer:
             def do_PUT(self) -> None:
                 self._send(HTTPStatus.NOT_FOUND, b"not found\n")
 
-            do_DELETE = do_PUT
+            def do_DELETE(self) -> None:
+                self._send(HTTPStatus.NOT_FOUND, b"not found\n")
 
         return Handler

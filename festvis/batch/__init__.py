@@ -11,6 +11,7 @@ layout       output paths, id safety, locking
 audio        WAV reading and writing
 noise        white, speech-shaped and file noise; mixing at an SNR
 tts_process  the built-in TTS in a fresh process (deterministic output)
+encoding     video encoder settings that give the same bytes on any machine
 item         making one stimulus
 record       the per-item record beside the outputs; up-to-date checks
 results      results.csv / results.json

@@ -50,6 +50,8 @@ class Defaults:
     condition: str = "av"
     tts: str = "espeak"
     backend: str = "moderngl"
+    phoneset: str | None = None
+    unknown: str = "error"
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,8 @@ class ItemConfig:
     audio_from
         The id whose audio is used, if not this row's own.
     model_path, model_written, model_sha256
-        Head model file, or all ``None`` for the bundled generic head.
+        Head model file (``None`` for the bundled generic head) and its hash (also
+        for the bundled head).
     coarticulation, viseme_map, view
         Names passed to the curves and the renderer (``viseme_map`` as written).
     viseme_map_path, viseme_map_sha256
@@ -143,6 +146,11 @@ class ItemConfig:
         Seed of the noise generator.
     backend
         Renderer backend.
+    phoneset, unknown
+        Phone set of segmentation inputs (``None``: detected) and what to do with a
+        phone it does not know (``"error"`` or ``"warn"``: map it by its features).
+    encoder
+        Video encoder settings (:mod:`festvis.batch.encoding`).
     version
         festvis version.
     extra
@@ -174,6 +182,9 @@ class ItemConfig:
     snr_db: float | None
     seed: int
     backend: str
+    phoneset: str | None = None
+    unknown: str = "error"
+    encoder: dict[str, Any] = field(default_factory=dict, hash=False)
     version: str = __version__
     extra: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
 
@@ -199,6 +210,9 @@ class ItemConfig:
             "snr_db": self.snr_db,
             "seed": self.seed,
             "backend": self.backend,
+            "phoneset": self.phoneset,
+            "unknown": self.unknown,
+            "encoder": self.encoder,
             "festvis_version": self.version,
         }
 
@@ -277,6 +291,12 @@ class _Resolver:
         self.coarticulation_models = tuple(available_models())
         self.views = tuple(VIEWS)
         self.backends = tuple(BACKENDS)
+        from ..resources import available
+
+        self.phonesets = tuple(available("lexicon"))
+        from .encoding import encoder_description
+
+        self.encoder = encoder_description()
 
     # -- cells ---------------------------------------------------------------------------
 
@@ -296,6 +316,18 @@ class _Resolver:
             self._hashes[path] = sha256_file(path)
         return path, self._hashes[path]
 
+    def bundled_model_sha(self) -> str | None:
+        """Hash of the bundled generic head (so that a new head makes items stale)."""
+        from ..resources import asset_path
+
+        path = asset_path("generic_head.npz").resolve()
+        if path not in self._hashes:
+            try:
+                self._hashes[path] = sha256_file(path)
+            except OSError:  # missing: loading the model will say so, per item
+                return None
+        return self._hashes[path]
+
     @staticmethod
     def choice(column: str, value: Any, allowed: tuple[str, ...]) -> str:
         text = str(value).strip().lower()
@@ -304,16 +336,17 @@ class _Resolver:
         return text
 
     @staticmethod
-    def number(column: str, value: Any, low: float, high: float, unit: str = "") -> float:
+    def number(column: str, value: Any, low: float, high: float, unit: str) -> float:
         if isinstance(value, bool):
-            raise CellError(f"column {column!r}: expected a number, got {value!r}")
+            raise CellError(f"column {column!r}: expected a number ({unit}), got {value!r}")
         try:
             number = float(str(value).strip().replace(",", ".").replace("\u2212", "-")) \
                 if isinstance(value, str) else float(value)
         except (TypeError, ValueError):
-            raise CellError(f"column {column!r}: expected a number{unit}, got {value!r}") from None
+            raise CellError(f"column {column!r}: expected a number ({unit}), "
+                            f"got {value!r}") from None
         if not math.isfinite(number) or not low <= number <= high:
-            raise CellError(f"column {column!r}: {value!r} is outside {low:g} to {high:g}{unit}")
+            raise CellError(f"column {column!r}: {value!r} is outside {low:g} to {high:g} {unit}")
         return number
 
     @staticmethod
@@ -424,10 +457,12 @@ class _Resolver:
         if model_written is not None:
             path, model_sha = self.file("model", str(model_written))
             model_path, model_written = str(path), str(model_written)
+        else:
+            model_sha = self.bundled_model_sha()
         vmap = str(values.get("viseme_map", d.viseme_map)).strip()
         vmap_path, vmap_sha = self.viseme_map(vmap)
         width, height = self.size(values.get("size", d.size))
-        fps = self.number("fps", values.get("fps", d.fps), 1.0, MAX_FPS, " frames/s")
+        fps = self.number("fps", values.get("fps", d.fps), 1.0, MAX_FPS, "frames/s")
         noise_cell = str(values.get("noise", "none")).strip()
         noise = noise_cell.lower().replace("_", "-").replace(" ", "-")
         noise = {"ssn": "speech-shaped", "speechshaped": "speech-shaped", "": "none",
@@ -447,7 +482,7 @@ class _Resolver:
                 raise CellError(f"noise {noise_cell!r} needs column 'snr_db' (in dB)")
             if condition == "v":
                 raise CellError("condition 'v' is a silent video; noise and snr_db do not apply")
-            snr_db = self.number("snr_db", snr, *SNR_RANGE_DB, " dB")
+            snr_db = self.number("snr_db", snr, *SNR_RANGE_DB, "dB")
         seed = self.seed(values["seed"]) if "seed" in values else default_seed(row.id)
         audio_from = values.get("audio_from")
         if audio_from is not None:
@@ -462,6 +497,10 @@ class _Resolver:
         view = str(values.get("view", d.view)).strip().lower().replace("_", "-").replace(" ", "-")
         view = self.choice("view", view, self.views)
         backend = self.choice("backend", d.backend, self.backends)
+        if d.phoneset is not None and d.phoneset not in self.phonesets:
+            raise CellError(f"no phone set named {d.phoneset!r}; available: "
+                            f"{', '.join(self.phonesets)}")
+        unknown = self.choice("unknown", d.unknown, ("error", "warn"))
         return dict(
             id=row.id, line=row.line, manifest=self.name, condition=condition, video=video,
             audio=None, audio_from=audio_from, model_path=model_path,
@@ -471,6 +510,7 @@ class _Resolver:
             view=view, width=width, height=height,
             fps=fps, noise=noise, noise_path=noise_path, noise_written=noise_written,
             noise_sha256=noise_sha, snr_db=snr_db, seed=seed, backend=backend,
+            phoneset=d.phoneset, unknown=unknown, encoder=self.encoder,
             extra=dict(row.extra),
         )
 

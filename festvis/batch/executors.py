@@ -45,6 +45,9 @@ def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any
         return "made", make_item(config, outdir).to_dict()
     except FestvisError as exc:
         return "failed", str(exc)
+    except OSError as exc:  # disk full, permissions: the environment, not a bug
+        where = f"{exc.filename}: " if exc.filename else ""
+        return "failed", f"cannot write the outputs: {where}{exc.strerror or exc}"
     except Exception as exc:  # a bug: report it, keep the batch going
         reason = f"internal error: {type(exc).__name__}: {exc}".replace("\n", " ")
         if debug:
@@ -81,7 +84,8 @@ def run_local(configs: list[ItemConfig], outdir: Path, on_result: Callback, *, j
               quiet: bool = False, debug: bool = False) -> None:
     """Make the items on ``jobs`` local worker processes (spawned), with a progress bar."""
     broken: list[ItemConfig] = []
-    with _pool(jobs) as pool:
+    pool = _pool(jobs)
+    try:
         futures = {pool.submit(work, c, str(outdir), debug): c for c in configs}
         for future in _bar(futures, len(futures), quiet):
             config = futures[future]
@@ -89,6 +93,10 @@ def run_local(configs: list[ItemConfig], outdir: Path, on_result: Callback, *, j
                 on_result(config, *future.result())
             except BrokenProcessPool:
                 broken.append(config)
+    except BaseException:  # Ctrl-C: do not wait for the queued items
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     for config in broken:  # one at a time, each in a fresh process: find the one that crashes
         with _pool(1) as pool:
             try:

@@ -31,6 +31,7 @@ import numpy as np
 from ..errors import InputError
 from .audio import read_wav, write_wav
 from .config import ItemConfig, SpeechSource
+from .encoding import encoder_settings
 from .layout import record_path, video_path, wav_path
 from .noise import make_noise, measure_snr, mix_at_snr
 from .record import FileEntry, ItemRecord, write_record
@@ -52,8 +53,12 @@ def _synthesize(source: SpeechSource, workdir: Path) -> tuple[Any, Path]:
     return synthesize_isolated(source.text or "", workdir / f"tts-{number}.wav")
 
 
-def load_source(source: SpeechSource, workdir: Path) -> tuple[Any, Path | None]:
+def load_source(source: SpeechSource, workdir: Path, phoneset: str | None = None,
+                unknown: str = "error") -> tuple[Any, Path | None]:
     """The canonical utterance and audio file (``None`` if it has none) of ``source``.
+
+    ``phoneset`` and ``unknown`` apply to segmentation files (see
+    :func:`festvis.phonesets.canonicalize`); TTS output names its own phone set.
 
     Raises
     ------
@@ -64,6 +69,7 @@ def load_source(source: SpeechSource, workdir: Path) -> tuple[Any, Path | None]:
 
     if source.kind == "text":
         utt, wav = _synthesize(source, workdir)
+        phoneset, unknown = None, "error"
     else:
         from ..readers import read
 
@@ -71,7 +77,7 @@ def load_source(source: SpeechSource, workdir: Path) -> tuple[Any, Path | None]:
         wav = source.audio_path or utt.audio
         wav = None if wav is None else Path(wav)
     if any(s.phone is None for s in utt.segments):
-        utt = canonicalize(utt)
+        utt = canonicalize(utt, phoneset=phoneset, unknown=unknown)
     return utt, wav
 
 
@@ -87,7 +93,8 @@ def _soundtrack(config: ItemConfig, own_wav: Path | None, workdir: Path,
     """Write ``ID.wav`` (the item's audio, mixed with noise where asked)."""
     assert config.audio is not None
     own = config.audio == config.video
-    audio_file = own_wav if own else load_source(config.audio, workdir)[1]
+    audio_file = own_wav if own else load_source(config.audio, workdir, config.phoneset,
+                                                 config.unknown)[1]
     if audio_file is None:
         raise InputError(f"condition {config.condition!r} needs audio, but the input has none: "
                          "give an audio column, a text input, or use condition v")
@@ -141,7 +148,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
     try:
         with tempfile.TemporaryDirectory(prefix="festvis-batch-") as tmp:
             workdir = Path(tmp)
-            utt, own_wav = load_source(config.video, workdir)
+            utt, own_wav = load_source(config.video, workdir, config.phoneset, config.unknown)
             utt = replace(utt, audio=None)  # the soundtrack is only ever the one made here
             files: dict[str, FileEntry] = {}
             info: dict[str, Any] = {"sample_rate": None, "audio_duration_s": None,
@@ -162,7 +169,8 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
                 warnings.simplefilter("ignore", TimelineWarning)
                 result = render_curves(curves, model, video, audio=wav, view=config.view,
                                        size=(config.width, config.height),
-                                       backend=config.backend, quiet=quiet)
+                                       backend=config.backend, encoder=encoder_settings(),
+                                       quiet=quiet)
             files["video"] = FileEntry.of(outdir, video)
             if wav is not None:
                 files["wav"] = FileEntry.of(outdir, wav)

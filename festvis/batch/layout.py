@@ -11,7 +11,6 @@ letters or control characters.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import re
 import shutil
@@ -136,6 +135,11 @@ def batch_lock(outdir: Path) -> Iterator[None]:
         If another batch holds the lock.
     """
     outdir.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        yield
+        return
     with open(outdir / LOCK_FILE, "a+b") as handle:
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)

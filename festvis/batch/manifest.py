@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import difflib
+import hashlib
 import io
 import json
 import re
@@ -109,7 +110,7 @@ class Manifest:
     Attributes
     ----------
     path
-        The manifest file.
+        The manifest file (``-`` for standard input).
     format
         ``"csv"`` or ``"jsonl"``.
     rows
@@ -120,6 +121,8 @@ class Manifest:
         Names of the passed-through columns, in file order.
     notes
         Things the user should know (encoding fallback, ...).
+    sha256
+        SHA-256 (hex) of the manifest's bytes.
     """
 
     path: Path
@@ -128,6 +131,7 @@ class Manifest:
     columns: list[str]
     extra_columns: list[str]
     notes: list[str] = field(default_factory=list)
+    sha256: str = ""
 
     @property
     def base_dir(self) -> Path:
@@ -307,7 +311,8 @@ def read_manifest(path: str | Path) -> Manifest:
         other rows can go on.
     """
     path = Path(path)
-    text, notes = _decode(read_input_bytes(path), path)
+    raw = read_input_bytes(path)
+    text, notes = _decode(raw, path)
     suffix = path.suffix.lower()
     if suffix in (".jsonl", ".ndjson", ".json") or (
         suffix != ".csv" and text.lstrip().startswith("{")
@@ -318,4 +323,4 @@ def read_manifest(path: str | Path) -> Manifest:
         rows, columns, extra = _read_csv(text, path)
         fmt = "csv"
     return Manifest(path=path, format=fmt, rows=rows, columns=columns, extra_columns=extra,
-                    notes=notes)
+                    notes=notes, sha256=hashlib.sha256(raw).hexdigest())

@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from .config import RowFailure, sha256_file
+from .config import RowFailure
 from .layout import RESULTS_CSV, RESULTS_JSON, write_text_if_changed
 from .lists import cell_of
+from .manifest import Manifest
 from .record import ItemRecord
 
 
@@ -114,8 +115,7 @@ def csv_row(outcome: Outcome) -> dict[str, str]:
     return row
 
 
-def write_results(outdir: Path, outcomes: list[Outcome], manifest: Path,
-                  extra_columns: list[str]) -> tuple[Path, Path]:
+def write_results(outdir: Path, outcomes: list[Outcome], manifest: Manifest) -> tuple[Path, Path]:
     """Write ``results.csv`` and ``results.json`` atomically; return their paths.
 
     Parameters
@@ -125,19 +125,21 @@ def write_results(outdir: Path, outcomes: list[Outcome], manifest: Path,
     outcomes
         One per manifest row, in manifest order.
     manifest
-        The manifest file (its name and SHA-256 go into the JSON).
-    extra_columns
-        Pass-through columns, appended to the CSV after the festvis columns.
+        The manifest (its file name and SHA-256 go into the JSON; its pass-through
+        columns are appended to the CSV after the festvis columns, as
+        ``manifest_NAME`` where NAME is also a results column).
     """
-    extras = [c for c in extra_columns if c not in CSV_COLUMNS]
+    # pass-through columns keep their names, unless one is also a results column
+    extras = {c: c if c not in CSV_COLUMNS else f"manifest_{c}" for c in manifest.extra_columns}
     buffer = io.StringIO(newline="")
-    writer = csv.DictWriter(buffer, fieldnames=[*CSV_COLUMNS, *extras], lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=[*CSV_COLUMNS, *extras.values()],
+                            lineterminator="\n")
     writer.writeheader()
     items = []
     for outcome in outcomes:
         row = csv_row(outcome)
-        for column in extras:
-            row[column] = (outcome.extra or {}).get(column, "")
+        for column, name in extras.items():
+            row[name] = (outcome.extra or {}).get(column, "")
         writer.writerow(row)
         entry: dict[str, Any] = {"id": outcome.id, "line": outcome.line,
                                  "status": "ok" if outcome.ok else "failed"}
@@ -151,7 +153,7 @@ def write_results(outdir: Path, outcomes: list[Outcome], manifest: Path,
         items.append(entry)
     summary = {
         "festvis_version": __version__,
-        "manifest": {"file": manifest.name, "sha256": sha256_file(manifest)},
+        "manifest": {"file": manifest.path.name, "sha256": manifest.sha256},
         "counts": {"ok": sum(o.ok for o in outcomes),
                    "failed": sum(not o.ok for o in outcomes)},
         "items": items,

@@ -184,8 +184,7 @@ def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,
         report.outcomes = [o for o in outcomes if o is not None]
         if check:
             return report
-        report.results = list(write_results(outdir, report.outcomes, manifest.path,
-                                            manifest.extra_columns))
+        report.results = list(write_results(outdir, report.outcomes, manifest))
         if lists:
             report.lists = _write_lists(outdir, report, lists, lists_seed)
     return report

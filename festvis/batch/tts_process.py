@@ -9,7 +9,9 @@ before, so each text is synthesized as the first thing a new interpreter does:
 standard input, writes the WAV and prints the utterance as JSON.
 
 This uses :mod:`subprocess`, not :mod:`multiprocessing`, so it also works inside
-daemonic workers (Dask's).
+daemonic workers (Dask's). Since the result is then a pure function of the text and
+voice, each process keeps the last :data:`CACHE_SIZE` results: a sentence used in
+several conditions of a batch is synthesized once per worker.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
@@ -45,8 +48,15 @@ def utterance_from_dict(data: dict[str, Any]) -> Utterance:
                      notes=list(data["notes"]))
 
 
+#: Results kept per process: (text, voice) -> (utterance as JSON data, WAV bytes).
+CACHE_SIZE = 64
+_cache: OrderedDict[tuple[str, str], tuple[dict[str, Any], bytes]] = OrderedDict()
+
+
 def synthesize_isolated(text: str, wav_out: Path, voice: str = "de") -> tuple[Utterance, Path]:
-    """:func:`festvis.tts.espeak.synthesize` run in a new Python process.
+    """:func:`festvis.tts.espeak.synthesize` run in a new Python process (or cached).
+
+    Returns the utterance (its ``audio`` is ``wav_out``) and ``wav_out``.
 
     Raises
     ------
@@ -55,6 +65,13 @@ def synthesize_isolated(text: str, wav_out: Path, voice: str = "de") -> tuple[Ut
     ToolError
         If the child process fails otherwise.
     """
+    wav_out = Path(wav_out)
+    key = (text, voice)
+    if key in _cache:
+        _cache.move_to_end(key)
+        data, wav_bytes = _cache[key]
+        wav_out.write_bytes(wav_bytes)
+        return utterance_from_dict({**data, "audio": str(wav_out)}), wav_out
     request = json.dumps({"text": text, "voice": voice, "wav": str(wav_out)})
     proc = subprocess.run([sys.executable, "-m", "festvis.batch.tts_process"], input=request,
                           capture_output=True, text=True, encoding="utf-8", check=False)
@@ -69,7 +86,10 @@ def synthesize_isolated(text: str, wav_out: Path, voice: str = "de") -> tuple[Ut
         if not (isinstance(cls, type) and issubclass(cls, errors.FestvisError)):
             cls = errors.ToolError
         raise cls(reply["error"])
-    return utterance_from_dict(reply["utterance"]), Path(reply["wav"])
+    _cache[key] = (reply["utterance"], wav_out.read_bytes())
+    while len(_cache) > CACHE_SIZE:
+        _cache.popitem(last=False)
+    return utterance_from_dict({**reply["utterance"], "audio": str(wav_out)}), wav_out
 
 
 def _main() -> int:
@@ -77,12 +97,12 @@ def _main() -> int:
 
     request = json.loads(sys.stdin.read())
     try:
-        utt, wav = espeak.synthesize(request["text"], request["voice"],
-                                     wav_out=request["wav"])
+        utt, _ = espeak.synthesize(request["text"], request["voice"],
+                                   wav_out=request["wav"])
     except errors.FestvisError as exc:
         print(json.dumps({"error": exc.message, "kind": type(exc).__name__}))
         return 0
-    print(json.dumps({"utterance": utterance_to_dict(utt), "wav": str(wav)}))
+    print(json.dumps({"utterance": utterance_to_dict(utt)}))
     return 0
 
 

@@ -65,25 +65,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="only check the manifest and say what would be made")
     defaults = parser.add_argument_group("defaults for empty cells")
     defaults.add_argument("--model", metavar="FILE", help="head model (default: bundled head)")
-    defaults.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME")
+    defaults.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
+                          help="coarticulation model (default %(default)s)")
     defaults.add_argument("--map", dest="viseme_map", default="default", metavar="NAME",
-                          help="viseme map")
-    defaults.add_argument("--view", default="front")
-    defaults.add_argument("--size", type=_size, default=(640, 480), metavar="WxH")
-    defaults.add_argument("--fps", type=float, default=25.0)
-    defaults.add_argument("--condition", choices=("av", "v", "a"), default="av")
-    defaults.add_argument("--tts", default="espeak", help="espeak, festival or festival:VOICE")
-    defaults.add_argument("--backend", default="moderngl", help="renderer backend")
+                          help="viseme map name or .toml file (default %(default)s)")
+    defaults.add_argument("--view", default="front",
+                          help="front, profile or three-quarter (default %(default)s)")
+    defaults.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+                          help="frame size in pixels (default 640x480)")
+    defaults.add_argument("--fps", type=float, default=25.0,
+                          help="frames per second (default %(default)g)")
+    defaults.add_argument("--condition", choices=("av", "v", "a"), default="av",
+                          help="default %(default)s")
+    defaults.add_argument("--tts", default="espeak",
+                          help="espeak, festival or festival:VOICE (default %(default)s)")
+    defaults.add_argument("--backend", default="moderngl",
+                          help="renderer backend, for every item (default %(default)s)")
+    defaults.add_argument("--phoneset", metavar="NAME",
+                          help="phone set of segmentation inputs (default: detected)")
+    defaults.add_argument("--unknown", choices=("error", "warn"), default="error",
+                          help="a phone the phone set does not know: fail the row (default), "
+                          "or map it by its features and note it in the record")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the batch; print failures as they happen and a summary at the end."""
+    from pathlib import Path
+
     from ..batch import Defaults, default_jobs, run_batch
 
-    defaults = Defaults(model=args.model, coarticulation=args.coarticulation,
-                        viseme_map=args.viseme_map, view=args.view, size=args.size,
+    # paths on the command line are relative to the working directory, not the manifest
+    model = None if args.model is None else str(Path(args.model).absolute())
+    vmap = args.viseme_map
+    if vmap.lower().endswith(".toml") or "/" in vmap:
+        vmap = str(Path(vmap).absolute())
+    defaults = Defaults(model=model, coarticulation=args.coarticulation,
+                        viseme_map=vmap, view=args.view, size=args.size,
                         fps=args.fps, condition=args.condition, tts=args.tts,
-                        backend=args.backend)
+                        backend=args.backend, phoneset=args.phoneset, unknown=args.unknown)
 
     def on_failure(where: str, reason: str) -> None:
         print(f"festvis batch: {where}: failed: {reason}", file=sys.stderr)

@@ -71,24 +71,32 @@ def run(args: argparse.Namespace) -> int:
     import tempfile
     from pathlib import Path
 
+    from ..errors import UsageError
     from ..model import load_model
     from ..phonesets import canonicalize, load_phoneset
-    from ..render.video import output_kind
+    from ..render.video import check_fps, output_kind
     from ..resources import available
     from ..tts.festival import festival_program, run_festival, write_segs
     from ._render import curves_from_args, look_from_args, render_and_report
+    from .curves import parse_params
 
     # Everything that can be checked is checked before Festival runs.
     text = read_text(args)
     output_kind(args.output)
     look_from_args(args)
+    check_fps(args.fps)
+    parse_params(args.param)
     festival_program(args.festival)
     if args.phoneset is not None:
         load_phoneset(args.phoneset)
     model = load_model(args.model)
     with tempfile.TemporaryDirectory(prefix="festvis-festival-") as tmp:
         work = Path(args.keep) if args.keep else Path(tmp)
-        work.mkdir(parents=True, exist_ok=True)
+        try:
+            work.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UsageError(f"--keep {args.keep}: cannot make the directory "
+                             f"({exc.strerror})") from None
         result = run_festival(text, work, voice=args.voice, program=args.festival,
                               timeout=args.timeout)
         if args.keep:

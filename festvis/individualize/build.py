@@ -32,7 +32,7 @@ from ..errors import InputError, UsageError
 from .dffd import Deformation2D, deform_direct, deform_incremental
 from .landmarks import Landmarks, ScaledLandmarks, to_model_units
 from .projections import VIEWS, merge, neutral_points, project
-from .reference import ReferencePoint, load_reference_points, points_for, resolve
+from .reference import Anchor, ReferencePoint, load_reference_points, points_for, resolve
 from .texture import TEXTURE_MODES, Texture, cylindrical_texture, frontal_texture
 
 METHODS = ("incremental", "direct")
@@ -110,13 +110,17 @@ class Individualized:
 
 def reference_positions(model, neutral: np.ndarray, side: str,
                         refs: tuple[ReferencePoint, ...] | None = None,
-                        ) -> tuple[dict[str, int], dict[str, dict[str, np.ndarray]]]:
-    """Model indices of the reference points and their projections in each view (cm)."""
+                        ) -> tuple[dict[str, Anchor], dict[str, dict[str, np.ndarray]]]:
+    """Where the reference points lie on the base head, and their projections in each view.
+
+    Returns the anchors (see :func:`~festvis.individualize.reference.resolve`) and, per
+    view, name -> (2,) projected position in cm of the points marked in that view.
+    """
     refs = load_reference_points() if refs is None else refs
-    index = resolve(model, neutral, refs)
-    proj = {view: {p.name: project(neutral[index[p.name]], view)
+    anchors = resolve(model, neutral, refs)
+    proj = {view: {p.name: project(anchors[p.name].position, view)
                    for p in points_for(view, side, refs)} for view in VIEWS}
-    return index, proj
+    return anchors, proj
 
 
 def _check_marked(lm: Landmarks, expected: dict[str, dict[str, np.ndarray]]) -> None:
@@ -180,7 +184,7 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
                              f"{landmarks.view(view).size[1]} image", file=landmarks.source)
     side = landmarks.side
     neutral = neutral_points(model)
-    index, base_proj = reference_positions(model, neutral, side)
+    anchors, base_proj = reference_positions(model, neutral, side)
     _check_marked(landmarks, base_proj)
     scaled = to_model_units(landmarks, base_proj["front"], base_proj["profile"])
     target = {"front": scaled.front, "profile": scaled.profile}
@@ -209,10 +213,13 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
         if opts.transfer == "field":
             moved_visemes[view] = fld(project(visemes_base, view).reshape(-1, 2)).reshape(
                 n_vis, n_pts, 2)
-        ref_idx = np.array([index[n] for n in names])
-        ref_fit[view] = float(np.sqrt(np.mean(np.sum((out[ref_idx] - dst) ** 2, axis=1)))) * 10
     new_neutral = merge(moved["front"], moved["profile"], opts.y_weight)
     new_render = merge(moved_render["front"], moved_render["profile"], opts.y_weight)
+    for view in VIEWS:  # how well the merged 3D head reproduces each photo's points
+        got = np.array([project((new_neutral if anchors[n].kind == "point" else new_render)
+                                [anchors[n].index], view) for n in base_proj[view]])
+        dst = np.array([target[view][n] for n in base_proj[view]])
+        ref_fit[view] = float(np.sqrt(np.mean(np.sum((got - dst) ** 2, axis=1)))) * 10
     if opts.transfer == "field":
         new_visemes = merge(moved_visemes["front"], moved_visemes["profile"], opts.y_weight)
     else:
@@ -232,10 +239,11 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
     new_rest_points = result.reconstruct(rest)
     offsets = new_render - np.einsum("vkc,vk->vc", new_rest_points[b.indices], b.weights)
     if opts.texture == "frontal":
-        tex: Texture = frontal_texture(new_render, model.faces, front_photo, scaled)
+        tex: Texture = frontal_texture(new_render, model.faces, front_photo, scaled,
+                                       model.uv, model.texture)
     else:
         tex = cylindrical_texture(new_render, model.faces, front_photo, profile_photo, scaled,
-                                  size=opts.texture_size)
+                                  model.uv, model.texture, size=opts.texture_size)
     vm = tex.vertex_map
     binding = RenderBinding(indices=b.indices[vm], weights=b.weights[vm], offsets=offsets[vm])
     render = RenderMesh(faces=tex.faces, uv=tex.uv, texture=tex.image, binding=binding)
@@ -255,6 +263,8 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
         "pca_rms_error_mm_mean": float(result.rms_error_mm.mean()),
         "pca_rms_error_mm_max": float(result.rms_error_mm.max()),
         "n_reference_points": {v: len(base_proj[v]) for v in VIEWS},
+        "photo_textured_triangles": int(tex.outer.sum()),
+        "base_textured_triangles": int((~tex.outer).sum()),
     }
     new_model = _assemble(model, result, render, report)
     return Individualized(new_model, new_neutral, new_visemes, fields, scaled, report)

@@ -276,21 +276,34 @@ class NaturalNeighborInterpolator:
         # (flood fill, so that a far triangle whose circle passes through x by
         # round-off cannot join it).
         start = self._locate(q, test)
-        incav = np.zeros_like(test)
-        incav[np.arange(len(q)), start] = True
-        across = self._across
-        valid = across >= 0
-        while True:
-            grown = incav.copy()
-            for k in range(3):
-                nb = np.where(valid[:, k], across[:, k], 0)
-                grown |= test & incav[:, nb] & valid[None, :, k]
-            if np.array_equal(grown, incav):
-                break
-            incav = grown
-        qi, ti = np.nonzero(incav)
         ntri = len(simp)
-        key = qi * ntri + ti  # sorted (row-major nonzero)
+        cq, ct = np.nonzero(test)
+        cand = cq * ntri + ct  # candidate (query, triangle) pairs, sorted
+        seed = np.arange(len(q)) * ntri + start
+        member = np.zeros(len(cand), dtype=bool)
+        pos = np.searchsorted(cand, seed)
+        found = (pos < len(cand)) & (cand[np.minimum(pos, len(cand) - 1)] == seed)
+        member[pos[found]] = True
+        frontier = pos[found]
+        while frontier.size:
+            fq, ft = cq[frontier], ct[frontier]
+            nb = self._across[ft].ravel()
+            nq = np.repeat(fq, 3)
+            ok = nb >= 0
+            want = nq[ok] * ntri + nb[ok]
+            p = np.searchsorted(cand, want)
+            hit = (p < len(cand)) & (cand[np.minimum(p, len(cand) - 1)] == want)
+            p = np.unique(p[hit])
+            frontier = p[~member[p]]
+            member[frontier] = True
+        qi, ti = cq[member], ct[member]
+        if not found.all():  # the holding triangle failed the strict test (round-off)
+            miss = np.flatnonzero(~found)
+            qi = np.concatenate([qi, miss])
+            ti = np.concatenate([ti, start[miss]])
+            order = np.argsort(qi * ntri + ti, kind="stable")
+            qi, ti = qi[order], ti[order]
+        key = qi * ntri + ti  # sorted
         rows, cols, vals = [], [], []
         x = q[qi]
         o = centers[ti]

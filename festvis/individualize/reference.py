@@ -9,10 +9,11 @@ them on the generic head (``scripts/individualize_diagram.py`` draws it).
 
 Each entry names the views it is marked in (``front``, ``profile``), optionally the
 profile ``side`` it belongs to (a left lip corner is marked in a left profile photo
-only), and how to find it on a model: a model ``landmark`` name, or a geometric
-``rule`` over the neutral points (the extreme point along an axis among the points
-that pass some filters), so that any model with the measures' landmarks can be
-individualized.
+only), and how to find it on a model: a model ``landmark`` or point name, or a
+geometric ``rule`` (the extreme point along an axis among the points that pass some
+filters) over the neutral model points or, for the outline of the whole head, over
+the render mesh's vertices (``on = "mesh"``), so that any model with the measures'
+landmarks can be individualized.
 """
 
 from __future__ import annotations
@@ -98,8 +99,11 @@ def points_for(view: str, side: str, refs: tuple[ReferencePoint, ...] | None = N
     return [p for p in refs if p.in_view(view, side)]
 
 
-def apply_rule(rule: dict[str, Any], points: np.ndarray, found: dict[str, int]) -> int | None:
-    """The index of the neutral point (P, 3) that ``rule`` selects, or None if none passes.
+def apply_rule(rule: dict[str, Any], points: np.ndarray, found: dict[str, np.ndarray],
+               ) -> int | None:
+    """The index of the point of ``points`` (M, 3) that ``rule`` selects, or None.
+
+    ``found`` maps the reference points found so far to their positions (3,).
 
     Rule keys (all optional except ``extreme``):
 
@@ -111,8 +115,9 @@ def apply_rule(rule: dict[str, Any], points: np.ndarray, found: dict[str, int]) 
     ``side``
         ``"left"`` (x > 0.25 cm) or ``"right"`` (x < -0.25 cm).
     ``front``
-        true: only the front half (z above the mid-depth of the model at that height:
-        above the mean z of all points).
+        true: only the front half (z above the mean z of all the points).
+    ``on``
+        ``"points"`` (default: the model points) or ``"mesh"`` (the render vertices).
     ``near_y`` / ``near_z`` / ``near_x``
         ``[name, band_cm]``: within ``band_cm`` of that coordinate of an already
         found reference point (plus ``offset_y`` / ``offset_z`` / ``offset_x`` cm).
@@ -133,43 +138,92 @@ def apply_rule(rule: dict[str, Any], points: np.ndarray, found: dict[str, int]) 
     for key, axis in (("near_x", 0), ("near_y", 1), ("near_z", 2)):
         if key in rule:
             name, band = rule[key]
-            centre = p[found[name], axis] + float(rule.get("offset_" + key[-1], 0.0))
+            centre = found[name][axis] + float(rule.get("offset_" + key[-1], 0.0))
             ok &= np.abs(p[:, axis] - centre) <= float(band)
     if "below" in rule:
-        ok &= p[:, 1] < p[found[rule["below"]], 1]
+        ok &= p[:, 1] < found[rule["below"]][1]
     if "above" in rule:
-        ok &= p[:, 1] > p[found[rule["above"]], 1]
+        ok &= p[:, 1] > found[rule["above"]][1]
     if not ok.any():
         return None
     ext = rule["extreme"]
     sign = 1.0 if ext[0] == "+" else -1.0
     values = sign * p[:, _AXES[ext[1]]]
     values[~ok] = -np.inf
-    return int(np.argmax(values))
+    # ties (within 0.1 mm: a mesh's rings) go to the point nearest the band's centre
+    tied = np.flatnonzero(values >= values.max() - 0.01)
+    if len(tied) > 1 and "near_y" in rule:
+        centre = found[rule["near_y"][0]][1] + float(rule.get("offset_y", 0.0))
+        return int(tied[np.argmin(np.abs(p[tied, 1] - centre))])
+    return int(tied[0])
+
+
+@dataclass(frozen=True)
+class Anchor:
+    """Where a reference point lies on the base head.
+
+    Attributes
+    ----------
+    kind
+        ``"point"`` (a model point) or ``"vertex"`` (a render-mesh vertex, for outline
+        points beyond the model points, such as the top and the back of the head).
+    index
+        Its index among the model points or the render vertices.
+    position
+        (3,) its position on the neutral head, cm.
+    """
+
+    kind: str
+    index: int
+    position: np.ndarray
+
+
+def _by_name(model, names: tuple[str, ...]) -> int | None:
+    for n in names:
+        if n in model.landmarks:
+            return int(model.landmarks[n])
+    for n in names:
+        if n in model.point_names:
+            return int(model.point_names.index(n))
+    return None
 
 
 def resolve(model, neutral: np.ndarray, refs: tuple[ReferencePoint, ...] | None = None,
-            ) -> dict[str, int]:
-    """Map each reference point to a model point index (on the neutral shape ``neutral``).
+            ) -> dict[str, Anchor]:
+    """Find each reference point on the neutral base head ``neutral`` (P, 3).
+
+    A point's ``landmark`` names are looked up among the model's landmarks, then among
+    its point names; failing that its ``rule`` is applied to the model points, or with
+    ``on = "mesh"`` to the render vertices of the neutral head.
 
     Raises
     ------
     ModelError
-        If a reference point is neither a landmark of the model nor found by its rule.
+        If a reference point is neither found by name nor by its rule.
     """
     refs = load_reference_points() if refs is None else refs
-    found: dict[str, int] = {}
+    mesh = None
+    found: dict[str, Anchor] = {}
     for ref in refs:
-        idx = next((model.landmarks[n] for n in ref.landmark if n in model.landmarks), None)
-        if idx is None and ref.rule:
+        idx = _by_name(model, ref.landmark)
+        anchor = None
+        if idx is not None:
+            anchor = Anchor("point", idx, neutral[idx].copy())
+        elif ref.rule:
+            on_mesh = ref.rule.get("on", "points") == "mesh"
+            if on_mesh and mesh is None:
+                mesh = model.render_from_points(neutral)
+            cloud = mesh if on_mesh else neutral
             try:
-                idx = apply_rule(ref.rule, neutral, found)
+                k = apply_rule(ref.rule, cloud, {n: a.position for n, a in found.items()})
             except KeyError as exc:
                 raise ModelError(f"reference point {ref.name}: its rule refers to {exc}, which "
                                  "is defined later or missing", file=DATA_FILE) from None
-        if idx is None:
+            if k is not None:
+                anchor = Anchor("vertex" if on_mesh else "point", k, cloud[k].copy())
+        if anchor is None:
             raise ModelError(f"the model has no point for reference point {ref.name!r} "
                              f"(landmark {' or '.join(ref.landmark) or '-'}; no rule matched)",
                              file=model.metadata.get("path"))
-        found[ref.name] = int(idx)
+        found[ref.name] = anchor
     return found

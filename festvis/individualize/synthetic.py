@@ -38,6 +38,16 @@ def smooth_deformation(points: np.ndarray) -> np.ndarray:
     return np.stack([x * (1.06 + 0.005 * y), y * (0.96 + 0.002 * y), z_new], axis=-1)
 
 
+def person_texture(texture: np.ndarray) -> np.ndarray:
+    """The synthetic person's own skin and hair: the base texture, tanned (uint8 RGB).
+
+    Different from the base head's colours, so that what a texture takes from the
+    photos can be told from what it keeps of the base model.
+    """
+    t = np.asarray(texture, dtype=float)
+    return np.clip(np.rint(t * np.array([0.93, 0.76, 0.62])), 0, 255).astype(np.uint8)
+
+
 @dataclass(frozen=True, eq=False)
 class SyntheticPerson:
     """Photos, landmarks and the ground truth of a synthetic person.
@@ -64,7 +74,7 @@ class SyntheticPerson:
 def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: float = 2.0,
                           noise_px: float = 1.0, seed: int = 0, deformation=smooth_deformation,
                           known_distance: bool = True, backend: str = "moderngl",
-                          ) -> SyntheticPerson:
+                          texture: np.ndarray | None = None) -> SyntheticPerson:
     """Deform ``model``'s head, render two photos and mark its reference points.
 
     Parameters
@@ -84,6 +94,11 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     known_distance
         Record the true distance between the outer eye corners (as a measured
         distance) in the landmark file; without it the scale comes from the base model.
+    backend
+        Renderer backend.
+    texture
+        The person's texture image (on the base model's uv); default
+        :func:`person_texture` of the base texture.
     """
     from ..render.base import create_renderer
     from ..render.camera import frame_camera
@@ -91,21 +106,22 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
 
     rng = np.random.default_rng(seed)
     neutral = neutral_points(model)
-    index = resolve(model, neutral)
+    anchors = resolve(model, neutral)
     target = deformation(neutral)
     verts = deformation(model.render_from_points(neutral))
     bounds = np.array([verts.min(axis=0), verts.max(axis=0)])
+    skin = person_texture(model.texture) if texture is None else np.asarray(texture, np.uint8)
     photos: dict[str, np.ndarray] = {}
     views: dict[str, ViewLandmarks] = {}
     refs = load_reference_points()
     for view, camera_view in (("front", "front"), ("profile", "profile")):
         camera = frame_camera(bounds, camera_view, size, fov_y=fov_y, margin=0.1)
         scene = Scene(faces=model.faces, n_vertices=len(verts), camera=camera, size=size,
-                      uv=model.uv, texture=model.texture, background=(0.85, 0.87, 0.9))
+                      uv=model.uv, texture=skin, background=(0.85, 0.87, 0.9))
         with create_renderer(scene, backend) as renderer:
             photos[view] = renderer.render(verts)
         names = [p.name for p in points_for(view, "right", refs)]
-        px = camera.project(target[[index[n] for n in names]], size)
+        px = camera.project(deformation(np.array([anchors[n].position for n in names])), size)
         px = px + rng.normal(scale=noise_px, size=px.shape)
         px = np.clip(px, 0.0, [size[0], size[1]])
         views[view] = ViewLandmarks(size, {n: (float(u), float(v)) for n, (u, v)
@@ -113,12 +129,32 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
                                     image=f"{view}.png")
     kd = None
     if known_distance:
-        a, b = target[index["eye_outer_left"]], target[index["eye_outer_right"]]
+        a, b = deformation(np.array([anchors["eye_outer_left"].position,
+                                     anchors["eye_outer_right"].position]))
         kd = KnownDistance("front", "eye_outer_left", "eye_outer_right",
                            round(float(np.linalg.norm(a - b)), 2))
     lm = Landmarks(views["front"], views["profile"], "right", kd, "synthetic")
     visemes = deformation(model.points(model.viseme_alpha))
     return SyntheticPerson(photos["front"], photos["profile"], lm, target, visemes)
+
+
+def target_model(model, person: SyntheticPerson, deformation=smooth_deformation):
+    """The target head as a model (its neutral shape, the base's articulation, its texture).
+
+    For rendering the person the way an individualized model is rendered, e.g. to
+    compare their pictures; its visemes are the base's motions added to the target's
+    neutral shape (not the deformed visemes of ``person.visemes``).
+    """
+    import dataclasses
+
+    neutral = neutral_points(model)
+    verts = deformation(model.render_from_points(neutral))
+    b = model.binding
+    offsets = verts - np.einsum("vkc,vk->vc", person.neutral[b.indices], b.weights)
+    rest = model.alpha_of("_") if model.has_viseme("_") else np.zeros(len(model.PARAMS))
+    mean = person.neutral - np.tensordot(rest, model.basis, axes=(0, 0))
+    return dataclasses.replace(model, mean=mean, binding=dataclasses.replace(b, offsets=offsets),
+                               texture=person_texture(model.texture))
 
 
 def write_synthetic_person(person: SyntheticPerson, directory: str | Path) -> dict[str, Path]:

@@ -143,3 +143,57 @@ def concat_bindings(parts: list[RenderBinding]) -> RenderBinding:
         off.append(b.offsets)
     return RenderBinding(indices=np.vstack(idx).astype(np.int32), weights=np.vstack(w),
                          offsets=np.vstack(off))
+
+
+def fitted_binding(
+    vertices: np.ndarray,
+    points: np.ndarray,
+    point_motion: np.ndarray,
+    vertex_motion: np.ndarray,
+    candidates: list[np.ndarray],
+    *,
+    reg: float = 1e-3,
+    sigma: float = 0.8,
+) -> RenderBinding:
+    """Bind vertices so that they follow example motions as closely as possible.
+
+    For each vertex, weights over its candidate points (summing to 1) are fitted by least
+    squares so that the weighted candidate motion reproduces the vertex's own motion over the
+    examples, regularized towards smooth Gaussian-kernel weights; the offsets then reproduce the rest
+    shape exactly.
+
+    Parameters
+    ----------
+    vertices : (V, 3) rest vertices, cm.
+    points : (P, 3) rest points, cm.
+    point_motion : (N, P, 3) point positions in N example shapes, cm.
+    vertex_motion : (N, V, 3) vertex positions in the same shapes, cm.
+    candidates : V arrays of the same length K: the points each vertex may follow.
+    reg : relative weight of the pull towards smooth kernel weights.
+    sigma : width (cm) of the Gaussian kernel of those smooth weights.
+    """
+    cand = np.asarray(np.stack(candidates), dtype=np.int64)  # (V, K)
+    nv, k = cand.shape
+    d = np.linalg.norm(points[cand] - vertices[:, None, :], axis=2)
+    w0 = np.exp(-0.5 * ((d - d[:, :1]) / sigma) ** 2)
+    w0 /= w0.sum(axis=1, keepdims=True)
+    dp = point_motion - point_motion.mean(axis=0)  # (N, P, 3)
+    dv = vertex_motion - vertex_motion.mean(axis=0)  # (N, V, 3)
+    a = dp[:, cand, :]  # (N, V, K, 3)
+    a = np.moveaxis(a, 1, 0)  # (V, N, K, 3)
+    a = np.moveaxis(a, 3, 2).reshape(nv, -1, k)  # (V, N*3, K)
+    b = np.moveaxis(dv, 1, 0).reshape(nv, -1)  # (V, N*3)
+    ata = np.einsum("vnk,vnl->vkl", a, a)
+    atb = np.einsum("vnk,vn->vk", a, b)
+    lam = reg * np.trace(ata, axis1=1, axis2=2) / k + 1e-9
+    kkt = np.zeros((nv, k + 1, k + 1))
+    kkt[:, :k, :k] = 2 * (ata + lam[:, None, None] * np.eye(k))
+    kkt[:, :k, k] = 1.0
+    kkt[:, k, :k] = 1.0
+    rhs = np.zeros((nv, k + 1))
+    rhs[:, :k] = 2 * (atb + lam[:, None] * w0)
+    rhs[:, k] = 1.0
+    sol = np.linalg.solve(kkt, rhs[..., None])[..., 0]
+    w = sol[:, :k]
+    offsets = vertices - np.einsum("vkc,vk->vc", points[cand], w)
+    return RenderBinding(indices=cand.astype(np.int32), weights=w, offsets=offsets)

@@ -95,7 +95,8 @@ def _read_tiers(text: Text) -> tuple[list[praat_text.Tier], list[str]]:
 def choose_tier(tiers: list[praat_text.Tier], tier: str | None, src: str) -> praat_text.Tier:
     """Pick the phone tier (by name, else automatically); InputError if there is none."""
     intervals = [t for t in tiers if t.tier_class == "IntervalTier"]
-    listing = ", ".join(f"{t.name!r} ({len(t.entries)} intervals)" for t in intervals) or "none"
+    listing = ", ".join(f"{t.name!r} ({len(t.entries)} interval"
+                        f"{'' if len(t.entries) == 1 else 's'})" for t in intervals) or "none"
     if tier is not None:
         for match in (lambda t: t.name == tier, lambda t: t.name.casefold() == tier.casefold()):
             found = [t for t in tiers if match(t)]

@@ -94,7 +94,7 @@ def build_utterance(raw: Sequence[RawSegment], *, source: str, fmt: str,
                              f"segment{after} ends at {prev_end:g} s: times must not decrease "
                              f"and segments must not overlap", file=source, line=r.line)
         if start > prev_end + TOLERANCE_S:
-            segments.append(Segment("", prev_end, start, phone=PAUSE, line=r.line))
+            segments.append(Segment("", prev_end, start, phone=PAUSE, line=None))
             gaps += 1
         else:
             start = prev_end

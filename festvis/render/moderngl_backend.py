@@ -137,6 +137,54 @@ void main() {
 
 SHADERS = {"pixel": PIXEL_SHADERS, "vertex": VERTEX_SHADERS}
 
+#: FXAA (Lottes' fast approximate anti-aliasing, the compact "FXAA 2" form): a full-screen
+#: pass that blends along luminance edges; a fraction of the cost of multisampling on a
+#: software rasterizer.
+FXAA_SHADERS = ("""
+#version 330
+out vec2 v_uv;
+void main() {
+    vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+    v_uv = p;
+    gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+}
+""", """
+#version 330
+uniform sampler2D scene;
+uniform vec2 inv_size;
+in vec2 v_uv;
+out vec4 f_color;
+const float REDUCE_MIN = 1.0 / 128.0;
+const float REDUCE_MUL = 1.0 / 8.0;
+const float SPAN_MAX = 8.0;
+const vec3 LUMA = vec3(0.299, 0.587, 0.114);
+void main() {
+    vec3 nw = texture(scene, v_uv + vec2(-1.0, -1.0) * inv_size).rgb;
+    vec3 ne = texture(scene, v_uv + vec2(1.0, -1.0) * inv_size).rgb;
+    vec3 sw = texture(scene, v_uv + vec2(-1.0, 1.0) * inv_size).rgb;
+    vec3 se = texture(scene, v_uv + vec2(1.0, 1.0) * inv_size).rgb;
+    vec3 m = texture(scene, v_uv).rgb;
+    float l_nw = dot(nw, LUMA), l_ne = dot(ne, LUMA), l_sw = dot(sw, LUMA);
+    float l_se = dot(se, LUMA), l_m = dot(m, LUMA);
+    float l_min = min(l_m, min(min(l_nw, l_ne), min(l_sw, l_se)));
+    float l_max = max(l_m, max(max(l_nw, l_ne), max(l_sw, l_se)));
+    if (l_max - l_min < 1.0 / 32.0) {  // flat: no edge to smooth
+        f_color = vec4(m, 1.0);
+        return;
+    }
+    vec2 dir = vec2(-((l_nw + l_ne) - (l_sw + l_se)), (l_nw + l_sw) - (l_ne + l_se));
+    float reduce = max((l_nw + l_ne + l_sw + l_se) * 0.25 * REDUCE_MUL, REDUCE_MIN);
+    float rcp_min = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);
+    dir = clamp(dir * rcp_min, vec2(-SPAN_MAX), vec2(SPAN_MAX)) * inv_size;
+    vec3 a = 0.5 * (texture(scene, v_uv + dir * (1.0 / 3.0 - 0.5)).rgb
+                    + texture(scene, v_uv + dir * (2.0 / 3.0 - 0.5)).rgb);
+    vec3 b = a * 0.5 + 0.25 * (texture(scene, v_uv - dir * 0.5).rgb
+                               + texture(scene, v_uv + dir * 0.5).rgb);
+    float l_b = dot(b, LUMA);
+    f_color = vec4((l_b < l_min || l_b > l_max) ? a : b, 1.0);
+}
+""")
+
 
 def create_context():
     """Create a standalone headless moderngl context through EGL.
@@ -171,16 +219,36 @@ class ModernGLRenderer(BaseRenderer):
         self._normals = VertexNormals(scene.faces, scene.n_vertices)
         width, height = scene.size
         samples = min(scene.samples, max(1, ctx.max_samples))
-        self._resolve = ctx.framebuffer(color_attachments=[ctx.renderbuffer((width, height), 4)])
-        if samples > 1:
-            self._target = ctx.framebuffer(
-                color_attachments=[ctx.renderbuffer((width, height), 4, samples=samples)],
-                depth_attachment=ctx.depth_renderbuffer((width, height), samples=samples))
-        else:
-            self._target = ctx.framebuffer(
-                color_attachments=[ctx.renderbuffer((width, height), 4)],
-                depth_attachment=ctx.depth_renderbuffer((width, height)))
         self.samples = samples
+        size = (width, height)
+        # draw target -> (MSAA resolve) -> (FXAA pass) -> the framebuffer that is read back
+        if scene.fxaa:
+            self._scene_tex = ctx.texture(size, 4)
+            self._scene_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            self._scene_tex.repeat_x = self._scene_tex.repeat_y = False
+            single = [self._scene_tex]
+        else:
+            self._scene_tex = None
+            single = [ctx.renderbuffer(size, 4)]
+        if samples > 1:
+            self._draw_fbo = ctx.framebuffer(
+                color_attachments=[ctx.renderbuffer(size, 4, samples=samples)],
+                depth_attachment=ctx.depth_renderbuffer(size, samples=samples))
+            self._single_fbo = ctx.framebuffer(color_attachments=single)
+        else:
+            self._draw_fbo = ctx.framebuffer(color_attachments=single,
+                                             depth_attachment=ctx.depth_renderbuffer(size))
+            self._single_fbo = self._draw_fbo
+        if scene.fxaa:
+            self._fxaa_prog = ctx.program(vertex_shader=FXAA_SHADERS[0],
+                                          fragment_shader=FXAA_SHADERS[1])
+            self._fxaa_prog["inv_size"].value = (1.0 / width, 1.0 / height)
+            self._fxaa_prog["scene"].value = 1
+            self._fxaa_vao = ctx.vertex_array(self._fxaa_prog, [])
+            self._read_fbo = ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4)])
+        else:
+            self._fxaa_prog = self._fxaa_vao = None
+            self._read_fbo = self._single_fbo
 
         vertex_shader, fragment_shader = SHADERS[scene.shading]
         prog = self._prog = ctx.program(vertex_shader=vertex_shader,
@@ -234,23 +302,32 @@ class ModernGLRenderer(BaseRenderer):
         ctx = self._ctx
         self._vbo_pos.write(vertices)
         self._vbo_nrm.write(self._normals(vertices))
-        self._target.use()
+        self._draw_fbo.use()
         ctx.enable(ctx.DEPTH_TEST)
-        ctx.disable(ctx.CULL_FACE)
+        if self.scene.double_sided:
+            ctx.disable(ctx.CULL_FACE)
+        else:
+            ctx.enable(ctx.CULL_FACE)
         ctx.clear(*self._bg, 1.0, depth=1.0)
         if self._texture is not None:
             self._texture.use(0)
         self._vao.render()
-        if self._target is not self._resolve:
-            ctx.copy_framebuffer(self._resolve, self._target)
+        if self._draw_fbo is not self._single_fbo:
+            ctx.copy_framebuffer(self._single_fbo, self._draw_fbo)  # MSAA resolve
+        if self._fxaa_vao is not None:
+            self._read_fbo.use()
+            ctx.disable(ctx.DEPTH_TEST)
+            self._scene_tex.use(1)
+            self._fxaa_vao.render(vertices=3)
         width, height = self.scene.size
         frame = np.empty((height, width, 3), dtype=np.uint8)
-        self._resolve.read_into(frame, components=3, alignment=1)
+        self._read_fbo.read_into(frame, components=3, alignment=1)
         return np.ascontiguousarray(frame[::-1])  # GL rows start at the bottom
 
     def _release(self) -> None:
         names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_texture", "_prog",
-                 "_target", "_resolve")
+                 "_fxaa_vao", "_fxaa_prog", "_read_fbo", "_single_fbo", "_draw_fbo",
+                 "_scene_tex")
         for name in names:
             res = getattr(self, name, None)
             if res is not None:

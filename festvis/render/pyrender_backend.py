@@ -109,7 +109,8 @@ class PyrenderRenderer(BaseRenderer):
                                        sampler=sampler)
         self._material = pyrender.MetallicRoughnessMaterial(
             baseColorFactor=[*srgb_to_linear(scene.base_color), 1.0], metallicFactor=0.0,
-            roughnessFactor=float(scene.roughness), baseColorTexture=texture)
+            roughnessFactor=float(scene.roughness), baseColorTexture=texture,
+            doubleSided=bool(scene.double_sided))
         self._node = None
 
     def _render(self, vertices: np.ndarray) -> np.ndarray:

@@ -81,6 +81,14 @@ class Scene:
         Perceptual roughness in 0.04..1 of the surface (skin: about 0.7).
     samples
         Multisampling: samples per pixel (1 = off). pyrender always uses 4.
+    fxaa
+        Smooth edges with FXAA, a full-screen post-process (moderngl backend only):
+        on a software rasterizer far cheaper than multisampling, a little softer.
+    double_sided
+        Draw the back faces of triangles too. Off by default: the triangles of a
+        closed, consistently wound mesh (counter-clockwise seen from outside, as
+        festvis models are) that face away from the camera are hidden anyway, and
+        skipping them halves the rasterization work (pyrender culls them too).
     shading
         Where the lighting is computed: ``"vertex"`` (per vertex, interpolated across
         each triangle; the texture is still sampled per pixel) or ``"pixel"`` (per
@@ -101,6 +109,8 @@ class Scene:
     roughness: float = 0.7
     samples: int = 4
     shading: str = "vertex"
+    double_sided: bool = False
+    fxaa: bool = False
 
     def __post_init__(self) -> None:
         faces = np.ascontiguousarray(self.faces, dtype=np.int32)

@@ -301,12 +301,12 @@ def run_festival(
         # An utterance whose files could not be written would be missing from the video.
         raise ToolError(f"Festival could not save every utterance in {work}: {_tail(stderr, 3)}")
     info = _read_info(info_file)
-    new = sorted(p for p in work.glob(f"{PREFIX}[0-9][0-9][0-9][0-9]*.wav") if p.name not in before)
+    new = [p for p in numbered_parts_or_none(work) if p.with_suffix(".wav").name not in before]
     if not new:
         raise ToolError("Festival ran but no utterance was saved"
                         + (f": {_tail(stderr)}" if stderr.strip() else
                            " (the text has nothing Festival can say?)"))
-    bases = tuple(p.with_suffix("") for p in new)
+    bases = tuple(new)
     silences = tuple(info.get("silences", "").split())
     joined_wave = work / "festival.wav"
     utt, notes = collect(bases, joined_wave, silences=silences)
@@ -324,6 +324,14 @@ def run_festival(
         language=info.get("language", "unknown"), phoneset=info.get("phoneset", ""),
         text_encoding=encoding, notes=notes, stderr=stderr,
     )
+
+
+def numbered_parts_or_none(directory: Path, prefix: str = PREFIX) -> tuple[Path, ...]:
+    """Like :func:`numbered_parts`, but an empty tuple where there are none."""
+    try:
+        return numbered_parts(directory, prefix)
+    except InputError:
+        return ()
 
 
 def numbered_parts(directory: str | os.PathLike[str], prefix: str = PREFIX) -> tuple[Path, ...]:
@@ -413,7 +421,8 @@ def join_utterances(
             else:
                 segments.append(Segment(pause, last.end if last else offset, end))
         for note in utt.notes:
-            if note not in notes:
+            # a part's own wave is no longer its audio: the joined wave is
+            if note not in notes and not note.startswith("audio: "):
                 notes.append(note)
         slots.append(slot)
         offset = end

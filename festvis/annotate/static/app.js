@@ -147,12 +147,15 @@
     const W = diagram.width, H = diagram.height;
     dctx.clearRect(0, 0, W, H);
     const flip = st.view === "profile" && state.cfg.side === "left" ? -1 : 1;
-    const xs = d.points.map((p) => flip * p[0]), ys = d.points.map((p) => p[1]);
+    const all = d.points.concat(d.mesh || []);
+    const xs = all.map((p) => flip * p[0]), ys = all.map((p) => p[1]);
     const minx = Math.min(...xs), maxx = Math.max(...xs), miny = Math.min(...ys), maxy = Math.max(...ys);
     const s = Math.min((W - 30) / (maxx - minx), (H - 30) / (maxy - miny));
     const tx = (x) => 15 + (flip * x - minx) * s + ((W - 30) - (maxx - minx) * s) / 2;
     const ty = (y) => 15 + (maxy - y) * s;
-    dctx.fillStyle = "#9aa";
+    dctx.fillStyle = "#dde0e6";
+    for (const p of d.mesh || []) { dctx.fillRect(tx(p[0]) - 1, ty(p[1]) - 1, 2, 2); }
+    dctx.fillStyle = "#8a909c";
     for (const p of d.points) { dctx.fillRect(tx(p[0]) - 1, ty(p[1]) - 1, 2, 2); }
     for (const [name, p] of Object.entries(d.refs)) {
       dctx.beginPath();

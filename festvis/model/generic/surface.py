@@ -9,6 +9,8 @@ lips closed and the teeth in occlusion.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 #: Height of the mouth line (stomion) and half width of the mouth (commissures), cm.
@@ -62,13 +64,23 @@ _NOSE = np.array([
 ])
 
 
+@cache
+def _splines() -> tuple:
+    from scipy.interpolate import CubicSpline, PchipInterpolator
+
+    prof = CubicSpline(_PROFILE[:, 0], _PROFILE[:, 1:], axis=0, bc_type="natural")
+    nose = PchipInterpolator(_NOSE[::-1, 0], _NOSE[::-1, 1:], axis=0, extrapolate=False)
+    return prof, nose
+
+
 def profile(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Front z, back z and half width (cm) of the base cross-section at heights ``y``."""
-    y = np.asarray(y, dtype=np.float64)
-    zf = np.interp(y, _PROFILE[:, 0], _PROFILE[:, 1])
-    zb = np.interp(y, _PROFILE[:, 0], _PROFILE[:, 2])
-    a = np.interp(y, _PROFILE[:, 0], _PROFILE[:, 3])
-    return zf, zb, a
+    """Front z, back z and half width (cm) of the base cross-section at heights ``y``.
+
+    A smooth (C2) spline through the profile table, so the surface has no creases.
+    """
+    y = np.clip(np.asarray(y, dtype=np.float64), _PROFILE[0, 0], _PROFILE[-1, 0])
+    v = _splines()[0](y)
+    return v[..., 0], v[..., 1], v[..., 2]
 
 
 def _g(u: np.ndarray) -> np.ndarray:
@@ -89,8 +101,9 @@ def features(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
     ax = np.abs(x)
-    h = np.interp(y, _NOSE[::-1, 0], _NOSE[::-1, 1], left=0.0, right=0.0)
-    w = np.interp(y, _NOSE[::-1, 0], _NOSE[::-1, 2])
+    hw = _splines()[1](y)
+    h = np.nan_to_num(hw[..., 0], nan=0.0)
+    w = np.where(np.isnan(hw[..., 1]), 1.0, hw[..., 1])
     z = h * _g(x / w) ** 1.3
     z += 0.45 * _g((ax - 1.25) / 0.45) * _g((y + 5.0) / 0.45)  # alae
     lipx = _g(x / 2.3) ** 2 + 0.0 * x

@@ -1,0 +1,56 @@
+"""``festvis build-model``: turn a viseme corpus (text import format) into a model file.
+
+The corpus format is documented in :mod:`festvis.model.corpus_io` and in the README. Guided
+PCA (paper eqs. 1-7) finds the six parameters; the command prints the variance each explains
+and the reconstruction error of the visemes.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = ("build-model",)
+HELP = "build an articulatory model from a viseme corpus (guided PCA)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add CORPUS and -o MODEL."""
+    parser.add_argument("corpus", metavar="CORPUS",
+                        help="corpus directory (with corpus.toml) or its corpus.toml")
+    parser.add_argument("-o", "--output", required=True, metavar="MODEL",
+                        help="model file to write (.npz)")
+    parser.add_argument("--report", metavar="JSON", default=None,
+                        help="also write a JSON report (variance explained, errors per viseme, "
+                             "parameter-measure correlations)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the corpus, run guided PCA, write the model."""
+    import json
+
+    import numpy as np
+
+    from ..fileio import write_text_atomic
+    from ..model.build import build_model
+    from ..model.corpus_io import read_corpus
+    from ..model.modelfile import save_model
+    from ..model.report import model_report
+
+    corpus = read_corpus(args.corpus)
+    model, result = build_model(corpus)
+    save_model(model, args.output)
+    rep = model_report(model, result)
+    if args.report:
+        write_text_atomic(args.report, json.dumps(rep, indent=2, sort_keys=True) + "\n")
+    if not args.quiet:
+        ve = result.variance_explained
+        print(f"{args.output}: {len(model.viseme_labels)} visemes, {model.n_points} points")
+        print("variance explained: " + ", ".join(
+            f"{n} {v:.1%}" for n, v in zip(model.PARAMS, ve, strict=True))
+            + f"; total {ve.sum():.1%}")
+        worst = int(np.argmax(result.rms_error_mm))
+        print(f"reconstruction RMS error: mean {result.rms_error_mm.mean():.2f} mm, max "
+              f"{result.rms_error_mm.max():.2f} mm ({model.viseme_labels[worst]})")
+        if not model.landmarks:
+            print("note: the corpus names no [landmarks]; the geometric measures are unavailable")
+    return 0

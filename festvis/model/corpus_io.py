@@ -1,0 +1,379 @@
+"""The text import format of viseme corpora, and its reader and writer.
+
+A corpus is a directory (or the path of its ``corpus.toml``) holding:
+
+``corpus.toml``
+    ::
+
+        format = "festvis-corpus"
+        version = 1
+        name = "speaker A"
+        source = "where the data come from"   # free text, kept in the model's metadata
+        synthetic = false                     # true only for generated data
+        units = "cm"                          # "cm" or "mm"; coordinates are converted to cm
+        points = "points.csv"                 # the default file names
+        visemes = "visemes.csv"
+        triangles = "triangles.csv"           # optional: a triangulation of the points
+        texture = "texture.png"               # optional: texture image (with u, v in points.csv)
+
+        [groups]                              # point groups, by point name
+        jaw = ["chin_0", "chin_1", ...]       # jaw points: guide jaw1 and jaw2
+        lips = ["lip_upper_outer_0", ...]     # lip contour points: guide lips1-3
+        larynx = ["neck_0", ...]              # larynx points: guide lar1
+        lower_lip = [...]                     # needed for the lowerlip_teeth measure
+
+        [guides]                              # optional; these are the defaults
+        jaw1 = "jaw"
+        lips1 = "lips"
+        lips2 = "lips"
+        lips3 = "lips"
+        jaw2 = "jaw"
+        lar1 = "larynx"
+
+        [directions]                          # optional sign conventions (defaults shown)
+        jaw1 = [0, -1, 0]                     # positive jaw1 moves the jaw points down
+
+        [landmarks]                           # optional; needed by the measures
+        nose_root = "nose_root"
+        upper_incisor = "upper_incisor"
+        lower_incisor = "lower_incisor"
+        lip_upper_inner_mid = "..."
+        lip_lower_inner_mid = "..."
+        lip_upper_outer_mid = "..."
+        lip_lower_outer_mid = "..."
+        lip_corner_left = "..."
+        lip_corner_right = "..."
+
+``points.csv``
+    Header ``name`` (and optionally ``u,v`` texture coordinates), one point per line, in the
+    order of the model.
+
+``visemes.csv``
+    Header ``viseme,point,x,y,z``; one line per viseme and point; every viseme must give every
+    point exactly once. Coordinates: origin at the nose root, x to the speaker's left, y up,
+    z forward. Viseme labels: sustained vowels by German SAMPA (``a:``, ``@``), consonants in
+    symmetric context as ``ctx + C + ctx`` (``aka``, ``uSu``), the rest position ``_``.
+
+``triangles.csv``
+    Header ``a,b,c``: three point names per line, counter-clockwise seen from the front.
+
+In every CSV file, blank lines and lines starting with ``#`` are ignored.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import re
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, ModelError
+from .corpus import DEFAULT_DIRECTIONS, DEFAULT_GUIDES, Corpus
+from .guided_pca import PARAMS
+
+FORMAT = "festvis-corpus"
+VERSION = 1
+_UNITS = {"cm": 1.0, "mm": 0.1}
+
+
+def _line_of(text: str, needle: str) -> int | None:
+    """1-based line of the first occurrence of ``needle`` in ``text`` (for error messages)."""
+    pos = text.find(needle)
+    return None if pos < 0 else text.count("\n", 0, pos) + 1
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputError("no such file", file=path) from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", file=path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc.strerror}", file=path) from None
+
+
+def _csv_rows(path: Path, header: tuple[str, ...], optional: tuple[str, ...] = ()) -> tuple[
+        list[str], list[tuple[int, list[str]]]]:
+    """Rows of a CSV file with their 1-based line numbers, after checking the header."""
+    text = _read_text(path)
+    rows: list[tuple[int, list[str]]] = []
+    head: list[str] | None = None
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        fields = [f.strip() for f in next(csv.reader([line]))]
+        if head is None:
+            head = [f.lower() for f in fields]
+            missing = [h for h in header if h not in head]
+            if missing:
+                raise InputError(f"header must name the columns {','.join(header)}"
+                                 f"{' (optionally ' + ','.join(optional) + ')' if optional else ''}"
+                                 f"; got {','.join(fields)}", file=path, line=lineno)
+            continue
+        if len(fields) != len(head):
+            raise InputError(f"expected {len(head)} fields ({','.join(head)}), got {len(fields)}",
+                             file=path, line=lineno)
+        rows.append((lineno, fields))
+    if head is None:
+        raise InputError(f"empty file; expected a header {','.join(header)}", file=path)
+    return head, rows
+
+
+def _float(s: str, path: Path, line: int, what: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise InputError(f"{what} {s!r} is not a number", file=path, line=line) from None
+    if not np.isfinite(v):
+        raise InputError(f"{what} {s!r} is not a finite number", file=path, line=line)
+    return v
+
+
+def corpus_toml_path(path: str | os.PathLike[str]) -> Path:
+    """The ``corpus.toml`` of a corpus given as its directory or as the file itself."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "corpus.toml"
+    if not p.is_file():
+        raise InputError("no such corpus (expected a directory with corpus.toml, or the "
+                         "corpus.toml file)", file=path)
+    return p
+
+
+def read_corpus(path: str | os.PathLike[str]) -> Corpus:
+    """Read a corpus in the text import format (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        For a malformed file (naming the file and line).
+    ModelError
+        For a corpus that is well-formed but unusable (e.g. a guide group that is missing).
+    """
+    toml_path = corpus_toml_path(path)
+    text = _read_text(toml_path)
+    try:
+        meta = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        raise InputError(f"invalid TOML: {str(exc).split(' (at')[0]}", file=toml_path,
+                         line=int(m.group(1)) if m else None) from None
+    if meta.get("format") != FORMAT:
+        raise InputError(f"not a festvis corpus: expected format = \"{FORMAT}\"",
+                         file=toml_path, line=_line_of(text, "format"))
+    if meta.get("version") != VERSION:
+        raise InputError(f"corpus format version {meta.get('version')!r} is not supported "
+                         f"(this festvis reads version {VERSION})", file=toml_path,
+                         line=_line_of(text, "version"))
+    units = meta.get("units", "cm")
+    if units not in _UNITS:
+        raise InputError(f"units must be \"cm\" or \"mm\", got {units!r}", file=toml_path,
+                         line=_line_of(text, "units"))
+    scale = _UNITS[units]
+    base = toml_path.parent
+    # --- points
+    pts_path = base / str(meta.get("points", "points.csv"))
+    head, rows = _csv_rows(pts_path, ("name",), ("u", "v"))
+    names: list[str] = []
+    seen: dict[str, int] = {}
+    has_uv = "u" in head and "v" in head
+    uv = []
+    for line, f in rows:
+        rec = dict(zip(head, f, strict=True))
+        name = rec["name"]
+        if not name:
+            raise InputError("empty point name", file=pts_path, line=line)
+        if name in seen:
+            raise InputError(f"point {name!r} is listed twice (first on line {seen[name]})",
+                             file=pts_path, line=line)
+        seen[name] = line
+        names.append(name)
+        if has_uv:
+            uv.append((_float(rec["u"], pts_path, line, "u"), _float(rec["v"], pts_path, line,
+                                                                       "v")))
+    if not names:
+        raise InputError("no points", file=pts_path)
+    index = {n: i for i, n in enumerate(names)}
+    # --- visemes
+    vis_path = base / str(meta.get("visemes", "visemes.csv"))
+    head, rows = _csv_rows(vis_path, ("viseme", "point", "x", "y", "z"))
+    labels: list[str] = []
+    lab_index: dict[str, int] = {}
+    blocks: list[np.ndarray] = []
+    filled: list[np.ndarray] = []
+    for line, f in rows:
+        rec = dict(zip(head, f, strict=True))
+        lab, pt = rec["viseme"], rec["point"]
+        if not lab:
+            raise InputError("empty viseme label", file=vis_path, line=line)
+        if pt not in index:
+            raise InputError(f"unknown point {pt!r} (not in {pts_path.name})", file=vis_path,
+                             line=line)
+        if lab not in lab_index:
+            lab_index[lab] = len(labels)
+            labels.append(lab)
+            blocks.append(np.zeros((len(names), 3)))
+            filled.append(np.zeros(len(names), dtype=np.int64))
+        k, i = lab_index[lab], index[pt]
+        if filled[k][i]:
+            raise InputError(f"viseme {lab!r} gives point {pt!r} twice (first on line "
+                             f"{filled[k][i]})", file=vis_path, line=line)
+        filled[k][i] = line
+        blocks[k][i] = [_float(rec[c], vis_path, line, c) * scale for c in ("x", "y", "z")]
+    if not labels:
+        raise InputError("no visemes", file=vis_path)
+    for lab, k in lab_index.items():
+        missing = [names[i] for i in np.where(filled[k] == 0)[0]]
+        if missing:
+            more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+            raise InputError(f"viseme {lab!r} lacks point(s) {', '.join(missing[:3])}{more}",
+                             file=vis_path)
+    if len(labels) < 2:
+        raise ModelError("a corpus needs at least two visemes", file=vis_path)
+    data = np.stack(blocks)
+    # --- groups, guides, landmarks, directions
+    groups: dict[str, np.ndarray] = {}
+    raw_groups = meta.get("groups", {})
+    if not isinstance(raw_groups, dict):
+        raise InputError("[groups] must be a table of name = [point names]", file=toml_path,
+                         line=_line_of(text, "groups"))
+    for g, members in raw_groups.items():
+        if not isinstance(members, list) or not all(isinstance(m, str) for m in members):
+            raise InputError(f"group {g!r} must be a list of point names", file=toml_path,
+                             line=_line_of(text, g))
+        bad = [m for m in members if m not in index]
+        if bad:
+            raise InputError(f"group {g!r} names unknown point {bad[0]!r}", file=toml_path,
+                             line=_line_of(text, f'"{bad[0]}"') or _line_of(text, g))
+        groups[g] = np.array(sorted({index[m] for m in members}), dtype=np.int64)
+    guides = dict(DEFAULT_GUIDES)
+    for k, v in meta.get("guides", {}).items():
+        if k not in PARAMS:
+            raise InputError(f"[guides] names unknown parameter {k!r}; the parameters are "
+                             f"{', '.join(PARAMS)}", file=toml_path, line=_line_of(text, k))
+        guides[k] = str(v)
+    for k in PARAMS:
+        if guides[k] not in groups:
+            raise ModelError(f"parameter {k} is guided by group {guides[k]!r}, which [groups] "
+                             f"does not define", file=toml_path,
+                             line=_line_of(text, "[guides]") or _line_of(text, "[groups]"))
+        if len(groups[guides[k]]) == 0:
+            raise ModelError(f"group {guides[k]!r} (guide of {k}) is empty", file=toml_path,
+                             line=_line_of(text, guides[k]))
+    directions = dict(DEFAULT_DIRECTIONS)
+    for k, v in meta.get("directions", {}).items():
+        if k not in PARAMS or not (isinstance(v, list) and len(v) == 3 and all(
+                isinstance(c, int | float) for c in v)):
+            raise InputError(f"[directions] {k} must be a parameter name = [x, y, z]",
+                             file=toml_path, line=_line_of(text, k))
+        directions[k] = (float(v[0]), float(v[1]), float(v[2]))
+    landmarks: dict[str, int] = {}
+    for k, v in meta.get("landmarks", {}).items():
+        if v not in index:
+            raise InputError(f"landmark {k!r} names unknown point {v!r}", file=toml_path,
+                             line=_line_of(text, k))
+        landmarks[k] = index[v]
+    # --- optional triangulation and texture
+    triangles = None
+    if "triangles" in meta:
+        tri_path = base / str(meta["triangles"])
+        head, rows = _csv_rows(tri_path, ("a", "b", "c"))
+        tris = []
+        for line, f in rows:
+            rec = dict(zip(head, f, strict=True))
+            for c in ("a", "b", "c"):
+                if rec[c] not in index:
+                    raise InputError(f"unknown point {rec[c]!r}", file=tri_path, line=line)
+            tri = [index[rec[c]] for c in ("a", "b", "c")]
+            if len(set(tri)) < 3:
+                raise InputError("a triangle needs three different points", file=tri_path,
+                                 line=line)
+            tris.append(tri)
+        triangles = np.array(tris, dtype=np.int32).reshape(-1, 3)
+    texture = None
+    if "texture" in meta:
+        tex_path = base / str(meta["texture"])
+        if not has_uv:
+            raise InputError("a texture needs u, v columns in the points file", file=pts_path)
+        try:
+            from PIL import Image
+
+            with Image.open(tex_path) as im:
+                texture = np.asarray(im.convert("RGB"), dtype=np.uint8)
+        except FileNotFoundError:
+            raise InputError("no such texture image", file=tex_path) from None
+        except OSError as exc:
+            raise InputError(f"cannot read the texture image: {exc}", file=tex_path) from None
+    info: dict[str, Any] = {
+        "name": str(meta.get("name", toml_path.parent.name)),
+        "source": str(meta.get("source", "")),
+        "synthetic": bool(meta.get("synthetic", False)),
+        "units": "cm",
+        "path": str(toml_path),
+    }
+    return Corpus(labels=tuple(labels), point_names=tuple(names), data=data, groups=groups,
+                  guides=guides, landmarks=landmarks, directions=directions,
+                  triangles=triangles, uv=np.array(uv) if has_uv else None, texture=texture,
+                  metadata=info)
+
+
+def _toml_str(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def write_corpus(corpus: Corpus, directory: str | os.PathLike[str]) -> Path:
+    """Write ``corpus`` in the text import format into ``directory`` (created if needed).
+
+    Coordinates are written in cm with 6 decimals (0.01 micrometre). Returns the path of the
+    ``corpus.toml``. Texture images are not written.
+    """
+    from ..fileio import write_text_atomic
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    m = corpus.metadata
+    lines = [f"format = {_toml_str(FORMAT)}", f"version = {VERSION}",
+             f"name = {_toml_str(str(m.get('name', '')))}",
+             f"source = {_toml_str(str(m.get('source', '')))}",
+             f"synthetic = {'true' if m.get('synthetic') else 'false'}", 'units = "cm"',
+             'points = "points.csv"', 'visemes = "visemes.csv"']
+    if corpus.triangles is not None:
+        lines.append('triangles = "triangles.csv"')
+    lines += ["", "[groups]"]
+    names = corpus.point_names
+    for g in sorted(corpus.groups):
+        members = ", ".join(_toml_str(names[i]) for i in corpus.groups[g])
+        lines.append(f"{_toml_str(g)} = [{members}]")
+    lines += ["", "[guides]"] + [f"{p} = {_toml_str(corpus.guides[p])}" for p in PARAMS]
+    lines += ["", "[directions]"] + [
+        f"{p} = [{', '.join(repr(float(c)) for c in corpus.directions[p])}]" for p in PARAMS
+        if p in corpus.directions]
+    lines += ["", "[landmarks]"] + [f"{_toml_str(k)} = {_toml_str(names[v])}"
+                                    for k, v in sorted(corpus.landmarks.items())]
+    write_text_atomic(d / "corpus.toml", "\n".join(lines) + "\n")
+    buf = io.StringIO()
+    buf.write("name" + (",u,v" if corpus.uv is not None else "") + "\n")
+    for i, n in enumerate(names):
+        buf.write(n + (f",{corpus.uv[i, 0]:.6f},{corpus.uv[i, 1]:.6f}" if corpus.uv is not None
+                       else "") + "\n")
+    write_text_atomic(d / "points.csv", buf.getvalue())
+    buf = io.StringIO()
+    buf.write("viseme,point,x,y,z\n")
+    for k, lab in enumerate(corpus.labels):
+        for i, n in enumerate(names):
+            x, y, z = corpus.data[k, i]
+            buf.write(f"{lab},{n},{x:.6f},{y:.6f},{z:.6f}\n")
+    write_text_atomic(d / "visemes.csv", buf.getvalue())
+    if corpus.triangles is not None:
+        buf = io.StringIO()
+        buf.write("a,b,c\n")
+        for a, b, c in corpus.triangles:
+            buf.write(f"{names[a]},{names[b]},{names[c]}\n")
+        write_text_atomic(d / "triangles.csv", buf.getvalue())
+    return d / "corpus.toml"

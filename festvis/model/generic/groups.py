@@ -1,0 +1,69 @@
+"""Point groups and landmarks of the generic head."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .articulation import Weights
+from .points import PointSet
+
+
+def make_groups(points: PointSet, weights: Weights) -> dict[str, np.ndarray]:
+    """Point groups: the guide groups of guided PCA and descriptive ones.
+
+    ``jaw``: points carried by the mandible and not by the lips (chin, jaw line, the lower
+    incisor) — the jaw1/jaw2 guide points (the paper's Fig. 2). ``lips``: the 30 lip contour
+    points (lips1-3). ``larynx``: the neck points (lar1).
+    """
+    names = points.names
+
+    def pick(pred) -> np.ndarray:
+        return np.array([i for i, n in enumerate(names) if pred(i, n)], dtype=np.int64)
+
+    kind = points.kind
+    groups = {
+        "lips": pick(lambda i, n: kind[i] == "lip"),
+        "lip_outer": pick(lambda i, n: "outer" in n or n.startswith("lip_corner")),
+        "lip_inner": pick(lambda i, n: "inner" in n or n.startswith("lip_corner")),
+        "lip_upper_inner": pick(lambda i, n: n.startswith("lip_upper_inner")),
+        "lip_lower_inner": pick(lambda i, n: n.startswith("lip_lower_inner")),
+        "upper_lip": pick(lambda i, n: n.startswith("lip_upper")),
+        "lower_lip": pick(lambda i, n: n.startswith("lip_lower")),
+        "eyes": pick(lambda i, n: kind[i] == "eye"),
+        "teeth": pick(lambda i, n: kind[i] == "tooth"),
+        "larynx": pick(lambda i, n: kind[i] == "neck"),
+        "jaw": pick(lambda i, n: n == "lower_incisor" or (
+            kind[i] == "bead" and weights.jaw[i] >= 0.95 and weights.lip[i] <= 0.25)),
+        "perioral": pick(lambda i, n: n.startswith("perioral")),
+        "nose": pick(lambda i, n: n.startswith(("nose", "subnasale"))),
+        "skull": pick(lambda i, n: kind[i] in ("bead", "eye") and weights.jaw[i] < 0.01
+                      and weights.lip[i] < 0.01 and weights.larynx[i] < 0.01),
+    }
+    groups["flesh"] = pick(lambda i, n: kind[i] in ("bead", "neck"))
+    return groups
+
+
+def make_landmarks(points: PointSet) -> dict[str, int]:
+    """Named points the measures and the individualization use."""
+    ix = points.index
+    lm = {
+        "nose_root": ix("nose_root"),
+        "nose_tip": ix("nose_tip"),
+        "subnasale": ix("subnasale"),
+        "pogonion": ix("pogonion"),
+        "menton": ix("menton"),
+        "upper_incisor": ix("upper_incisor"),
+        "lower_incisor": ix("lower_incisor"),
+        "lip_upper_inner_mid": ix("lip_upper_inner_3"),
+        "lip_lower_inner_mid": ix("lip_lower_inner_3"),
+        "lip_upper_outer_mid": ix("lip_upper_outer_3"),
+        "lip_lower_outer_mid": ix("lip_lower_outer_3"),
+        "lip_corner_left": ix("lip_corner_left"),
+        "lip_corner_right": ix("lip_corner_right"),
+    }
+    for side in ("left", "right"):
+        for part in ("inner", "outer", "upper", "lower"):
+            lm[f"eye_{side}_{part}"] = ix(f"eye_{side}_{part}")
+    lm["gonion_left"] = ix("jawline_left_9")
+    lm["gonion_right"] = ix("jawline_right_9")
+    return lm
