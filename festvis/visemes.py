@@ -507,25 +507,31 @@ def _segment_phone(utt: Utterance, seg: Segment, vmap: VisemeMap) -> tuple[str, 
     return seg.phone, kind
 
 
-def _contexts(i: int, kinds: list[str], phones: list[str], segs: Sequence[Segment],
-              vowel_info: dict[int, _Vowel], vmap: VisemeMap) -> list[str]:
+def _neighbour_vowels(kinds: list[str], phones: list[str], vowel_info: dict[int, _Vowel],
+                      vmap: VisemeMap, step: int) -> list[tuple[_Vowel | None, int]]:
+    """For every segment: the nearest vowel in direction ``step`` before a pause, and how
+    many corpus consonants lie between (the glottal stop is transparent). One pass."""
+    n = len(kinds)
+    out: list[tuple[_Vowel | None, int]] = [(None, 0)] * n
+    order = range(n) if step < 0 else range(n - 1, -1, -1)
+    vowel: _Vowel | None = None
+    count = 0
+    for j in order:  # walking against ``step``: what lies in direction ``step`` of j
+        out[j] = (vowel, count)
+        if kinds[j] == "pause":
+            vowel, count = None, 0
+        elif j in vowel_info:
+            vowel, count = vowel_info[j], 0
+        elif vmap.consonants[phones[j]].shape == "corpus":
+            count += 1
+    return out
+
+
+def _contexts(i: int, prev_next: tuple[tuple[_Vowel | None, int], tuple[_Vowel | None, int]],
+              segs: Sequence[Segment], vmap: VisemeMap) -> list[str]:
     """The context class(es) of consonant ``i``: one, or two (preceding, following)."""
     ctx = vmap.context
-
-    def scan(step: int) -> tuple[_Vowel | None, int]:
-        j, skipped = i + step, 0
-        while 0 <= j < len(kinds):
-            if kinds[j] == "pause":
-                return None, skipped
-            if j in vowel_info:
-                return vowel_info[j], skipped
-            if vmap.consonants[phones[j]].shape == "corpus":  # ? is transparent
-                skipped += 1
-            j += step
-        return None, skipped
-
-    prev, n_prev = scan(-1)
-    nxt, n_next = scan(+1)
+    (prev, n_prev), (nxt, n_next) = prev_next
 
     def within(v: _Vowel | None, n: int) -> bool:
         return v is not None and (ctx.reach < 0 or n <= ctx.reach)
@@ -611,6 +617,9 @@ def place_targets(utt: Utterance, vmap: str | Path | VisemeMap = "default",
             on, off = (vmap.vowels[p] for p in vmap.diphthongs[ph])
             vowel_info[i] = _Vowel(i, on.anticipatory_class, off.carryover_class)
 
+    before = _neighbour_vowels(kinds, phones, vowel_info, vmap, -1)
+    after = _neighbour_vowels(kinds, phones, vowel_info, vmap, +1)
+
     def point(t: float) -> tuple[float, tuple[int, int] | None]:
         if not snapped:
             return t, None
@@ -690,7 +699,7 @@ def place_targets(utt: Utterance, vmap: str | Path | VisemeMap = "default",
             rule = vmap.consonants[ph]
             if rule.shape == "context":
                 continue
-            ctxs = _contexts(i, kinds, phones, segs, vowel_info, vmap)
+            ctxs = _contexts(i, (before[i], after[i]), segs, vmap)
             if len(rule.parts) == 1:
                 xs = pl.consonant_both if len(ctxs) == 2 else (pl.consonant,)
                 plan = [(rule.parts[0], c, x) for c, x in zip(ctxs, xs, strict=True)]

@@ -92,9 +92,11 @@ def main() -> None:
     for fps in rates:
         for length in lengths:
             utt = pseudo_german(length)
-            t0 = time.process_time()
             targets = attach_alpha(place_targets(utt, "default", fps), vis)
-            select_s = time.process_time() - t0
+            timer = timeit.Timer(lambda u=utt, f=fps: place_targets(u, "default", f),
+                                 timer=time.process_time)
+            loops, _ = timer.autorange()
+            select_s = min(timer.repeat(repeat=args.repeat, number=loops)) / loops
             times = np.arange(n_frames(utt.duration, fps)) / fps
             n = len(utt.segments)
             print(f"{'(selection)':<14} {length:>6.0f}s {fps:>4.0f} {n:>7} {len(times):>7} "

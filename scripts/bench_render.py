@@ -10,7 +10,8 @@ generic head with the default coarticulation model) is rendered at 640x480, 25 f
 
 Run::
 
-    python scripts/bench_render.py [--size 640x480] [--seconds 10] [--backends moderngl pyrender]
+    python scripts/bench_render.py [--size 640x480] [--seconds 10] [--antialias fxaa|msaa|none]
+                                   [--backends moderngl pyrender]
 
 Figures are printed, one line per measurement; nothing is asserted.
 """
@@ -49,11 +50,13 @@ def make_curves(seconds: float, fps: float):
     return model, alpha, wav, utt.end
 
 
-def bench(backend: str, model, alpha, wav, size, fps, shading: str, samples: int) -> dict:
+def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: str,
+          samples: int) -> dict:
     from festvis.render import RenderOptions, iter_frames, render_animation
-    from festvis.render.video import EncoderSettings, FrameWriter, read_audio
+    from festvis.render.video import EncoderSettings, FrameWriter, fit_audio, read_audio
 
-    options = RenderOptions(size=size, backend=backend, shading=shading, samples=samples)
+    options = RenderOptions(size=size, backend=backend, shading=shading, antialias=antialias,
+                            samples=samples)
     n = len(alpha)
     # warm-up: context creation, shader compilation (not part of the per-frame cost)
     next(iter_frames(model, alpha[:1], options))
@@ -62,7 +65,7 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, samples: int
     frames = list(iter_frames(model, alpha, options))
     t_render = time.perf_counter() - t0
 
-    audio = read_audio(wav)
+    audio = fit_audio(read_audio(wav), n / fps)  # exactly as long as the video
     out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "out.mp4"
     t0 = time.perf_counter()
     with FrameWriter(out, fps=fps, size=size, audio=audio, n_frames=n,
@@ -87,17 +90,20 @@ def main() -> int:
     parser.add_argument("--fps", type=float, default=25.0)
     parser.add_argument("--backends", nargs="+", default=["moderngl", "pyrender"])
     parser.add_argument("--shading", default="vertex", choices=("vertex", "pixel"))
-    parser.add_argument("--samples", type=int, default=4)
+    parser.add_argument("--antialias", default="fxaa", choices=("fxaa", "msaa", "none"))
+    parser.add_argument("--samples", type=int, default=4, help="with --antialias msaa")
     args = parser.parse_args()
     w, h = (int(x) for x in args.size.lower().split("x"))
     model, alpha, wav, speech = make_curves(args.seconds, args.fps)
     n = len(alpha)
     print(f"utterance: {args.seconds:g} s ({n} frames at {args.fps:g} fps; speech "
-          f"{speech:.2f} s), {w}x{h}, shading {args.shading}, samples {args.samples}, "
+          f"{speech:.2f} s), {w}x{h}, shading {args.shading}, antialias {args.antialias}"
+          f"{f' x{args.samples}' if args.antialias == 'msaa' else ''} (pyrender: always msaa x4), "
           f"mesh {model.render_mean.shape[0]} vertices / {len(model.faces)} triangles, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
     for backend in args.backends:
-        r = bench(backend, model, alpha, wav, (w, h), args.fps, args.shading, args.samples)
+        r = bench(backend, model, alpha, wav, (w, h), args.fps, args.shading, args.antialias,
+                  args.samples)
         print(f"{backend:9s} render {r['render']:7.1f} frames/s   encode {r['encode']:7.1f} "
               f"frames/s   end2end {r['end2end']:7.1f} frames/s   "
               f"({r['end2end'] / args.fps:.1f}x real time; mp4 {r['bytes'] / 1e6:.2f} MB)")

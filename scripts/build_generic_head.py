@@ -58,6 +58,12 @@ def main(argv: list[str] | None = None) -> int:
           + f"; total {ve.sum():.1%}")
     print(f"reconstruction RMS error per viseme: max {result.rms_error_mm.max():.2f} mm, "
           f"mean {result.rms_error_mm.mean():.2f} mm")
+    corr = model.metadata["generator_gesture_correlations"]
+    print("correlation of each parameter with the generator's gestures (r over the corpus):")
+    names = list(corr[model.PARAMS[0]])
+    print("       " + " ".join(f"{n.replace('_mm', '').replace('_deg', ''):>12s}" for n in names))
+    for p in model.PARAMS:
+        print(f"{p:6s} " + " ".join(f"{corr[p][n]:12.2f}" for n in names))
     return 0
 
 

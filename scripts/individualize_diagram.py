@@ -1,6 +1,6 @@
 """Draw the reference points of ``festvis individualize`` on a model's projections.
 
-    python scripts/individualize_diagram.py [--model BASE] [-o docs/individualize_reference_points.png]
+    python scripts/individualize_diagram.py [--model BASE] [-o PNG]
 
 Left: the frontal projection (x, y) of the neutralized model; right: its profile
 projection (z, y) as a photo of the speaker's right side shows it (face to the

@@ -116,10 +116,13 @@ def main() -> None:
 
         opts = RenderOptions(view="profile", size=(240, 320), fov_y=2.0)
         photo = render_still(target_model(base, person), None, opts).astype(float)
+        head = np.any(np.abs(photo - photo[0, 0]) > 10, axis=-1)
         for label, result in (("frontal", models[runs[0][0]]), ("cylindrical", cyl)):
             img = render_still(result.model, None, opts).astype(float)
-            print(f"  {label} texture: rendered profile differs from the person's by "
-                  f"{np.abs(img - photo).mean():.1f} grey levels (mean absolute)")
+            diff = np.abs(img - photo).mean(axis=-1)[head]
+            print(f"  {label} texture, rendered in profile against the person: "
+                  f"{(diff > 30).mean() * 100:.1f} % of the head's pixels off by more than 30 "
+                  f"grey levels (mean difference {diff.mean():.1f})")
         pictures(Path(args.docs), base, person, models[runs[0][0]], cyl)
 
 

@@ -93,8 +93,17 @@ def _tree(outdir: Path) -> dict[str, str]:
             for p in sorted(outdir.rglob("*")) if p.is_file()}
 
 
+#: A copy of the bundled head that every batch here uses by default (``--model``), so
+#: that the tests compare like with like even if the bundled head is rebuilt meanwhile.
+_HEAD: list[Path] = []
+
+
+def _cli(*args: str, quiet: bool = True) -> list[str]:
+    return [*(["--quiet"] if quiet else []), "batch", *args, "--model", str(_HEAD[0])]
+
+
 def _batch(*args: str) -> int:
-    return main(["--quiet", "batch", *args])
+    return main(_cli(*args))
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +111,7 @@ def made(tmp_path_factory):
     """The 20-row batch made once, serially, with 3 presentation lists."""
     root = tmp_path_factory.mktemp("batch")
     manifest = _write_inputs(root / "inputs")
+    _HEAD[:] = [manifest.parent / "head.npz"]
     outdir = root / "out"
     status = _batch(str(manifest), "-o", str(outdir), "--jobs", "1", "--lists", "3")
     return manifest, outdir, status
@@ -233,7 +243,8 @@ def test_second_run_writes_nothing(made, capsys):
     before = {p: p.stat().st_mtime_ns for p in outdir.rglob("*") if p.is_file()}
     tree = _tree(outdir)
     capsys.readouterr()
-    status = main(["batch", str(manifest), "-o", str(outdir), "--jobs", "1", "--lists", "3"])
+    status = main(_cli(str(manifest), "-o", str(outdir), "--jobs", "1", "--lists", "3",
+                       quiet=False))
     err = capsys.readouterr().err
     assert status == 0
     assert "20 items: 0 made, 20 up to date, 0 failed" in err
@@ -244,8 +255,8 @@ def test_second_run_writes_nothing(made, capsys):
 def test_killed_batch_resumes_to_identical_outputs(made, tmp_path):
     manifest, reference, _ = made
     outdir = tmp_path / "out"
-    cmd = [sys.executable, "-m", "festvis", "--quiet", "batch", str(manifest), "-o",
-           str(outdir), "--jobs", "1", "--lists", "3"]
+    cmd = [sys.executable, "-m", "festvis",
+           *_cli(str(manifest), "-o", str(outdir), "--jobs", "1", "--lists", "3")]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
@@ -337,7 +348,7 @@ def test_failing_rows_do_not_stop_the_others(made, tmp_path, capsys):
         writer.writerow(["bad_snr", "Ba", *[""] * 8, "white", "loud", *[""] * 3, ""])
     outdir = tmp_path / "out"
     capsys.readouterr()
-    status = main(["batch", str(small), "-o", str(outdir), "--jobs", "1"])
+    status = main(_cli(str(small), "-o", str(outdir), "--jobs", "1", quiet=False))
     err = capsys.readouterr().err
     assert status == 1
     assert "6 items: 2 made, 0 up to date, 4 failed" in err
@@ -365,7 +376,7 @@ def test_changed_row_or_damaged_file_is_made_again(made, tmp_path, capsys):
     small.write_text(text, encoding="utf-8")
     (outdir / "ba.wav").write_bytes(b"damaged")
     capsys.readouterr()
-    assert main(["batch", str(small), "-o", str(outdir), "--jobs", "1"]) == 0
+    assert main(_cli(str(small), "-o", str(outdir), "--jobs", "1", quiet=False)) == 0
     assert "2 made, 0 up to date" in capsys.readouterr().err
     second = _tree(outdir)
     assert second["ba.wav"] == first["ba.wav"] and second["ba.mp4"] == first["ba.mp4"]
@@ -381,8 +392,9 @@ def test_festival_row(made, tmp_path):
     manifest.write_text("id,input,tts,size,fps,noise,snr_db\n"
                         "fest,hello,festival,96x72,10,white,0\n", encoding="utf-8")
     outdir = tmp_path / "out"
-    assert _batch(str(manifest), "-o", str(outdir), "--jobs", "1") == 0
+    assert main(["--quiet", "batch", str(manifest), "-o", str(outdir), "--jobs", "1"]) == 0
     item = _results(outdir)["fest"]
+    assert item["params"]["model"] is None and len(item["params"]["model_sha256"]) == 64
     assert item["params"]["video"]["tts"] == "festival"
     info = probe(outdir / "fest.mp4")
     assert info.n_frames == item["frames"] and info.audio_rate == item["sample_rate"]
@@ -393,6 +405,6 @@ def test_check_writes_nothing(made, tmp_path, capsys):
     manifest, _, _ = made
     outdir = tmp_path / "out"
     capsys.readouterr()
-    assert main(["batch", str(manifest), "-o", str(outdir), "--check"]) == 0
+    assert main(_cli(str(manifest), "-o", str(outdir), "--check", quiet=False)) == 0
     assert "20 to make" in capsys.readouterr().err
     assert not outdir.exists()

@@ -235,6 +235,42 @@ def test_every_model_is_finite_and_continuous_for_any_utterance(pairs, vmap, fps
         assert ok, (name, steps)
 
 
+NAMED_CASES = {
+    "one vowel": [("a:", 150)],
+    "one consonant": [("m", 80)],
+    "one diphthong": [("aI", 200)],
+    "one glottal stop": [("?", 40)],
+    "one pause": [("_", 500)],
+    "zero-length pause": [("_", 0)],
+    "empty": [],
+    "zero-length phones": [("_", 200), ("a", 0), ("m", 0), ("p", 0), ("a", 100), ("_", 0)],
+    "one-minute pause": [("_", 200), ("m", 80), ("a", 120), ("_", 60000), ("u:", 150),
+                         ("_", 200)],
+    "no pauses": [("S", 100), ("t", 60), ("R", 50), ("U", 90), ("m", 70), ("pf", 120)],
+    "one very long consonant": [("_", 100), ("s", 5000), ("_", 100)],
+}
+
+
+@pytest.mark.parametrize("case", sorted(NAMED_CASES))
+@pytest.mark.parametrize("vmap", ["paper", "default"])
+def test_named_edge_cases_for_every_model(case, vmap):
+    utt = utt_of(NAMED_CASES[case])
+    for fps in (25.0, 100.0):
+        targets = with_alpha(place_targets(utt, vmap, fps))
+        values = np.array([t.alpha for t in targets])
+        span = float(np.ptp(values, axis=0).max()) or 1.0
+        times = frames(utt, fps)
+        for name in MODELS:
+            model = get_model(name)
+            out = model.trajectory(utt.segments, targets, times)
+            assert out.shape == (len(times), 6) and np.all(np.isfinite(out)), name
+            if name in CONVEX:
+                assert np.all(out >= values.min(axis=0) - 1e-9), name
+                assert np.all(out <= values.max(axis=0) + 1e-9), name
+            ok, steps = _looks_continuous(model, utt, targets, span)
+            assert ok, (name, steps)
+
+
 @settings(max_examples=30, deadline=None)
 @given(pairs=utterances)
 def test_cohen_massaro_stays_within_the_range_of_its_targets(pairs):

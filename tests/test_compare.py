@@ -47,19 +47,28 @@ def report(sentence, tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def curves_of(sentence, tmp_path_factory):
-    """The same utterance through ``festvis curves`` for each model (CSV rows)."""
-    d = tmp_path_factory.mktemp("curves")
+def _curves(sentence, d, fps):
     out = {}
     for model in MODELS.split(","):
-        path = d / f"{model}.csv"
+        path = d / f"{model}-{fps}.csv"
         assert main(["-q", "curves", str(sentence), "--coarticulation", model,
-                     "-o", str(path)]) == 0
+                     "--fps", str(fps), "-o", str(path)]) == 0
         rows = _rows(path)
         out[model] = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]
                       if k != "phone"}
     return out
+
+
+@pytest.fixture(scope="module")
+def curves_of(sentence, tmp_path_factory):
+    """The utterance through ``festvis curves`` for each model at the analysis rate."""
+    return _curves(sentence, tmp_path_factory.mktemp("curves"), 100)
+
+
+@pytest.fixture(scope="module")
+def video_curves_of(sentence, tmp_path_factory):
+    """The same at the video rate."""
+    return _curves(sentence, tmp_path_factory.mktemp("curves25"), 25)
 
 
 def test_report_has_every_part(report):
@@ -93,7 +102,7 @@ def _window_min(times, x, t0, t1):
     return float(min(np.min(inner, initial=np.inf), ends.min()))
 
 
-def test_numbers_agree_with_festvis_curves(report, curves_of):
+def test_numbers_agree_with_festvis_curves(report, curves_of, video_curves_of):
     events = _rows(report / "events.csv")
     summary = {r["metric"]: r for r in _rows(report / "summary.csv")}
     head = load_model()
@@ -113,14 +122,16 @@ def test_numbers_agree_with_festvis_curves(report, curves_of):
             expect = _window_min(t, c[track], t0, t1)
             assert float(e["value"]) == pytest.approx(expect, abs=2e-4), (model, e)
             assert (e["reached"] == "1") == (expect <= 1.0)
+            v = video_curves_of[model]
+            on_frames = (v["time"] >= t0 - 1e-9) & (v["time"] < t1 - 1e-9)
+            assert (e["visible"] == "1") == bool(np.any(v[track][on_frames] <= 1.0))
             checked += 1
         assert checked == 5  # 3 bilabials + 2 labiodentals
-        fps = 25.0
-        jerk = np.diff(c["lip_aperture_mm"], 3) * fps**3
+        jerk = np.diff(c["lip_aperture_mm"], 3) * 100.0**3
         assert _num(summary["rms_jerk_lip_aperture"][model]) == pytest.approx(
             np.sqrt(np.mean(jerk**2)), rel=1e-3)
         assert _num(summary["max_step_jaw_opening"][model]) == pytest.approx(
-            np.abs(np.diff(c["jaw_opening_mm"])).max(), abs=2e-4)
+            np.abs(np.diff(video_curves_of[model]["jaw_opening_mm"])).max(), abs=2e-4)
         alpha = np.stack([c[p] for p in params], axis=1)
         over = np.maximum(alpha - hi, 0) + np.maximum(lo - alpha, 0)
         assert _num(summary["overshoot_parameters"][model]) == pytest.approx(over.max(),
@@ -134,7 +145,7 @@ def test_numbers_agree_with_festvis_curves(report, curves_of):
 
 
 def test_reference_from_one_model_matches_it(sentence, curves_of, tmp_path):
-    ref = tmp_path / "spline.csv"
+    ref = tmp_path / "spline.csv"  # at 25 frames/s: each model is evaluated at these times
     assert main(["-q", "curves", str(sentence), "--coarticulation", "spline", "-o",
                  str(ref)]) == 0
     out = tmp_path / "rep"
@@ -191,7 +202,7 @@ def test_side_by_side_video_with_audio(sentence, tmp_path):
                  "--size", "96x72", "--fps", "12.5", "-o", str(out)]) == 0
     video = out / "compare.mp4"
     with imageio.get_reader(video, "ffmpeg") as reader:
-        frames = np.stack(list(reader))
+        frames = np.stack([f for f in reader])  # not list(): its len() is inf
     n = round(2.88 * 12.5)
     assert frames.shape[0] == n
     h, w = frames.shape[1:3]

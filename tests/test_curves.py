@@ -34,7 +34,7 @@ N_BILABIALS = {"mama.pho": 2, "oma.pho": 1, "abend.pho": 1, "lampe.pho": 2,
                "guten_tag_wie_geht_es_ihnen.pho": 0}
 BILABIALS = {"p", "b", "m"}
 PARAMS = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
-BUILTIN = ["spline", "linear", "pchip", "cohen-massaro", "ohman"]
+BUILTIN = ["spline", "linear", "pchip", "cohen-massaro", "cosi", "ohman"]
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ def test_every_model_gives_curves_for_the_running_utterances(model):
 # --------------------------------------------------------------------------- lips close
 
 
-@pytest.mark.parametrize("coarticulation", ["cohen-massaro", "spline"])
+@pytest.mark.parametrize("coarticulation", ["cohen-massaro", "spline", "cosi", "ohman"])
 @pytest.mark.parametrize("name", RUNNING)
 def test_lips_close_during_every_bilabial(model, name, coarticulation):
     """Aperture <= 1 mm at some time within every p, b, m (and at a 100 fps frame)."""
@@ -132,7 +132,7 @@ def test_shape_preserving_models_stay_in_the_corpus_range_and_spline_overshoot_i
     spline_excess = []
     for name in RUNNING:
         utt = load(name)
-        for coart in ("pchip", "linear", "cohen-massaro", "ohman"):
+        for coart in ("pchip", "linear", "cohen-massaro", "cosi", "ohman"):
             c = compute_curves(utt, model, coarticulation=coart, fps=100.0)
             params = [e for e in excursions(c) if e.quantity in PARAMS]
             assert params == [], (name, coart)
@@ -282,6 +282,8 @@ def test_curves_command(tmp_path, capsys):
     (["--map", "nope", "-o", "x.csv"], "no viseme map named 'nope'"),
     (["--param", "nonsense=1", "-o", "x.csv"], "no parameter|unexpected keyword"),
     (["--textgrid", "x.txt", "-o", "x.csv"], "TextGrid"),
+    (["--model", "missing.npz", "-o", "x.csv"], "missing.npz"),
+    (["--fps", "0", "-o", "x.csv"], "frame rate"),
 ])
 def test_curves_command_errors_are_one_line_and_write_nothing(tmp_path, capsys, argv, message,
                                                               monkeypatch):
@@ -299,6 +301,33 @@ def test_unknown_phone_in_the_input_is_reported_with_its_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "bad.pho:3" in err and "QQ" in err
     assert not (tmp_path / "c.csv").exists()
+
+
+def test_a_viseme_the_model_lacks_is_a_model_error(model, tmp_path):
+    from festvis.errors import ModelError
+
+    vmap = tmp_path / "odd.toml"
+    vmap.write_text("[vowels]\n'a' = { viseme = 'zz', class = 'a' }\n[consonants]\n'm' = {}\n")
+    utt = load("mama.pho")
+    with pytest.raises(ModelError, match=r"'zz'.*phone 'a'"):
+        compute_curves(utt, model, viseme_map=vmap)
+    # and a map file works from the command line
+    out = tmp_path / "k.csv"
+    vmap.write_text("[vowels]\n'a' = { viseme = 'a:', class = 'i' }\n[consonants]\n'm' = {}\n")
+    assert main(["keyframes", str(DATA / "mama.pho"), "--map", str(vmap), "-o", str(out)]) == 0
+    assert [r["viseme"] for r in csv.DictReader(io.StringIO(out.read_text()))] == [
+        "_", "/imi/", "a:", "/imi/", "a:", "_"]
+
+
+def test_curves_command_reads_standard_input():
+    import sys
+
+    pho = (DATA / "mama.pho").read_bytes()
+    res = subprocess.run([sys.executable, "-m", "festvis", "curves", "-", "--fps", "10"],
+                         input=pho, capture_output=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    rows = list(csv.DictReader(io.StringIO(res.stdout.decode())))
+    assert len(rows) == round(0.825 * 10) and rows[3]["phone"] in ("a", "m")
 
 
 def test_all_models_are_available_to_the_command():

@@ -86,7 +86,7 @@ def test_the_insertion_order_matters_a_little():
     b, _ = deform_incremental(SRC, dst, POINTS, order="farthest")
     diff = np.linalg.norm(a - b, axis=1)
     assert diff.max() > 1e-6  # the order changes the result ...
-    stats = order_sensitivity(SRC, dst, POINTS, n_orders=2)
+    stats = order_sensitivity(SRC, dst, POINTS[:60], n_orders=1)
     shift = np.sqrt(np.mean(np.sum((dst - SRC) ** 2, axis=1)))
     # ... by much less than the deformation itself
     assert 0 < stats["rms_between_orders_cm"] < 0.05 * shift

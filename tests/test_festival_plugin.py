@@ -299,3 +299,49 @@ def _sh(word: object) -> str:
     import shlex
 
     return shlex.quote(str(word))
+
+
+def test_snippet_paths_with_quotes_backslashes_and_spaces(festival_env, tmp_path):
+    # The only Scheme festvis writes with a user's string in it is a snippet's file names.
+    out = tmp_path / 'a "quoted" \\ dir (1)'
+    cfg = tmp_path / "cfg.scm"
+    cfg.write_text(snippet(out, program=PROGRAM))
+    proc = run(["festival", "-b", str(cfg), '(utt.synth (Utterance Text "Bob."))'],
+               festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["utt0001.segs", "utt0001.utt",
+                                                    "utt0001.wav"]
+
+
+def test_festival_plugin_command_checks_its_options(capsys):
+    from festvis.cli import main
+
+    assert main(["festival-plugin", "--save", "segs,video"]) == 2
+    assert "unknown file kind(s) video" in capsys.readouterr().err
+    assert main(["festival-plugin", "--render", "--save", "segs"]) == 2
+    assert "--render needs wave" in capsys.readouterr().err
+    assert main(["festival-plugin", "--dir", "d", "--stream", "-"]) == 0
+    out = capsys.readouterr().out
+    assert '(festvis.stream "-")' in out and "(festvis.install " in out
+
+
+def test_festival_tts_session_joined_into_one_video_with_from_dir(festival_env, tmp_path):
+    out = tmp_path / "session"
+    rc = Path(festival_env["HOME"]) / ".festivalrc"
+    rc.write_text(SILENT_AUDIO + snippet(out, program=PROGRAM))
+    text = tmp_path / "in.txt"
+    text.write_text("Bob paid. Mama made a map.\n")
+    assert run(["festival", "--tts", str(text)], festival_env).returncode == 0
+    video = tmp_path / "all of it.mp4"
+    keep = tmp_path / "joined"
+    proc = run([*PROGRAM, "festival", "--from-dir", str(out), "-o", str(video),
+                "--size", "96x72", "--keep", str(keep)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    parts = sorted(out.glob("utt*.wav"))
+    assert len(parts) == 2
+    assert wave_data(keep / "festival.wav") == b"".join(wave_data(p) for p in parts)
+    assert_video_matches_wave(video, keep / "festival.wav")
+    assert read(keep / "festival.segs").labels().count("pau") >= 3
+    bad = run([*PROGRAM, "festival", "Hi.", "--from-dir", str(out), "-o", str(video)],
+              festival_env)
+    assert bad.returncode == 2 and b"give no text" in bad.stderr

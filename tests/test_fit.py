@@ -15,10 +15,10 @@ from festvis.compare.paramsfile import dumps_params, load_params_file, write_par
 from festvis.errors import InputError, UsageError
 from festvis.fit import Group, ParameterSpace, fit_groups, make_groups, split_holdout
 
-# Short real MBROLA German utterances (de1 voice test files); together they have
-# bilabials, labiodentals, rounded vowels, diphthongs and pauses.
-PHO = ["mbrolav_de1_w5.pho", "mbrolav_de1_w6.pho", "mbrolav_de1_w7.pho", "mbrolav_de1_w8.pho",
-       "mbrolav_de1_w9.pho", "mbrolav_de1_demo.pho"]
+# Short real MBROLA German utterances (de1 and de6 voice test files); each has bilabials,
+# and together they have labiodentals, rounded vowels, diphthongs and pauses.
+PHO = ["mbrolav_de1_w5.pho", "mbrolav_de1_w8.pho", "mbrolav_de1_w9.pho", "mbrolav_de1_demo.pho",
+       "mbrolav_de6_kennen.pho", "mbrolav_de1_w1.pho"]
 # The "true" parameters the references are made with: the defaults, with the bilabials'
 # dominance magnitudes scaled by 0.4 and the rounded vowels' anticipatory rates by 2.
 TRUE_FACTORS = {"bilabial.a.*": 0.4, "rounded_vowel.theta_anticipatory.*": 2.0}
@@ -157,7 +157,8 @@ def refdir(tmp_path_factory, realdata):
 def _figures(out: str) -> dict[str, tuple[float, float]]:
     found = {}
     for which in ("train", "heldout"):
-        m = re.search(rf"RMSE {which}\s+\(\d+ utt\.\): before ([\d.e+-]+), after ([\d.e+-]+)",
+        m = re.search(rf"RMSE {which}\s+\(\d+ utt\.\): before ([\d.e+-]+)(?: mm)?, after "
+                      r"([\d.e+-]+)",
                       out)
         if m:
             found[which] = (float(m.group(1)), float(m.group(2)))
@@ -166,8 +167,10 @@ def _figures(out: str) -> dict[str, tuple[float, float]]:
 
 def test_fit_recovers_known_parameters_and_lowers_heldout_error(refdir, tmp_path, capsys):
     out = tmp_path / "fitted.toml"
+    # two of the four fitted groups were changed; the other two must stay at factor 1
     rc = main(["fit", str(refdir), "--model", "cohen-massaro", "--fit", "bilabial.a.*",
-               "--fit", "rounded_vowel.theta_anticipatory.*", "--tie", "--holdout", "0.34",
+               "--fit", "rounded_vowel.theta_anticipatory.*", "--fit", "labiodental.a.*",
+               "--fit", "alveolar.theta_carryover.*", "--tie", "--holdout", "0.34",
                "-o", str(out)])
     text = capsys.readouterr().out
     print(text)
@@ -181,8 +184,10 @@ def test_fit_recovers_known_parameters_and_lowers_heldout_error(refdir, tmp_path
     truth = _truth_model()
     np.testing.assert_allclose(fitted.get_vector(), truth.get_vector(), rtol=0.02)
     # the factors themselves, as reported
-    assert re.search(r"bilabial\.a\.\* \(6 entries\): x 0\.4\d*", text)
-    assert re.search(r"rounded_vowel\.theta_anticipatory\.\* \(6 entries\): x [12]\.\d+", text)
+    expected = {**TRUE_FACTORS, "labiodental.a.*": 1.0, "alveolar.theta_carryover.*": 1.0}
+    for pattern, factor in expected.items():
+        m = re.search(re.escape(pattern) + r" \(6 entries\): x ([\d.e+-]+)", text)
+        assert m and float(m.group(1)) == pytest.approx(factor, rel=0.02), pattern
 
 
 def test_fit_single_entries_to_measures_only(refdir, tmp_path, capsys):
@@ -197,18 +202,19 @@ def test_fit_single_entries_to_measures_only(refdir, tmp_path, capsys):
                                             for row in lines) + "\n")
         shutil.copy(csv.with_suffix(".pho"), d / csv.with_suffix(".pho").name)
     out = tmp_path / "fitted.toml"
-    rc = main(["fit", str(d), "--fit", "bilabial.a.lips1,bilabial.a.jaw1", "--holdout", "0.34",
-               "-o", str(out)])
+    # every entry on its own (12 variables), untied
+    rc = main(["fit", str(d), "--fit", "bilabial.a.*,rounded_vowel.theta_anticipatory.*",
+               "--holdout", "0.34", "-o", str(out)])
     text = capsys.readouterr().out
+    print(text)
     assert rc == 0 and "compared: lip_aperture_mm" in text and " mm" in text
+    assert "(12 variables" in text
     before, after = _figures(text)["heldout"]
-    assert after < before
+    assert after < 0.01 * before
     _, params = load_params_file(out)
     fitted = ParameterSpace.of_model(get_model("cohen-massaro", **params))
     truth = ParameterSpace.of_model(_truth_model())
-    for n in ("bilabial.a.lips1", "bilabial.a.jaw1"):
-        i = fitted.names.index(n)
-        assert fitted.values[i] == pytest.approx(truth.values[i], rel=0.1), n
+    np.testing.assert_allclose(fitted.values, truth.values, rtol=0.01)
 
 
 def test_fitted_file_loads_into_compare(refdir, tmp_path, capsys):
@@ -256,3 +262,35 @@ def test_reference_names_segmentation(tmp_path, capsys, realdata):
     rc = main(["fit", str(seg), "-o", str(tmp_path / "x.toml")])
     assert rc == 2 and "no reference trajectory a.csv" in capsys.readouterr().err
     assert Path(seg).exists()
+
+
+def test_fit_with_measurement_noise_reaches_the_noise_floor(refdir, tmp_path, capsys):
+    # Gaussian noise (sd 0.05, about half the default model's error) on every parameter.
+    rng = np.random.default_rng(1)
+    sd = 0.05
+    d = tmp_path / "noisy"
+    d.mkdir()
+    params = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
+    for ref in sorted(refdir.glob("*.csv")):
+        lines = ref.read_text().splitlines()
+        head = lines[0].split(",")
+        cols = [head.index(p) for p in params]
+        out_lines = [lines[0]]
+        for row in lines[1:]:
+            cells = row.split(",")
+            for k in cols:
+                cells[k] = f"{float(cells[k]) + rng.normal(0, sd):.6f}"
+            out_lines.append(",".join(cells))
+        (d / ref.name).write_text("\n".join(out_lines) + "\n")
+        shutil.copy(ref.with_suffix(".pho"), d / ref.with_suffix(".pho").name)
+    rc = main(["fit", str(d), "--fit", "bilabial.a.*", "--fit",
+               "rounded_vowel.theta_anticipatory.*", "--fit", "labiodental.a.*", "--tie",
+               "--holdout", "0.34", "-o", str(tmp_path / "fit.toml")])
+    text = capsys.readouterr().out
+    print(text)
+    assert rc == 0
+    before, after = _figures(text)["heldout"]
+    assert after < 0.6 * before and after < 1.2 * sd  # down to about the noise
+    for pattern, factor in {**TRUE_FACTORS, "labiodental.a.*": 1.0}.items():
+        m = re.search(re.escape(pattern) + r" \(6 entries\): x ([\d.e+-]+)", text)
+        assert m and float(m.group(1)) == pytest.approx(factor, rel=0.05), pattern

@@ -269,12 +269,13 @@ def test_cylindrical_texture_keeps_the_sides_of_the_face(model, person, individu
     assert cyl.metadata["individualized"]["base_textured_triangles"] > 0
     assert cyl.metadata["individualized"]["texture"] == "cylindrical"
     opts = RenderOptions(view="profile", size=(240, 320), fov_y=2.0)
-    photo = render_still(target_model(model, truth), None, opts)
-    errors = {}
+    photo = render_still(target_model(model, truth), None, opts).astype(float)
+    head = np.any(np.abs(photo - photo[0, 0]) > 10, axis=-1)
+    wrong = {}  # share of the head's pixels off by more than 30 grey levels
     for name, m in (("frontal", individualized), ("cylindrical", cyl)):
         img = render_still(m, None, opts).astype(float)
-        errors[name] = float(np.abs(img - photo).mean())
-    assert errors["cylindrical"] < errors["frontal"], errors
+        wrong[name] = float((np.abs(img - photo).mean(axis=-1)[head] > 30).mean())
+    assert wrong["cylindrical"] < 0.6 * wrong["frontal"], wrong
 
 
 # ---------------------------------------------------------------------- CLI errors

@@ -77,6 +77,9 @@ def test_matches_the_definition_by_polygon_clipping():
     w = _dense(interp, queries)
     for x, row in zip(queries, w, strict=True):
         np.testing.assert_allclose(row, _sibson_by_clipping(POINTS, x), atol=1e-9)
+        one = interp.coordinates(x)  # the single-query path gives the same numbers
+        np.testing.assert_array_equal(one.neighbors, np.flatnonzero(row))
+        np.testing.assert_allclose(one.weights, row[one.neighbors], atol=1e-14)
 
 
 def test_sum_to_one_and_reproduce_linear_functions():

@@ -165,7 +165,7 @@ def test_moderngl_is_deterministic_and_follows_the_vertices(sphere):
     assert xm > xa + 5  # +x is the image's right in the frontal view
 
 
-def test_multisampling_approaches_a_supersampled_reference(sphere):
+def test_antialiasing_approaches_a_supersampled_reference(sphere):
     v, _ = sphere
     big = (SIZE[0] * 4, SIZE[1] * 4)
     with create_renderer(make_scene(sphere, size=big, samples=1)) as r:
@@ -181,11 +181,30 @@ def test_multisampling_approaches_a_supersampled_reference(sphere):
     edge = (frac > 0.1) & (frac < 0.9)
     assert edge.sum() > 50
     errors = {}
-    for samples in (1, 4):
-        with create_renderer(make_scene(sphere, samples=samples)) as r:
+    for name, kw in {"none": {"samples": 1}, "msaa": {"samples": 4},
+                     "fxaa": {"samples": 1, "fxaa": True}}.items():
+        with create_renderer(make_scene(sphere, **kw)) as r:
             frame = r.render(v).astype(float)
-        errors[samples] = np.abs(frame - ref)[edge].mean()
-    assert errors[4] < 0.6 * errors[1]
+        errors[name] = np.abs(frame - ref)[edge].mean()
+        # away from the edges anti-aliasing changes (almost) nothing
+        inner = (frac == 1.0)
+        assert np.abs(frame - ref)[inner].mean() < 3.0
+    assert errors["msaa"] < 0.6 * errors["none"]
+    assert errors["fxaa"] < 0.65 * errors["none"]
+
+
+def test_two_renderers_side_by_side(sphere):
+    """Interleaved calls on two live renderers give each its own frames."""
+    v, _ = sphere
+    front, profile = make_scene(sphere), make_scene(sphere, view="profile")
+    with create_renderer(front) as a:
+        alone_front = a.render(v)
+    with create_renderer(profile) as b:
+        alone_profile = b.render(v)
+    with create_renderer(front) as a, create_renderer(profile) as b:
+        for _ in range(2):
+            assert np.array_equal(a.render(v), alone_front)
+            assert np.array_equal(b.render(v), alone_profile)
 
 
 def test_profile_view_shows_the_side(sphere):

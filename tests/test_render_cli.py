@@ -155,6 +155,20 @@ def test_model_show_contact_sheet(tmp_path, model):
     assert (strip.min(axis=2) < 100).sum() > 20
 
 
+def test_model_show_chosen_visemes_and_framing(tmp_path, model):
+    out = tmp_path / "some.png"
+    assert main(["-q", "model", "show", "--viseme", "_", "a:", "ama", "-o", str(out),
+                 "--size", "64x64", "--frame", "mouth"]) == 0
+    sheet = iio.imread(out)
+    assert sheet.shape[1] == 3 * 64
+    tiles = [sheet[:64, k * 64:(k + 1) * 64].astype(int) for k in range(3)]
+    # a mouth close-up: skin everywhere, hardly any background
+    assert all(background_fraction(t.astype(np.uint8)) < 0.2 for t in tiles)
+    # the open vowel differs from rest and closure far more than they differ
+    rest, open_a, closed = tiles
+    assert np.abs(open_a - rest).mean() > 3 * np.abs(closed - rest).mean()
+
+
 def test_model_show_errors(tmp_path, capsys):
     assert main(["model", "show", "--viseme", "nonsense", "-o", str(tmp_path / "x.png")]) == 2
     assert main(["model", "show", "--alpha", "jaw9=1", "-o", str(tmp_path / "x.png")]) == 2

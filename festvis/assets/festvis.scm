@@ -107,7 +107,9 @@ HOOKS without FN."
 (define (festvis._guard utt)
   "(festvis._guard UTT)
 Runs before each synthesis: re-appends the festvis hook to after_synth_hooks
-if a voice selection has reset that list since festvis.install."
+if a voice selection has reset that list since festvis.install, and marks a
+new synthesis (so that an utterance synthesized again is saved again)."
+  (set! festvis._last_utt nil)
   (if festvis._installed
       (set! after_synth_hooks (festvis._with_hook after_synth_hooks festvis.save_utt)))
   utt)

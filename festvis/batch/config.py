@@ -52,6 +52,7 @@ class Defaults:
     backend: str = "moderngl"
     phoneset: str | None = None
     unknown: str = "error"
+    samples: int = 4
 
 
 @dataclass(frozen=True)
@@ -149,6 +150,8 @@ class ItemConfig:
     phoneset, unknown
         Phone set of segmentation inputs (``None``: detected) and what to do with a
         phone it does not know (``"error"`` or ``"warn"``: map it by its features).
+    samples
+        Multisampling (antialiasing) samples per pixel of the renderer (1 = off).
     encoder
         Video encoder settings (:mod:`festvis.batch.encoding`).
     version
@@ -184,6 +187,7 @@ class ItemConfig:
     backend: str
     phoneset: str | None = None
     unknown: str = "error"
+    samples: int = 4
     encoder: dict[str, Any] = field(default_factory=dict, hash=False)
     version: str = __version__
     extra: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
@@ -212,6 +216,7 @@ class ItemConfig:
             "backend": self.backend,
             "phoneset": self.phoneset,
             "unknown": self.unknown,
+            "samples": self.samples,
             "encoder": self.encoder,
             "festvis_version": self.version,
         }
@@ -501,6 +506,8 @@ class _Resolver:
             raise CellError(f"no phone set named {d.phoneset!r}; available: "
                             f"{', '.join(self.phonesets)}")
         unknown = self.choice("unknown", d.unknown, ("error", "warn"))
+        if d.samples not in (1, 2, 4, 8):
+            raise CellError(f"samples must be 1, 2, 4 or 8, not {d.samples!r}")
         return dict(
             id=row.id, line=row.line, manifest=self.name, condition=condition, video=video,
             audio=None, audio_from=audio_from, model_path=model_path,
@@ -510,7 +517,7 @@ class _Resolver:
             view=view, width=width, height=height,
             fps=fps, noise=noise, noise_path=noise_path, noise_written=noise_written,
             noise_sha256=noise_sha, snr_db=snr_db, seed=seed, backend=backend,
-            phoneset=d.phoneset, unknown=unknown, encoder=self.encoder,
+            phoneset=d.phoneset, unknown=unknown, samples=d.samples, encoder=self.encoder,
             extra=dict(row.extra),
         )
 

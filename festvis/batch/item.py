@@ -169,7 +169,8 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
                 warnings.simplefilter("ignore", TimelineWarning)
                 result = render_curves(curves, model, video, audio=wav, view=config.view,
                                        size=(config.width, config.height),
-                                       backend=config.backend, encoder=encoder_settings(),
+                                       backend=config.backend, samples=config.samples,
+                                       encoder=encoder_settings(),
                                        quiet=quiet)
             files["video"] = FileEntry.of(outdir, video)
             if wav is not None:

@@ -97,7 +97,11 @@ def get_model(name: str | CoarticulationModel, **params: Any) -> CoarticulationM
         Unknown model or setting.
     """
     if not isinstance(name, str):
-        return name.set_params(**params) if params else name
+        if not params:
+            return name
+        if not callable(getattr(name, "set_params", None)):
+            raise UsageError(f"coarticulation model {name!r} takes no settings")
+        return name.set_params(**params)
     factory = _resolve(name)
     try:
         model = factory(**params)

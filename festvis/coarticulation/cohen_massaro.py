@@ -67,6 +67,10 @@ BOUNDS = {"a": (1e-3, 1e3), "theta_anticipatory": (0.5, 500.0),
           "theta_carryover": (0.5, 500.0), "c": (0.5, 3.0)}
 
 
+#: Targets evaluated together (bounds the temporary arrays; see dominance_average).
+BLOCK = 256
+
+
 def _pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All (time index, target index) pairs with ``lo[k] <= j < hi[k]``, grouped by target."""
     counts = np.maximum(hi - lo, 0)
@@ -117,29 +121,49 @@ def dominance_average(times: np.ndarray, t0: np.ndarray, t1: np.ndarray, values:
     s_hi = np.zeros(len(t0)) if shift is None else np.max(shift, axis=1)
     lo = np.searchsorted(times, t0 + s_lo - wa, side="left")
     hi = np.searchsorted(times, t1 + s_hi + wc, side="right")
-    j, k = _pairs(lo, hi)
-    t = times[j][:, None]
-    start, end = t0[k][:, None], t1[k][:, None]
-    if shift is not None:
-        start, end = start + shift[k], end + shift[k]
-    before = t < start
-    tau = np.where(before, start - t, np.maximum(t - end, 0.0))
-    theta = np.where(before, theta_ant[k], theta_car[k])
-    e = np.exp(-theta * tau ** c[k])
-    d = np.maximum(a[k] * e - eps, 0.0)
-    if resistance is not None and np.any(resistance > 0):
-        # R = rho * (normalised dominance shape); other targets' dominance * prod(1 - R)
-        shape_ = d / np.maximum(a[k] - eps, 1e-300)
-        log_keep = np.log1p(-resistance[k] * shape_)
-        total = np.zeros((T, P))
-        for p in range(P):
-            total[:, p] = np.bincount(j, weights=log_keep[:, p], minlength=T)
-        d = d * np.exp(total[j] - log_keep)
     num = np.zeros((T, P))
     den = np.zeros((T, P))
-    for p in range(P):
-        num[:, p] = np.bincount(j, weights=d[:, p] * values[k, p], minlength=T)
-        den[:, p] = np.bincount(j, weights=d[:, p], minlength=T)
+    use_res = resistance is not None and bool(np.any(resistance > 0))
+
+    def block_pairs(b0: int, b1: int):
+        """Pairs and dominance of targets b0..b1-1 (local time indices from their first)."""
+        j, k = _pairs(lo[b0:b1], hi[b0:b1])
+        k = k + b0
+        t = times[j][:, None]
+        begin, finish = t0[k][:, None], t1[k][:, None]
+        if shift is not None:
+            begin, finish = begin + shift[k], finish + shift[k]
+        before = t < begin
+        tau = np.where(before, begin - t, np.maximum(t - finish, 0.0))
+        theta = np.where(before, theta_ant[k], theta_car[k])
+        d = np.maximum(a[k] * np.exp(-theta * tau ** c[k]) - eps, 0.0)
+        first = int(lo[b0:b1].min()) if b1 > b0 else 0
+        return j - first, k, d, first
+
+    def scatter(out: np.ndarray, first: int, jl: np.ndarray, w: np.ndarray) -> None:
+        if not len(jl):
+            return
+        n = int(jl.max()) + 1
+        for p in range(P):
+            out[first:first + n, p] += np.bincount(jl, weights=w[:, p], minlength=n)
+
+    # Targets are processed in blocks so that the working set stays small and the cost
+    # per target is the same for any length of utterance.
+    blocks = [(b, min(b + BLOCK, len(t0))) for b in range(0, len(t0), BLOCK)]
+    if use_res:
+        # R = rho * (normalised dominance shape); each dominance * prod over the others (1 - R)
+        total = np.zeros((T, P))
+        for b0, b1 in blocks:
+            jl, k, d, first = block_pairs(b0, b1)
+            scatter(total, first, jl, np.log1p(-resistance[k] * d / np.maximum(a[k] - eps,
+                                                                               1e-300)))
+    for b0, b1 in blocks:
+        jl, k, d, first = block_pairs(b0, b1)
+        if use_res:
+            log_keep = np.log1p(-resistance[k] * d / np.maximum(a[k] - eps, 1e-300))
+            d = d * np.exp(total[jl + first] - log_keep)
+        scatter(num, first, jl, d * values[k])
+        scatter(den, first, jl, d)
     if background is not None:
         num += eps * background
         den += eps

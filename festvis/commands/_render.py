@@ -31,11 +31,15 @@ def parse_size(text: str) -> tuple[int, int]:
     return size
 
 
-def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480") -> None:
-    """Add ``--view``, ``--size``, ``--background``, ``--backend``, ``--samples``."""
+def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480",
+                       antialias: str = "fxaa") -> None:
+    """Add ``--view``, ``--size``, ``--background``, ``--backend``, ``--antialias`` ..."""
     parser.add_argument("--view", choices=VIEWS, default="front",
                         help="camera: front (default), profile (from the speaker's right) or "
                              "three-quarter")
+    parser.add_argument("--frame", choices=("head", "face", "mouth"), default="head",
+                        help="what the camera frames: the whole head (default), the face "
+                             "(brows to chin) or the mouth (close-up)")
     parser.add_argument("--size", default=size, metavar="WxH",
                         help="frame size in pixels (default: %(default)s)")
     parser.add_argument("--background", default="white", metavar="COLOR",
@@ -44,9 +48,11 @@ def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480"
     parser.add_argument("--backend", choices=BACKENDS, default="moderngl",
                         help="renderer: moderngl (default, fastest) or pyrender (needs the "
                              "extra festvis[pyrender])")
+    parser.add_argument("--antialias", choices=("fxaa", "msaa", "none"), default=antialias,
+                        help="edge smoothing: fxaa (fast post-process), msaa (multisampling, "
+                             "sharpest, slower on a CPU) or none (default: %(default)s)")
     parser.add_argument("--samples", type=int, default=4, metavar="N",
-                        help="multisampling anti-aliasing, samples per pixel; 1 = off "
-                             "(default: %(default)s)")
+                        help="samples per pixel with --antialias msaa (default: %(default)s)")
     parser.add_argument("--shading", choices=("vertex", "pixel"), default="vertex",
                         help="lighting per vertex (default, fast) or per pixel (as pyrender)")
 
@@ -85,9 +91,10 @@ def look_from_args(args: argparse.Namespace):
 
     if not 1 <= args.samples <= 16:
         raise UsageError(f"--samples {args.samples}: expected 1 .. 16")
-    return RenderOptions(view=args.view, size=parse_size(args.size),
+    return RenderOptions(view=args.view, framing=args.frame, size=parse_size(args.size),
                          background=parse_color(args.background), backend=args.backend,
-                         samples=args.samples, shading=args.shading)
+                         antialias=args.antialias, samples=args.samples,
+                         shading=args.shading)
 
 
 def encoder_from_args(args: argparse.Namespace):

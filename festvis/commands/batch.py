@@ -81,6 +81,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           help="espeak, festival or festival:VOICE (default %(default)s)")
     defaults.add_argument("--backend", default="moderngl",
                           help="renderer backend, for every item (default %(default)s)")
+    defaults.add_argument("--samples", type=int, choices=(1, 2, 4, 8), default=4,
+                          help="antialiasing samples per pixel (default 4; 1 renders faster)")
     defaults.add_argument("--phoneset", metavar="NAME",
                           help="phone set of segmentation inputs (default: detected)")
     defaults.add_argument("--unknown", choices=("error", "warn"), default="error",
@@ -102,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
     defaults = Defaults(model=model, coarticulation=args.coarticulation,
                         viseme_map=vmap, view=args.view, size=args.size,
                         fps=args.fps, condition=args.condition, tts=args.tts,
-                        backend=args.backend, phoneset=args.phoneset, unknown=args.unknown)
+                        backend=args.backend, phoneset=args.phoneset, unknown=args.unknown,
+                        samples=args.samples)
 
     def on_failure(where: str, reason: str) -> None:
         print(f"festvis batch: {where}: failed: {reason}", file=sys.stderr)

@@ -55,8 +55,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--head", metavar="MODEL.npz",
                         help="articulatory head model file (default: the bundled generic head)")
     parser.add_argument("--fps", type=_positive, default=25.0, metavar="N",
-                        help="frame rate of the curves, measures and video (default: 25); "
-                             "crossing times are interpolated between frames")
+                        help="video frame rate (default: 25): of the side-by-side video, the "
+                             "frame-to-frame steps and the closures seen on a video frame")
+    parser.add_argument("--analysis-fps", type=_positive, default=100.0, metavar="N",
+                        help="frame rate of the curves the measures, tables and plots are "
+                             "computed from (default: 100); values between frames are "
+                             "interpolated linearly")
     parser.add_argument("--no-video", dest="video", action="store_false",
                         help="leave out the side-by-side video (the slow part)")
     parser.add_argument("--size", type=_size, default=(320, 240), metavar="WxH",
@@ -94,8 +98,8 @@ def run(args: argparse.Namespace) -> int:
     utt = load_input(args)
     thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
                             target_mm=args.target_mm, rest_mm=args.rest_mm)
-    comp = compare(utt, head, specs, viseme_map=args.map, fps=args.fps, reference=reference,
-                   thresholds=thresholds)
+    comp = compare(utt, head, specs, viseme_map=args.map, fps=args.fps,
+                   analysis_fps=args.analysis_fps, reference=reference, thresholds=thresholds)
     out = write_report(comp, args.output, video=args.video, cell=args.size, audio=args.audio,
                        backend=args.backend, quiet=args.quiet)
     if not args.quiet:

@@ -6,6 +6,8 @@ time axis and renders the head with that audio, through the same functions as
 ``festvis render``. ``--keep DIR`` keeps Festival's files (numbered per
 utterance, plus the joined ``festival.segs`` and ``festival.wav``) for reuse:
 ``festvis render DIR/festival.segs --audio DIR/festival.wav -o other.mp4``.
+``--from-dir DIR`` skips Festival and joins what the plugin wrote into DIR in
+your own Festival sessions (``festival --tts``, ``-b`` scripts).
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default: Festival's default voice)")
     parser.add_argument("--festival", metavar="PROGRAM", default=None,
                         help="the Festival executable (default: festival on PATH)")
+    parser.add_argument("--from-dir", metavar="DIR",
+                        help="do not run Festival: render the numbered files festvis.scm "
+                        "wrote into DIR (uttNNNN.segs/.wav from festival --tts, a -b script "
+                        "...) as one video")
     parser.add_argument("--keep", metavar="DIR",
                         help="keep Festival's segment and wave files in DIR")
     parser.add_argument("--phoneset", metavar="NAME", default=None,
@@ -76,17 +82,29 @@ def run(args: argparse.Namespace) -> int:
     from ..phonesets import canonicalize, load_phoneset
     from ..render.video import check_fps, output_kind
     from ..resources import available
-    from ..tts.festival import festival_program, run_festival, write_segs
+    from ..tts.festival import (
+        collect,
+        festival_program,
+        numbered_parts,
+        run_festival,
+        write_segs,
+    )
     from ._render import curves_from_args, look_from_args, render_and_report
     from .curves import parse_params
 
     # Everything that can be checked is checked before Festival runs.
-    text = read_text(args)
+    if args.from_dir is not None:
+        if args.text is not None or args.text_file is not None:
+            raise UsageError("--from-dir renders files already written: give no text")
+        text = None
+    else:
+        text = read_text(args)
     output_kind(args.output)
     look_from_args(args)
     check_fps(args.fps)
     parse_params(args.param)
-    festival_program(args.festival)
+    if text is not None:
+        festival_program(args.festival)
     if args.phoneset is not None:
         load_phoneset(args.phoneset)
     model = load_model(args.model)
@@ -97,14 +115,20 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise UsageError(f"--keep {args.keep}: cannot make the directory "
                              f"({exc.strerror})") from None
-        result = run_festival(text, work, voice=args.voice, program=args.festival,
-                              timeout=args.timeout)
+        if text is None:
+            joined, notes = collect(numbered_parts(args.from_dir), work / "festival.wav")
+            joined.notes.extend(notes)
+            festival_phoneset = None
+        else:
+            result = run_festival(text, work, voice=args.voice, program=args.festival,
+                                  timeout=args.timeout)
+            joined, festival_phoneset = result.utterance, result.phoneset
         if args.keep:
-            write_segs(result.utterance, work / "festival.segs")
+            write_segs(joined, work / "festival.segs")
         phoneset = args.phoneset
-        if phoneset is None and result.phoneset in available("lexicon"):
-            phoneset = result.phoneset
-        utt = canonicalize(result.utterance, phoneset, unknown=args.unknown)
+        if phoneset is None and festival_phoneset in available("lexicon"):
+            phoneset = festival_phoneset
+        utt = canonicalize(joined, phoneset, unknown=args.unknown)
         curves = curves_from_args(utt, model, args)
-        return render_and_report(curves, model, args.output, args, audio=result.wave,
+        return render_and_report(curves, model, args.output, args, audio=joined.audio,
                                  notes=list(utt.notes))

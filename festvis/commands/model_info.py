@@ -36,10 +36,12 @@ def run(args: argparse.Namespace) -> int:
     name = args.model or "bundled generic head"
     print(f"model:      {name}")
     print(f"source:     {md.get('source', '') or '(not given)'}")
-    print(f"synthetic:  {'yes - generated, not measured on a speaker' if model.synthetic else 'no'}")
+    synthetic = "yes - generated, not measured on a speaker" if model.synthetic else "no"
+    print(f"synthetic:  {synthetic}")
     print(f"format:     festvis-model v{md.get('format_version')}, built by festvis "
           f"{md.get('festvis_version', '?')}; units {md.get('units', 'cm')}, origin nose root")
-    print(f"points:     {model.n_points} ({', '.join(f'{g} {len(i)}' for g, i in sorted(model.groups.items()))})")
+    groups = ", ".join(f"{g} {len(i)}" for g, i in sorted(model.groups.items()))
+    print(f"points:     {model.n_points} ({groups})")
     print(f"render:     {model.n_vertices} vertices, {len(model.faces)} triangles, texture "
           f"{model.texture.shape[1]}x{model.texture.shape[0]}")
     print("parameters (guide group, variance explained):")

@@ -21,8 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", nargs="?", default=None, metavar="MODEL",
                         help="model file (default: the bundled generic head)")
     which = parser.add_mutually_exclusive_group()
-    which.add_argument("--viseme", default=None, metavar="V",
-                       help="corpus viseme to show (default: the rest position _)")
+    which.add_argument("--viseme", nargs="+", default=None, metavar="V",
+                       help="corpus viseme(s) to show (default: the rest position _); "
+                            "several give a labelled sheet of just those")
     which.add_argument("--all", action="store_true",
                        help="a contact sheet of every corpus viseme, labelled")
     parser.add_argument("--alpha", action="append", default=[], metavar="NAME=VALUE",
@@ -32,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="contact sheet columns (default: about square)")
     parser.add_argument("-o", "--output", required=True, metavar="PNG",
                         help="image to write (.png or .jpg)")
-    add_look_arguments(parser, size="480x480")
+    add_look_arguments(parser, size="480x480", antialias="msaa")
 
 
 def parse_alpha(items: list[str], base) -> object:
@@ -111,16 +112,16 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--columns must be at least 1")
     options = look_from_args(args)
     model = load_model(args.model)
-    if args.all:
-        labels = list(model.viseme_labels)
-        alphas = np.array([parse_alpha(args.alpha, a) for a in model.viseme_alpha])
+    if args.all or (args.viseme is not None and len(args.viseme) > 1):
+        labels = list(model.viseme_labels) if args.all else list(args.viseme)
+        alphas = np.array([parse_alpha(args.alpha, model.alpha_of(lab)) for lab in labels])
         tiles = list(progress(iter_frames(model, alphas, options), total=len(labels),
                               desc="visemes", quiet=args.quiet, unit="viseme"))
         image = contact_sheet(tiles, labels, args.columns,
                               tuple(round(c * 255) for c in options.background))
         what = f"{len(labels)} visemes"
     else:
-        label = args.viseme if args.viseme is not None else "_"
+        label = args.viseme[0] if args.viseme is not None else "_"
         base = model.alpha_of(label) if (args.viseme is not None or model.has_viseme("_")) \
             else np.zeros(6)
         alpha = parse_alpha(args.alpha, base)

@@ -10,7 +10,7 @@ that define the model's range, the rest position and the vowel targets.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -42,7 +42,9 @@ class ModelMeasures:
     agreement
         RMSE and correlation with the reference (empty without one).
     fps
-        The frame rate the trajectory was sampled at.
+        The analysis frame rate the trajectory was sampled at.
+    video_fps
+        The video frame rate (for the visibility of closures and the frame steps).
     """
 
     model: str
@@ -52,6 +54,7 @@ class ModelMeasures:
     param_smoothness: list[Smoothness]
     measure_smoothness: list[Smoothness]
     fps: float
+    video_fps: float
     agreement: list[Agreement] = field(default_factory=list)
 
     def of_kind(self, kind: str) -> list[EventResult]:
@@ -71,7 +74,9 @@ def analyse(model: str, times: np.ndarray, alpha: np.ndarray,
             rest_measures: Mapping[str, float],
             vowel_targets: Sequence[tuple[int, Mapping[str, float]]],
             thresholds: Thresholds | None = None,
-            agreement: Sequence[Agreement] = ()) -> ModelMeasures:
+            agreement: Sequence[Agreement] = (),
+            video: tuple[np.ndarray, np.ndarray, Mapping[str, np.ndarray]] | None = None,
+            video_fps: float | None = None) -> ModelMeasures:
     """Compute every comparison measure of one trajectory.
 
     Parameters
@@ -93,14 +98,29 @@ def analyse(model: str, times: np.ndarray, alpha: np.ndarray,
         Measures (mm) of the rest position.
     vowel_targets
         ``(segment index, target measures in mm)`` for each vowel key frame.
+    video
+        ``(times, alpha, measures)`` of the same model at the video frame rate
+        ``video_fps``, if it differs from ``fps``: the frame-to-frame steps and
+        whether a closure or contact falls on a video frame are measured there.
     """
     thresholds = thresholds or Thresholds()
     times = np.asarray(times, dtype=float)
     alpha = np.asarray(alpha, dtype=float)
     shape = measure_matrix(measures)
+    if video is None:
+        video, video_fps = (times, alpha, measures), fps
+    v_times, v_alpha, v_measures = video
+    v_times = np.asarray(v_times, dtype=float)
+    v_alpha = np.asarray(v_alpha, dtype=float)
     rows: list[EventResult] = []
-    rows += metrics.bilabial_closure(times, measures["lip_aperture_mm"], events, thresholds)
-    rows += metrics.labiodental_contact(times, measures["lowerlip_teeth_mm"], events, thresholds)
+    for found, track, level in (
+            (metrics.bilabial_closure(times, measures["lip_aperture_mm"], events, thresholds),
+             "lip_aperture_mm", thresholds.closure_mm),
+            (metrics.labiodental_contact(times, measures["lowerlip_teeth_mm"], events,
+                                         thresholds), "lowerlip_teeth_mm",
+             thresholds.contact_mm)):
+        rows += [replace(r, visible=metrics.met_on_frames(v_times, v_measures[track], r.start,
+                                                          r.end, level)) for r in found]
     rows += metrics.rounding_lead(times, measures["lip_protrusion_mm"], events, thresholds)
     targets = [(i, np.array([t[n] for n in SHAPE_MEASURES], dtype=float))
                for i, t in vowel_targets]
@@ -113,6 +133,9 @@ def analyse(model: str, times: np.ndarray, alpha: np.ndarray,
     for n in PLOT_MEASURES:
         c = np.asarray(corpus_measures[n], dtype=float)
         m_ex.append(metrics.range_excess(n, measures[n], float(c.min()), float(c.max())))
-    p_sm = [metrics.smoothness(p, alpha[:, k], fps) for k, p in enumerate(PARAMS)]
-    m_sm = [metrics.smoothness(n, measures[n], fps) for n in PLOT_MEASURES]
-    return ModelMeasures(model, rows, p_ex, m_ex, p_sm, m_sm, float(fps), list(agreement))
+    p_sm = [metrics.smoothness(p, alpha[:, k], fps, v_alpha[:, k], video_fps)
+            for k, p in enumerate(PARAMS)]
+    m_sm = [metrics.smoothness(n, measures[n], fps, v_measures[n], video_fps)
+            for n in PLOT_MEASURES]
+    return ModelMeasures(model, rows, p_ex, m_ex, p_sm, m_sm, float(fps), float(video_fps),
+                         list(agreement))

@@ -37,17 +37,21 @@ class ModelRun:
     spec
         The model as given to ``--models``.
     curves
-        Its :class:`festvis.curves.Curves` (times, alpha, targets ...).
+        Its :class:`festvis.curves.Curves` at the analysis frame rate (times, alpha,
+        targets ...): what the measures, tables and plots are computed from.
     measures
         Measure name -> (T,) mm at the curve's frames.
     result
         The comparison measures.
+    video_curves
+        Its curves at the video frame rate (the same object when the rates agree).
     """
 
     spec: ModelSpec
     curves: Any
     measures: dict[str, np.ndarray]
     result: ModelMeasures
+    video_curves: Any = None
 
     @property
     def label(self) -> str:
@@ -64,6 +68,7 @@ class Comparison:
     runs: list[ModelRun]
     events: list[Event]
     fps: float
+    analysis_fps: float
     viseme_map: str
     thresholds: Thresholds
     reference: Reference | None = None
@@ -100,9 +105,27 @@ def evaluate_at(spec: ModelSpec, utt: Utterance, targets: Sequence, times: np.nd
     return get_model(spec.name, **spec.params).trajectory(utt.segments, targets, times)
 
 
+def reference_targets(utt: Utterance, head, viseme_map: str, reference: Reference,
+                      fps: float) -> list:
+    """The key frames to evaluate the models at the reference's times with.
+
+    They are placed at the reference's own frame rate when its times are uniform
+    (as ``festvis fit`` does, so the two report the same errors for the same data;
+    the placement of held targets depends on the rate), else at ``fps``.
+    """
+    from ..fit import infer_fps
+    from ..visemes import select_targets
+
+    return select_targets(utt, viseme_map, infer_fps(reference.times) or fps, head)
+
+
 def model_agreement(spec: ModelSpec, head, utt: Utterance, targets: Sequence,
                     reference: Reference) -> list[Agreement]:
-    """RMSE and correlation of one model against the reference, per column."""
+    """RMSE and correlation of one model against the reference, per column.
+
+    ``targets`` are the key frames (:func:`reference_targets`); the model is
+    evaluated at the reference frames within the utterance.
+    """
     from ..model.measures import measure_alpha
 
     mask = reference_mask(reference, utt.duration)
@@ -116,7 +139,7 @@ def model_agreement(spec: ModelSpec, head, utt: Utterance, targets: Sequence,
 
 
 def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str = "default",
-            fps: float = 25.0, reference: Reference | None = None,
+            fps: float = 25.0, analysis_fps: float = 100.0, reference: Reference | None = None,
             thresholds: Thresholds | None = None) -> Comparison:
     """Run and measure every model on ``utt``.
 
@@ -131,7 +154,12 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
     viseme_map
         Name or path of the viseme map.
     fps
-        Frame rate of the curves (and of the measures computed on them), frames/s.
+        Video frame rate, frames/s: of the side-by-side video, of the frame-to-frame
+        steps and of the "closed on a video frame" counts.
+    analysis_fps
+        Frame rate of the curves the measures, tables and plots are computed from,
+        frames/s (finer than the video's, so that a 50 ms consonant is not judged by
+        one or two video frames).
     reference
         Reference trajectories for the agreement figures, or None.
     thresholds
@@ -151,28 +179,40 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
         if not reference_mask(reference, utt.duration).any():
             notes.append(f"the reference {reference.source} has no frame within the utterance "
                          f"(0 .. {utt.duration:.3f} s); no agreement figures")
-        elif reference.times[-1] < utt.duration - 1.0 / fps or reference.times[0] > 1.0 / fps:
+        elif (reference.times[-1] < utt.duration - 1.0 / fps
+              or reference.times[0] > 1.0 / fps):
             notes.append(f"the reference covers {reference.times[0]:.3f} .. "
                          f"{reference.times[-1]:.3f} s of the {utt.duration:.3f} s utterance")
+    ref_targets = (reference_targets(utt, head, viseme_map, reference, fps)
+                   if reference is not None else [])
     runs: list[ModelRun] = []
     vowel_targets: list[tuple[int, dict[str, float]]] | None = None
     for spec in specs:
         curves = compute_curves(utt, head, viseme_map=viseme_map, coarticulation=spec.name,
-                                fps=fps, params=spec.params or None)
+                                fps=analysis_fps, params=spec.params or None)
         measures = {k: np.asarray(v, dtype=float)
                     for k, v in measure_alpha(head, curves.alpha).items()}
+        if float(fps) == float(analysis_fps):
+            video_curves, video = curves, None
+        else:
+            video_curves = compute_curves(utt, head, viseme_map=viseme_map,
+                                          coarticulation=spec.name, fps=fps,
+                                          params=spec.params or None)
+            video = (video_curves.times, video_curves.alpha,
+                     measure_alpha(head, video_curves.alpha))
         if vowel_targets is None:
             vowel_targets = [(t.segment, _scalar_measures(head, t.alpha))
                              for t in curves.targets if t.role in VOWEL_ROLES]
-        agree = (model_agreement(spec, head, utt, curves.targets, reference)
+        agree = (model_agreement(spec, head, utt, ref_targets, reference)
                  if reference is not None else [])
-        result = analyse(spec.label, curves.times, curves.alpha, measures, events, fps=fps,
-                         corpus_alpha=corpus_alpha, corpus_measures=corpus_measures,
-                         rest_measures=rest, vowel_targets=vowel_targets,
-                         thresholds=thresholds, agreement=agree)
-        runs.append(ModelRun(spec, curves, measures, result))
-    return Comparison(utt, head, runs, events, float(fps), str(viseme_map), thresholds,
-                      reference, notes)
+        result = analyse(spec.label, curves.times, curves.alpha, measures, events,
+                         fps=analysis_fps, corpus_alpha=corpus_alpha,
+                         corpus_measures=corpus_measures, rest_measures=rest,
+                         vowel_targets=vowel_targets, thresholds=thresholds, agreement=agree,
+                         video=video, video_fps=fps)
+        runs.append(ModelRun(spec, curves, measures, result, video_curves))
+    return Comparison(utt, head, runs, events, float(fps), float(analysis_fps),
+                      str(viseme_map), thresholds, reference, notes)
 
 
 __all__ = ["PLOT_MEASURES", "SHAPE_MEASURES", "Comparison", "ModelRun", "compare"]

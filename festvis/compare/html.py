@@ -20,7 +20,8 @@ body { font: 15px/1.45 system-ui, -apple-system, "Segoe UI", Roboto, sans-serif;
 h1 { font-size: 1.5em; margin-bottom: .2em; }
 h2 { font-size: 1.2em; margin-top: 2em; border-bottom: 1px solid #ddd; }
 .meta { color: #555; }
-.meta td { padding: 0 1em 0 0; }
+.meta td { padding: 0 1em 0 0; vertical-align: top; }
+.meta td:first-child { white-space: nowrap; }
 table.data { border-collapse: collapse; margin: .5em 0 1em; font-size: 13px; }
 table.data th, table.data td { border: 1px solid #ddd; padding: 3px 8px; }
 table.data th { background: #f3f3f3; }

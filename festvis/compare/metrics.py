@@ -85,6 +85,10 @@ class EventResult:
         in ms relative to the segment onset.
     share
         Fraction of the segment's duration during which the criterion holds.
+    visible
+        Whether the criterion holds on a video frame within the segment (closures
+        and contacts; None where not computed): a closure between two frames is
+        not seen in the video.
     """
 
     kind: str
@@ -99,6 +103,7 @@ class EventResult:
     onset_ms: float = NAN
     extremum_ms: float = NAN
     share: float = NAN
+    visible: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -138,11 +143,15 @@ class Smoothness:
         track's unit per s^3; NaN for fewer than 4 frames.
     max_step
         Largest change between consecutive frames, in the track's unit.
+    step_fps
+        The frame rate ``max_step`` was measured at (the video's, where it differs
+        from the analysis rate of ``rms_jerk``).
     """
 
     name: str
     rms_jerk: float
     max_step: float
+    step_fps: float = NAN
 
 
 # --------------------------------------------------------------------------- helpers
@@ -377,11 +386,34 @@ def corpus_ranges(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v.min(axis=0), v.max(axis=0)
 
 
-def smoothness(name: str, track: np.ndarray, fps: float) -> Smoothness:
-    """RMS jerk (unit/s^3) and largest frame-to-frame step of a track sampled at ``fps``."""
+def max_step(track: np.ndarray) -> float:
+    """Largest absolute change between consecutive samples (0 for fewer than two)."""
     x = np.asarray(track, dtype=float)
-    step = float(np.abs(np.diff(x)).max()) if x.size > 1 else 0.0
+    return float(np.abs(np.diff(x)).max()) if x.size > 1 else 0.0
+
+
+def smoothness(name: str, track: np.ndarray, fps: float,
+               video_track: np.ndarray | None = None, video_fps: float | None = None
+               ) -> Smoothness:
+    """RMS jerk (unit/s^3) of a track sampled at ``fps``, and its largest step.
+
+    The step is measured on ``video_track`` (sampled at ``video_fps``) when given,
+    else on ``track``.
+    """
+    x = np.asarray(track, dtype=float)
+    if video_track is None:
+        step, step_fps = max_step(x), float(fps)
+    else:
+        step, step_fps = max_step(video_track), float(video_fps or fps)
     if x.size < 4:
-        return Smoothness(name, NAN, step)
+        return Smoothness(name, NAN, step, step_fps)
     jerk = np.diff(x, n=3) * fps**3
-    return Smoothness(name, float(np.sqrt(np.mean(jerk**2))), step)
+    return Smoothness(name, float(np.sqrt(np.mean(jerk**2))), step, step_fps)
+
+
+def met_on_frames(times: np.ndarray, track: np.ndarray, start: float, end: float,
+                  level: float) -> bool:
+    """Whether some frame at a time in ``[start, end)`` has ``track <= level``."""
+    t = np.asarray(times, dtype=float)
+    sel = (t >= start - 1e-9) & (t < end - 1e-9)
+    return bool(np.any(np.asarray(track, dtype=float)[sel] <= level))

@@ -78,14 +78,16 @@ def _draw_segments(ax, spans: Sequence[Span], keyframes: Sequence[KeyFrame]) -> 
         if s.pause:
             ax.axvspan(s.start, s.end, color="0.9", lw=0)
         ax.axvline(s.start, color="0.5", lw=0.6)
-        ax.text((s.start + s.end) / 2, 0.68, s.label, ha="center", va="center", fontsize=8,
+        ax.text((s.start + s.end) / 2, 0.74, s.label, ha="center", va="center", fontsize=8,
                 clip_on=True)
     if spans:
         ax.axvline(spans[-1].end, color="0.5", lw=0.6)
-    for k in keyframes:
-        ax.plot([k.time], [0.22], marker="^", color="0.25", ms=4, clip_on=True)
-        ax.text(k.time, 0.04, k.label, ha="center", va="bottom", fontsize=5.5, color="0.25",
-                rotation=0, clip_on=True)
+    shown = sorted({(k.time, k.label) for k in keyframes})
+    for j, (t, label) in enumerate(shown):
+        ax.plot([t], [0.42], marker="^", color="0.25", ms=4, clip_on=True)
+        # alternate two rows so that the labels of close key frames do not overlap
+        ax.text(t, 0.02 if j % 2 == 0 else 0.17, label, ha="center", va="bottom",
+                fontsize=5.5, color="0.25", clip_on=True)
     ax.set_ylabel("phones", fontsize=8, rotation=0, ha="right", va="center")
     ax.set_xlabel("time (s)")
 

@@ -79,7 +79,8 @@ def report_json(comp: Comparison, files: list[str]) -> str:
     doc = {
         "festvis_report": "compare",
         "input": utt.source, "format": utt.format, "phoneset": utt.phoneset,
-        "duration_s": utt.duration, "fps": comp.fps, "viseme_map": comp.viseme_map,
+        "duration_s": utt.duration, "fps": comp.fps, "analysis_fps": comp.analysis_fps,
+        "viseme_map": comp.viseme_map,
         "head": comp.head.metadata.get("source", ""),
         "head_synthetic": bool(getattr(comp.head, "synthetic", False)),
         "thresholds": asdict(comp.thresholds),
@@ -190,7 +191,7 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
             from .video import write_side_by_side
 
             _, vnotes = write_side_by_side(
-                tmp / VIDEO_NAME, comp.head, labels, [r.curves.alpha for r in comp.runs],
+                tmp / VIDEO_NAME, comp.head, labels, [r.video_curves.alpha for r in comp.runs],
                 comp.utterance.segments, fps=comp.fps, cell=cell, audio=sound, view=view,
                 backend=backend, quiet=quiet)
             notes += vnotes
@@ -231,7 +232,8 @@ def _meta(comp: Comparison) -> list[tuple[str, str]]:
                   f"{len(utt.segments)} segments, {utt.duration:.3f} s)"),
         ("models", ", ".join(comp.labels)),
         ("viseme map", comp.viseme_map),
-        ("frame rate", f"{comp.fps:g} frames/s"),
+        ("frame rates", f"measures, tables, plots and curves files at {comp.analysis_fps:g} "
+                        f"frames/s; video and frame-to-frame steps at {comp.fps:g} frames/s"),
         ("head", head),
         ("criteria", f"lips closed at ≤ {comp.thresholds.closure_mm:g} mm aperture; "
                      f"f/v contact at ≤ {comp.thresholds.contact_mm:g} mm; on target within "

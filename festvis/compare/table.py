@@ -84,6 +84,9 @@ def _metric_rows(m: ModelMeasures) -> list[tuple[str, str, str, float]]:
          _mean(reached(bil, lambda r: r.onset_ms))),
         ("bilabial_closed_share", "%", "share of the bilabial's duration with the lips closed",
          100 * _mean([r.share for r in bil])),
+        ("bilabial_closed_in_video", f"of {len(bil)}",
+         f"bilabials with the lips closed on a video frame ({m.video_fps:g} fps)",
+         float(sum(bool(r.visible) for r in bil))),
         ("labiodental_contact", f"of {len(lab)}",
          "labiodentals in which the lower lip reaches the upper teeth", count(lab)),
         ("labiodental_min_gap", "mm", "smallest lower-lip to upper-teeth distance (mean)",
@@ -91,6 +94,9 @@ def _metric_rows(m: ModelMeasures) -> list[tuple[str, str, str, float]]:
         ("labiodental_contact_onset", "ms",
          "contact onset relative to the segment onset (mean over contacts)",
          _mean(reached(lab, lambda r: r.onset_ms))),
+        ("labiodental_contact_in_video", f"of {len(lab)}",
+         f"labiodentals with contact on a video frame ({m.video_fps:g} fps)",
+         float(sum(bool(r.visible) for r in lab))),
         ("rounding_gestures", f"of {len(rnd)}", "rounded vowels with a rounding gesture",
          count(rnd)),
         ("rounding_lead", "ms",
@@ -116,8 +122,10 @@ def _metric_rows(m: ModelMeasures) -> list[tuple[str, str, str, float]]:
     for s in m.measure_smoothness:
         short = s.name.removesuffix("_mm")
         out.append((f"max_step_{short}", "mm",
-                    f"largest frame-to-frame step of {short.replace('_', ' ')}", s.max_step))
-    out.append(("max_step_parameters", "", "largest frame-to-frame step of a parameter",
+                    f"largest step of {short.replace('_', ' ')} between video frames "
+                    f"({s.step_fps:g} fps)", s.max_step))
+    out.append(("max_step_parameters", "",
+                f"largest step of a parameter between video frames ({m.video_fps:g} fps)",
                 max((s.max_step for s in m.param_smoothness), default=0.0)))
     out += [
         ("pauses_at_rest", f"of {len(pau)}", "pauses in which the face comes to rest",
@@ -253,7 +261,7 @@ def summary_csv(metrics: Sequence[SummaryMetric], models: Sequence[str]) -> str:
 
 
 EVENT_COLUMNS = ("model", "kind", "measure", "segment", "phone", "start_s", "end_s", "value",
-                 "unit", "reached", "onset_ms", "extremum_ms", "share")
+                 "unit", "reached", "onset_ms", "extremum_ms", "share", "visible")
 
 
 def events_csv(models: Sequence[ModelMeasures]) -> str:
@@ -265,7 +273,8 @@ def events_csv(models: Sequence[ModelMeasures]) -> str:
         for r in m.events:
             w.writerow([m.model, r.kind, r.measure, r.index, r.phone, num(r.start), num(r.end),
                         num(r.value), r.unit, num(r.reached), num(r.onset_ms),
-                        num(r.extremum_ms), num(r.share)])
+                        num(r.extremum_ms), num(r.share),
+                        "" if r.visible is None else num(r.visible)])
     return buf.getvalue()
 
 

@@ -204,12 +204,7 @@ class NaturalNeighborInterpolator:
         vals = [np.ones(int(hit.sum()))]
         rest = np.flatnonzero(~hit)
         if rest.size:
-            outside = ~self.inside(q[rest])
-            if outside.any():
-                k = rest[np.flatnonzero(outside)[0]]
-                raise OutsideHullError(
-                    f"query {k} at ({q[k, 0]:.6g}, {q[k, 1]:.6g}) is on or outside the convex "
-                    f"hull of the {n} points; its Voronoi cell is unbounded")
+            self._check_inside(q, rest)
             for start in range(0, rest.size, _BLOCK):
                 idx = rest[start:start + _BLOCK]
                 r, c, v = self._stolen_areas(q[idx])
@@ -225,11 +220,30 @@ class NaturalNeighborInterpolator:
         w.eliminate_zeros()
         return w.tocsr()
 
+    def _check_inside(self, q: np.ndarray, rows: np.ndarray) -> None:
+        outside = ~self.inside(q[rows])
+        if outside.any():
+            k = rows[np.flatnonzero(outside)[0]]
+            raise OutsideHullError(
+                f"query {k} at ({q[k, 0]:.6g}, {q[k, 1]:.6g}) is on or outside the convex "
+                f"hull of the {len(self.points)} points; its Voronoi cell is unbounded")
+
     def coordinates(self, query: np.ndarray) -> NaturalCoordinates:
-        """The natural neighbours and Sibson coordinates of one query point (2,)."""
-        row = self.weights(np.asarray(query, dtype=float).reshape(1, 2))
-        order = np.argsort(row.indices)
-        return NaturalCoordinates(row.indices[order].copy(), row.data[order].copy())
+        """The natural neighbours and Sibson coordinates of one query point (2,).
+
+        The same numbers as a row of :meth:`weights`, without building a sparse matrix
+        (incremental DFFD asks for one point at a time).
+        """
+        q = np.asarray(query, dtype=float).reshape(1, 2)
+        dist, nearest = self._tree.query(q[0])
+        if dist <= self.eps:
+            return NaturalCoordinates(np.array([int(nearest)]), np.array([1.0]))
+        self._check_inside(q, np.array([0]))
+        _, cols, vals = self._stolen_areas(q)
+        sums = np.bincount(cols, weights=vals, minlength=len(self.points))
+        w = sums / sums.sum()
+        nz = np.flatnonzero(np.abs(w) >= 1e-15)
+        return NaturalCoordinates(nz, w[nz])
 
     def __call__(self, values: np.ndarray, queries: np.ndarray) -> np.ndarray:
         """Interpolate ``values`` (N, ...) at ``queries`` (M, 2): sum_i w_i values_i."""

@@ -56,7 +56,8 @@ def corpus_render_mesh(corpus: Corpus, mean: np.ndarray) -> tuple[RenderMesh, st
         faces = tri[np.asarray(keep, dtype=bool)]
         # counter-clockwise seen from the front (+z)
         a, b, c = (mean[faces[:, i], :2] for i in range(3))
-        cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        cross = ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
+                 - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
         faces[cross < 0] = faces[cross < 0][:, [0, 2, 1]]
         how = "automatic Delaunay triangulation of the frontal projection"
     if corpus.uv is not None:

@@ -159,8 +159,8 @@ def fitted_binding(
 
     For each vertex, weights over its candidate points (summing to 1) are fitted by least
     squares so that the weighted candidate motion reproduces the vertex's own motion over the
-    examples, regularized towards smooth Gaussian-kernel weights; the offsets then reproduce the rest
-    shape exactly.
+    examples, regularized towards smooth Gaussian-kernel weights; the offsets then reproduce the
+    rest shape exactly.
 
     Parameters
     ----------

@@ -11,7 +11,6 @@ from .articulatory import ArticulatoryModel
 from .guided_pca import GuidedPCAResult
 from .measures import MEASURES, measure
 
-
 #: Extra position (mm) that shows what lar1 means (not among the lip/jaw measures).
 POSITIONS: tuple[str, ...] = ("larynx_height_mm",)
 
@@ -68,7 +67,7 @@ def model_report(model: ArticulatoryModel,
         "synthetic": model.synthetic,
         "n_points": model.n_points,
         "n_render_vertices": model.n_vertices,
-        "n_faces": int(len(model.faces)),
+        "n_faces": len(model.faces),
         "parameters": list(model.PARAMS),
         "guides": dict(model.guides),
         "variance_explained": {p: float(v) for p, v in

@@ -56,6 +56,37 @@ def _features(body: str, src: str, lineno: int) -> dict[str, str]:
     return feats
 
 
+def _open_quote(line: str) -> bool:
+    """True when ``line`` ends inside a double-quoted value (backslash escapes)."""
+    inside, escaped = False, False
+    for ch in line:
+        if escaped:
+            escaped = False
+        elif ch == "\\" and inside:
+            escaped = True
+        elif ch == '"':
+            inside = not inside
+    return inside
+
+
+def _logical_lines(lines: list[str]) -> list[tuple[int, str]]:
+    """``(first line number, line)``, physical lines joined where a quoted value runs on.
+
+    Festival writes feature values as they are: the whitespace before a token (and the
+    ``iform`` text) keeps the text's line breaks inside the quotes.
+    """
+    out: list[tuple[int, str]] = []
+    i = 0
+    while i < len(lines):
+        start, line = i + 1, lines[i]
+        while _open_quote(line) and i + 1 < len(lines):
+            i += 1
+            line += "\n" + lines[i]
+        out.append((start, line))
+        i += 1
+    return out
+
+
 def parse(text: Text, *, tier: str | None = None) -> Utterance:
     """Read a Festival EST utterance file.
 
@@ -73,7 +104,7 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
     relations: dict[str, dict[int, tuple[int, int, int, int, int, int]]] = {}
     section = "header"
     current: dict[int, tuple[int, int, int, int, int, int]] | None = None
-    for lineno, line in enumerate(lines, start=1):
+    for lineno, line in _logical_lines(lines):
         s = line.strip()
         if not s:
             continue

@@ -15,8 +15,10 @@ renderer or writer is made.
 from __future__ import annotations
 
 from .animate import (
+    FRAMINGS,
     RenderOptions,
     RenderResult,
+    framing_bounds,
     iter_frames,
     model_bounds,
     model_scene,
@@ -39,9 +41,10 @@ from .video import (
 )
 
 __all__ = [
-    "BACKENDS", "DEFAULT_BACKEND", "VIEWS", "Camera", "EncoderSettings", "FrameWriter", "Light",
-    "RenderOptions", "RenderResult", "Renderer", "Scene", "Timeline", "TimelineWarning",
-    "VertexNormals", "available_backends", "create_renderer", "frame_camera", "iter_frames",
-    "model_bounds", "model_scene", "output_kind", "parse_color", "plan_timeline", "read_audio",
-    "render_animation", "render_curves", "render_still", "write_frames",
+    "BACKENDS", "DEFAULT_BACKEND", "FRAMINGS", "VIEWS", "Camera", "EncoderSettings",
+    "FrameWriter", "Light", "RenderOptions", "RenderResult", "Renderer", "Scene", "Timeline",
+    "TimelineWarning", "VertexNormals", "available_backends", "create_renderer", "frame_camera",
+    "framing_bounds", "iter_frames", "model_bounds", "model_scene", "output_kind",
+    "parse_color", "plan_timeline", "read_audio", "render_animation", "render_curves",
+    "render_still", "write_frames",
 ]

@@ -33,6 +33,8 @@ from .video import (
     read_audio,
 )
 
+ANTIALIAS = ("fxaa", "msaa", "none")
+
 #: Frames whose vertices are computed in one matrix product (bounds memory for long videos).
 CHUNK_FRAMES = 64
 
@@ -45,14 +47,21 @@ class RenderOptions:
     ----------
     view
         ``"front"``, ``"profile"`` or ``"three-quarter"``.
+    framing
+        ``"head"`` (the whole head, default), ``"face"`` or ``"mouth"`` (close-up).
     size
         (width, height) in pixels.
     background
         sRGB colour in 0..1.
     backend
         ``"moderngl"`` (default) or ``"pyrender"``.
+    antialias
+        ``"fxaa"`` (the default for video: a post-process, cheap on a CPU renderer),
+        ``"msaa"`` (multisampling with ``samples`` per pixel: the sharpest edges, about
+        twice the rendering time of FXAA on llvmpipe) or ``"none"``. pyrender always
+        multisamples 4x.
     samples
-        Multisampling samples per pixel (1 = off; pyrender always uses 4).
+        Samples per pixel for ``antialias="msaa"``.
     shading
         ``"vertex"`` (lighting per vertex, the fast default) or ``"pixel"``.
     fov_y
@@ -62,9 +71,11 @@ class RenderOptions:
     """
 
     view: str = "front"
+    framing: str = "head"
     size: tuple[int, int] = (640, 480)
     background: tuple[float, float, float] = (1.0, 1.0, 1.0)
     backend: str = DEFAULT_BACKEND
+    antialias: str = "fxaa"
     samples: int = 4
     shading: str = "vertex"
     fov_y: float = 20.0
@@ -81,6 +92,42 @@ class RenderResult:
     notes: list[str] = field(default_factory=list)
 
 
+#: What the camera frames: the whole head, the face (brows to chin), or the mouth.
+FRAMINGS = ("head", "face", "mouth")
+
+_FRAMING_LANDMARKS = {
+    "face": ("eye_left_outer", "eye_right_outer", "eye_left_upper", "eye_right_upper",
+             "gonion_left", "gonion_right", "menton", "nose_tip"),
+    "mouth": ("lip_corner_left", "lip_corner_right", "subnasale", "menton", "pogonion"),
+}
+#: Extra room around the landmark box, cm: (x, y below, y above); the face box reaches
+#: up from the eyes to the brows and forehead.
+_FRAMING_PAD = {"face": (0.8, 0.8, 3.0), "mouth": (0.8, 0.5, 0.5)}
+
+
+def framing_bounds(model, framing: str = "head") -> np.ndarray:
+    """(2, 3) box in cm that the camera frames.
+
+    ``head`` is :func:`model_bounds`; ``face`` and ``mouth`` are boxes around the
+    model's landmarks (eyes, jaw angles, chin, nose tip; lip corners, subnasale,
+    chin) over all corpus visemes, padded. A model without those landmarks gets the
+    whole head.
+    """
+    if framing not in FRAMINGS:
+        raise UsageError(f"unknown framing {framing!r}; expected one of: {', '.join(FRAMINGS)}")
+    if framing == "head":
+        return model_bounds(model)
+    names = _FRAMING_LANDMARKS[framing]
+    landmarks = getattr(model, "landmarks", {}) or {}
+    if not all(n in landmarks for n in names):
+        return model_bounds(model)
+    alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
+    pts = model.points(alphas)[:, [landmarks[n] for n in names]].reshape(-1, 3)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    px, below, above = _FRAMING_PAD[framing]
+    return np.array([lo - np.array([px, below, 0.5]), hi + np.array([px, above, 0.5])])
+
+
 def model_bounds(model) -> np.ndarray:
     """(2, 3) min and max corner in cm of the render mesh over all corpus visemes.
 
@@ -95,12 +142,16 @@ def model_bounds(model) -> np.ndarray:
 def model_scene(model, options: RenderOptions | None = None) -> Scene:
     """Build the :class:`Scene` for a model: its mesh, texture and a framed camera."""
     options = options or RenderOptions()
-    camera = frame_camera(model_bounds(model), options.view, options.size,
+    if options.antialias not in ANTIALIAS:
+        raise UsageError(f"antialias must be one of {', '.join(ANTIALIAS)}, "
+                         f"got {options.antialias!r}")
+    camera = frame_camera(framing_bounds(model, options.framing), options.view, options.size,
                           fov_y=options.fov_y, margin=options.margin)
+    samples = options.samples if options.antialias == "msaa" else 1
     return Scene(faces=model.faces, n_vertices=int(model.render_mean.shape[0]), camera=camera,
                  size=options.size, uv=model.uv, texture=model.texture,
-                 background=options.background, samples=options.samples,
-                 shading=options.shading)
+                 background=options.background, samples=samples,
+                 fxaa=options.antialias == "fxaa", shading=options.shading)
 
 
 def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, *,
@@ -194,7 +245,8 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
 def render_curves(curves, model, out: str | os.PathLike[str], *,
                   audio: str | os.PathLike[str] | Audio | None = None, view: str = "front",
                   size: tuple[int, int] = (640, 480), backend: str = DEFAULT_BACKEND,
-                  background: tuple[float, float, float] = (1.0, 1.0, 1.0), samples: int = 4,
+                  background: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                  antialias: str = "fxaa", samples: int = 4,
                   encoder: EncoderSettings | None = None, quiet: bool = False) -> RenderResult:
     """Render :class:`~festvis.curves.Curves` to a video (or GIF / PNG frames).
 
@@ -206,7 +258,7 @@ def render_curves(curves, model, out: str | os.PathLike[str], *,
         audio = utt.audio
     segments_end = None if utt is None else float(utt.end)
     options = RenderOptions(view=view, size=tuple(size), background=tuple(background),
-                            backend=backend, samples=samples)
+                            backend=backend, antialias=antialias, samples=samples)
     return render_animation(model, np.asarray(curves.alpha), float(curves.fps), out,
                             segments_end=segments_end, audio=audio, options=options,
                             encoder=encoder, quiet=quiet)

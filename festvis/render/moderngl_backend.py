@@ -159,11 +159,13 @@ const float REDUCE_MUL = 1.0 / 8.0;
 const float SPAN_MAX = 8.0;
 const vec3 LUMA = vec3(0.299, 0.587, 0.114);
 void main() {
-    vec3 nw = texture(scene, v_uv + vec2(-1.0, -1.0) * inv_size).rgb;
-    vec3 ne = texture(scene, v_uv + vec2(1.0, -1.0) * inv_size).rgb;
-    vec3 sw = texture(scene, v_uv + vec2(-1.0, 1.0) * inv_size).rgb;
-    vec3 se = texture(scene, v_uv + vec2(1.0, 1.0) * inv_size).rgb;
-    vec3 m = texture(scene, v_uv).rgb;
+    ivec2 p = ivec2(gl_FragCoord.xy);
+    ivec2 hi = textureSize(scene, 0) - 1;
+    vec3 nw = texelFetch(scene, clamp(p + ivec2(-1, -1), ivec2(0), hi), 0).rgb;
+    vec3 ne = texelFetch(scene, clamp(p + ivec2(1, -1), ivec2(0), hi), 0).rgb;
+    vec3 sw = texelFetch(scene, clamp(p + ivec2(-1, 1), ivec2(0), hi), 0).rgb;
+    vec3 se = texelFetch(scene, clamp(p + ivec2(1, 1), ivec2(0), hi), 0).rgb;
+    vec3 m = texelFetch(scene, p, 0).rgb;
     float l_nw = dot(nw, LUMA), l_ne = dot(ne, LUMA), l_sw = dot(sw, LUMA);
     float l_se = dot(se, LUMA), l_m = dot(m, LUMA);
     float l_min = min(l_m, min(min(l_nw, l_ne), min(l_sw, l_se)));
@@ -213,10 +215,17 @@ class ModernGLRenderer(BaseRenderer):
 
     def __init__(self, scene: Scene) -> None:
         super().__init__(scene)
+
+        self._ctx = create_context()
+        self._normals = VertexNormals(scene.faces, scene.n_vertices)
+        # several renderers may live side by side: each call makes its own context current
+        with self._ctx:
+            self._setup(scene)
+
+    def _setup(self, scene: Scene) -> None:
         import moderngl
 
-        self._ctx = ctx = create_context()
-        self._normals = VertexNormals(scene.faces, scene.n_vertices)
+        ctx = self._ctx
         width, height = scene.size
         samples = min(scene.samples, max(1, ctx.max_samples))
         self.samples = samples
@@ -299,6 +308,10 @@ class ModernGLRenderer(BaseRenderer):
             prog[name].value = value
 
     def _render(self, vertices: np.ndarray) -> np.ndarray:
+        with self._ctx:
+            return self._draw(vertices)
+
+    def _draw(self, vertices: np.ndarray) -> np.ndarray:
         ctx = self._ctx
         self._vbo_pos.write(vertices)
         self._vbo_nrm.write(self._normals(vertices))
@@ -328,12 +341,14 @@ class ModernGLRenderer(BaseRenderer):
         names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_texture", "_prog",
                  "_fxaa_vao", "_fxaa_prog", "_read_fbo", "_single_fbo", "_draw_fbo",
                  "_scene_tex")
-        for name in names:
-            res = getattr(self, name, None)
-            if res is not None:
-                with contextlib.suppress(Exception):
-                    res.release()
         ctx = getattr(self, "_ctx", None)
-        if ctx is not None:
-            ctx.release()
-            self._ctx = None
+        if ctx is None:
+            return
+        with ctx:
+            for name in names:
+                res = getattr(self, name, None)
+                if res is not None:
+                    with contextlib.suppress(Exception):
+                        res.release()
+        ctx.release()
+        self._ctx = None

@@ -508,6 +508,9 @@ class FrameWriter:
 
     def _finish_png(self) -> None:
         frames = self._tmpdir / "frames"
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(frames, 0o777 & ~mask)  # mkdtemp made it private
         target = self.target
         if target.exists():
             if not target.is_dir():

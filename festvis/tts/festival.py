@@ -33,6 +33,8 @@ from ..segments import Segment, Utterance, Word
 
 #: Name pattern a voice must have (Festival voices are ``voice_NAME`` functions).
 VOICE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
+#: Silence labels of Festival's English phone sets and of MBROLA (IMS German).
+SILENCES = ("pau", "h#", "brth", "sil", "_")
 #: Default prefix of the plugin's numbered files.
 PREFIX = "utt"
 
@@ -309,7 +311,7 @@ def run_festival(
     bases = tuple(new)
     silences = tuple(info.get("silences", "").split())
     joined_wave = work / "festival.wav"
-    utt, notes = collect(bases, joined_wave, silences=silences)
+    utt, notes = collect(bases, joined_wave, silences=silences or SILENCES)
     encoding = info.get("text", "latin-1")
     lost = prepared.replaced_ascii if encoding == "ascii" else prepared.replaced_latin1
     if lost:
@@ -390,7 +392,8 @@ def join_utterances(
     silences
         The phone set's silence labels. Each part is made to last exactly as long
         as its slot: a trailing silence is stretched to the end of the wave, or a
-        ``silences[0]`` segment is added where the wave goes on after a phone.
+        silence segment is added where the wave goes on after a phone (labelled
+        like the first silence in the parts, else ``silences[0]``).
     source
         What to record as the joined utterance's source.
 
@@ -401,7 +404,8 @@ def join_utterances(
         length in seconds: ``max(wave length, end of its last segment)``; a wave
         shorter than its segments is to be padded with silence to its slot.
     """
-    pause = silences[0] if silences else "pau"
+    used = [s.label for utt, _ in parts for s in utt.segments if s.label in silences]
+    pause = used[0] if used else (silences[0] if silences else "pau")
     segments: list[Segment] = []
     words: list[Word] = []
     notes: list[str] = []
@@ -472,7 +476,7 @@ def collect(
     bases: Sequence[Path],
     wave_out: Path,
     *,
-    silences: Sequence[str] = ("pau", "h#", "brth"),
+    silences: Sequence[str] = SILENCES,
 ) -> tuple[Utterance, list[str]]:
     """Join the plugin's numbered files into one utterance and one wave.
 

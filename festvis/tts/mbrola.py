@@ -35,7 +35,7 @@ VOICE_DIRS = (
 )
 
 _INSTALL_HINT = ("install MBROLA (https://github.com/numediart/MBROLA; Debian/Ubuntu where "
-                 "packaged: apt-get install mbrola) or name the program with --mbrola-program")
+                 "packaged: apt-get install mbrola) and put the mbrola program on PATH")
 
 
 def mbrola_program(program: str | os.PathLike[str] | None = None) -> str:

@@ -136,7 +136,9 @@
       pctx.fillStyle = "#fff";
       pctx.strokeStyle = "rgba(0,0,0,0.8)";
       pctx.lineWidth = 3;
-      const label = pointInfo(name) ? pointInfo(name).label : name;
+      // the current point by name, the others by their number in the list
+      const idx = state.cfg.steps.findIndex((s) => s.view === view && s.name === name);
+      const label = isCur ? pointInfo(name).label : String(idx + 1);
       pctx.strokeText(label, x + 9, y - 6);
       pctx.fillText(label, x + 9, y - 6);
     }

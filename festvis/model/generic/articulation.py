@@ -109,7 +109,7 @@ def point_weights(rest: np.ndarray, side: np.ndarray,
     lateral = np.clip(x / xc, -1.3, 1.3)
     if soft is not None:
         lip = np.where(soft, lip, 0.0)
-    larynx = np.exp(-((x / 2.2) ** 2) - ((y - LARYNX_Y) / 2.2) ** 2) * _smoothstep((z + 6.5))
+    larynx = np.exp(-((x / 2.2) ** 2) - ((y - LARYNX_Y) / 2.2) ** 2) * _smoothstep(z + 6.5)
     if soft is not None:
         larynx = np.where(soft, larynx, 0.0)
     return Weights(jaw=jaw, lip=lip, upper=upper, central=central, lateral=lateral,

@@ -64,6 +64,15 @@ def make_landmarks(points: PointSet) -> dict[str, int]:
     for side in ("left", "right"):
         for part in ("inner", "outer", "upper", "lower"):
             lm[f"eye_{side}_{part}"] = ix(f"eye_{side}_{part}")
+    lm["chin"] = ix("pogonion")
+    lm["larynx_front"] = ix("neck_2_1")
+    lm["neck_left"] = ix("neck_2_2")
+    lm["neck_right"] = ix("neck_2_0")
+    for side, s in (("left", 1.0), ("right", -1.0)):  # the bead nearest the cheek centre
+        target = np.array([s * 4.6, -4.2])
+        beads = [i for i, n in enumerate(points.names) if n.startswith("bead_")]
+        d = np.linalg.norm(points.rest[beads, :2] - target, axis=1)
+        lm[f"cheek_{side}"] = beads[int(np.argmin(d))]
     lm["gonion_left"] = ix("jawline_left_9")
     lm["gonion_right"] = ix("jawline_right_9")
     return lm

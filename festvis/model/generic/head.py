@@ -65,7 +65,9 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
         d = np.linalg.norm(rest[allowed] - v[j], axis=1)
         first = allowed[np.argsort(d, kind="stable")[:6]]
         ds = np.linalg.norm(rest[skull] - v[j], axis=1)
-        extra = [s for s in skull[np.argsort(ds, kind="stable")] if s not in first][:2]
+        taken = set(first.tolist())
+        extra = [s for s in skull[np.argsort(ds, kind="stable")[:8]].tolist()
+                 if s not in taken][:2]
         cands.append(np.concatenate([first, extra]))
     soft = np.ones(len(skin), dtype=bool)
     vw = point_weights(v[skin], mesh.side[skin], soft)
@@ -94,20 +96,34 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
     return RenderBinding(indices=idx, weights=w, offsets=offsets)
 
 
-def generic_parts(seed_targets: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Everything the generic head is made of (for the build script and for tests)."""
-    targets = load_targets() if seed_targets is None else seed_targets
+def generic_corpus(targets: dict[str, Any] | None = None) -> tuple[Corpus, dict[str, Any]]:
+    """The synthetic corpus of the generic head (without the render mesh), and its parts."""
+    targets = load_targets() if targets is None else targets
     points = make_points()
     weights: Weights = point_weights(points.rest, points.side,
                                      np.array([k != "tooth" for k in points.kind]))
     labels, data, states = generate_corpus(points, weights, targets)
     groups = make_groups(points, weights)
     landmarks = make_landmarks(points)
+    corpus = Corpus(
+        labels=labels, point_names=points.names, data=data, groups=groups,
+        landmarks=landmarks,
+        metadata={"name": "festvis generic head", "source": SOURCE, "synthetic": True,
+                  "units": "cm"})
+    return corpus, {"points": points, "weights": weights, "labels": labels, "data": data,
+                    "states": states, "groups": groups, "landmarks": landmarks,
+                    "targets": targets}
+
+
+def generic_parts(targets: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Everything the generic head is made of (for the build script and for tests)."""
+    corpus, parts = generic_corpus(targets)
     mesh = build_mesh()
-    binding = make_binding(mesh, points, groups, [states[lab] for lab in labels])
-    return {"points": points, "weights": weights, "labels": labels, "data": data,
-            "states": states, "groups": groups, "landmarks": landmarks, "mesh": mesh,
-            "binding": binding, "targets": targets}
+    parts["mesh"] = mesh
+    parts["binding"] = make_binding(mesh, parts["points"], parts["groups"],
+                                    [parts["states"][lab] for lab in parts["labels"]])
+    parts["corpus"] = corpus
+    return parts
 
 
 def build_generic_head(texture_size: int = 1024):
@@ -118,18 +134,24 @@ def build_generic_head(texture_size: int = 1024):
     (ArticulatoryModel, GuidedPCAResult, dict of parts)
     """
     parts = generic_parts()
-    points: PointSet = parts["points"]
-    corpus = Corpus(
-        labels=parts["labels"], point_names=points.names, data=parts["data"],
-        groups=parts["groups"], landmarks=parts["landmarks"],
-        metadata={"name": "festvis generic head", "source": SOURCE, "synthetic": True,
-                  "units": "cm"})
+    corpus = parts["corpus"]
     mesh: HeadMesh = parts["mesh"]
     render = RenderMesh(faces=mesh.faces, uv=mesh.uv, texture=make_texture(texture_size),
                         binding=parts["binding"])
+    from dataclasses import fields as dc_fields
+
+    from ..guided_pca import PARAMS, guided_pca
+
+    guides = [corpus.groups[corpus.guides[n]] for n in PARAMS]
+    alpha = guided_pca(corpus.data, guides, directions=corpus.directions).alpha
+    gestures = [f.name for f in dc_fields(ArticulatoryState)]
+    g = np.array([[getattr(parts["states"][lab], n) for n in gestures] for lab in corpus.labels])
+    corr = {p: {n: round(float(np.corrcoef(alpha[:, j], g[:, k])[0, 1]), 4)
+                for k, n in enumerate(gestures) if np.std(g[:, k]) > 0}
+            for j, p in enumerate(PARAMS)}
     model, result = build_model(corpus, render, metadata={
         "generator_seed": int(parts["targets"]["generator"]["seed"]),
         "render_parts": {name: int((mesh.part == i).sum()) for i, name in enumerate(PARTS)},
+        "generator_gesture_correlations": corr,
     })
-    parts["corpus"] = corpus
     return model, result, parts

@@ -48,7 +48,7 @@ def _rows() -> np.ndarray:
     segs = [(-20.0, -13.0, 0.7), (-13.0, -11.0, 0.25), (-11.0, -8.4, 0.2),
             (-8.4, -6.0, 0.1), (-6.0, -3.5, 0.2), (-3.5, 2.0, 0.25), (2.0, 10.5, 0.5)]
     ys = [np.arange(a, b - 1e-9, s) for a, b, s in segs]
-    out = np.unique(np.round(np.concatenate(ys + [np.array([10.75, 11.0, MOUTH_Y])]), 6))
+    out = np.unique(np.round(np.concatenate([*ys, np.array([10.75, 11.0, MOUTH_Y])]), 6))
     return out
 
 

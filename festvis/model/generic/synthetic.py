@@ -53,6 +53,10 @@ class _Generator:
         self.i_inc = points.index("upper_incisor")
         self.lower_lip = np.array([i for i, n in enumerate(points.names)
                                    if n.startswith(("lip_lower_", "lip_corner_"))])
+        # the few points the labiodental contact needs, for a fast search
+        sub = np.concatenate([[self.i_inc], self.lower_lip])
+        self._sub_rest = points.rest[sub]
+        self._sub_w = Weights(**{f.name: getattr(weights, f.name)[sub] for f in fields(Weights)})
 
     def shape(self, s: ArticulatoryState) -> np.ndarray:
         return displace(self.points.rest, self.weights, s)
@@ -67,8 +71,8 @@ class _Generator:
         return replace(s, closure_mm=gap0 - max(aperture_mm, 0.0))
 
     def lowerlip_teeth_mm(self, s: ArticulatoryState) -> float:
-        p = self.shape(s)
-        return float(np.linalg.norm(p[self.lower_lip] - p[self.i_inc], axis=1).min()) * 10.0
+        p = displace(self._sub_rest, self._sub_w, s)
+        return float(np.linalg.norm(p[1:] - p[0], axis=1).min()) * 10.0
 
     def with_labiodental(self, s: ArticulatoryState) -> ArticulatoryState:
         """Solve the tuck that brings the lower lip to the upper incisor edge.

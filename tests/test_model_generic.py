@@ -1,0 +1,216 @@
+"""The bundled generic head: the "Done when" criteria of the model issue.
+
+Every phonetic criterion is checked twice: on the synthetic corpus itself and on the model's
+reconstruction ``p_mean + M alpha`` of each viseme (what is rendered).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+from festvis.model import load_model, measure
+from festvis.model.generic.articulation import point_weights
+from festvis.model.generic.mesh import PARTS, build_mesh
+from festvis.model.generic.points import make_points
+from festvis.model.generic.synthetic import (
+    CONSONANTS,
+    CONTEXTS,
+    VOWELS,
+    corpus_labels,
+    generate_corpus,
+)
+from festvis.model.report import parameter_correlations
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope="module")
+def corpus():
+    points = make_points()
+    weights = point_weights(points.rest, points.side,
+                            np.array([k != "tooth" for k in points.kind]))
+    labels, data, _ = generate_corpus(points, weights)
+    return labels, data
+
+
+@pytest.fixture(scope="module", params=["corpus", "model"])
+def measured(request, model, corpus):
+    """Measures (mm) by viseme label, of the raw corpus or of the model's reconstruction."""
+    labels, data = corpus
+    assert tuple(labels) == model.viseme_labels
+    pts = data if request.param == "corpus" else model.points(model.viseme_alpha)
+    m = measure(model, pts)
+    return {k: dict(zip(labels, v, strict=True)) for k, v in m.items()}
+
+
+def test_the_corpus_has_the_papers_visemes(model):
+    labels = model.viseme_labels
+    assert labels == corpus_labels()
+    assert len(VOWELS) == 17 and len(CONSONANTS) == 20 and len(labels) == 1 + 17 + 20 * 4
+    for v in ("a", "I", "O", "U", "E", "Y", "9", "a:", "i:", "u:", "e:", "E:", "o:", "2:",
+              "y:", "@", "6", "_", "aka", "iCi", "uSu", "9n9"):
+        assert model.has_viseme(v), v
+
+
+def test_the_head_has_283_points_like_the_papers(model):
+    assert model.n_points == 283
+    assert len(model.groups["lips"]) == 30
+    assert len(model.groups["eyes"]) == 8
+    assert len(model.groups["teeth"]) == 2
+    assert len(model.groups["larynx"]) >= 6
+    assert {"jaw", "lips", "larynx"} <= set(model.guides.values())
+    names = model.point_names
+    assert any(n.startswith("jawline") for n in names) and "pogonion" in names
+    assert "nose_tip" in names and any(n.startswith("perioral") for n in names)
+
+
+def test_the_bundled_head_says_it_is_synthetic(model):
+    assert model.synthetic is True
+    assert "synthetic" in model.metadata["source"]
+    assert model.metadata["units"] == "cm"
+    assert model.metadata["festvis_version"]
+
+
+def test_bilabials_close_the_lips_in_every_context(measured):
+    for c in "pbm":
+        for ctx in CONTEXTS:
+            assert measured["lip_aperture_mm"][ctx + c + ctx] <= 1.0, ctx + c + ctx
+
+
+def test_long_a_is_the_most_open_vowel(measured):
+    assert measured["lip_aperture_mm"]["a:"] >= 12.0
+    jaw = {v: measured["jaw_opening_mm"][v] for v in VOWELS}
+    assert max(jaw, key=jaw.get) == "a:"
+
+
+def test_i_is_spread(measured):
+    assert measured["lip_width_mm"]["i:"] > measured["lip_width_mm"]["_"]
+
+
+def test_rounded_vowels_protrude_and_narrow_the_lips(measured):
+    for v in ("u:", "o:", "y:", "2:"):
+        assert measured["lip_protrusion_mm"][v] >= measured["lip_protrusion_mm"]["_"] + 4.0, v
+        assert measured["lip_width_mm"][v] < measured["lip_width_mm"]["_"], v
+
+
+def test_labiodentals_bring_the_lower_lip_to_the_upper_teeth(measured):
+    for c in "fv":
+        for ctx in CONTEXTS:
+            assert measured["lowerlip_teeth_mm"][ctx + c + ctx] <= 2.0, ctx + c + ctx
+    # and other visemes do not
+    assert measured["lowerlip_teeth_mm"]["a:"] > 5.0
+
+
+def test_consonants_inherit_the_rounding_of_their_context(measured):
+    for c in CONSONANTS:
+        assert (measured["lip_protrusion_mm"]["u" + c + "u"]
+                > measured["lip_protrusion_mm"]["i" + c + "i"]), c
+
+
+def test_six_parameters_explain_the_corpus(model, corpus):
+    assert model.variance_explained.sum() >= 0.90
+    assert np.all(model.variance_explained > 0)
+    labels, data = corpus
+    err = np.linalg.norm(model.points(model.viseme_alpha) - data, axis=2) * 10.0
+    rms = np.sqrt((err**2).mean(axis=1))
+    assert rms.max() <= 1.0, labels[int(np.argmax(rms))]
+    np.testing.assert_allclose(rms, model.rms_error_mm, atol=1e-9)
+
+
+def test_jaw1_means_jaw_opening_and_all_correlations_are_reported(model):
+    corr = parameter_correlations(model)
+    assert set(corr) == set(model.PARAMS)
+    for p in model.PARAMS:
+        assert all(np.isfinite(r) for r in corr[p].values()), p
+        assert {"lip_aperture_mm", "lip_width_mm", "lip_protrusion_mm", "jaw_opening_mm",
+                "lowerlip_teeth_mm"} <= set(corr[p])
+    assert abs(corr["jaw1"]["jaw_opening_mm"]) > 0.9
+    assert abs(corr["lips1"]["lip_width_mm"]) > 0.8  # rounding/spreading
+    gestures = model.metadata["generator_gesture_correlations"]
+    assert gestures["jaw1"]["jaw_deg"] > 0.9
+    assert gestures["jaw2"]["jaw_advance_mm"] > 0.5
+    assert gestures["lar1"]["larynx_mm"] > 0.3
+
+
+def _first_hit(vertices, faces, origin, direction):
+    """Index of the face a ray hits first (Moller-Trumbore), or -1."""
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    e1, e2 = v1 - v0, v2 - v0
+    h = np.cross(direction, e2)
+    a = np.einsum("ij,ij->i", e1, h)
+    ok = np.abs(a) > 1e-12
+    f = np.where(ok, 1.0 / np.where(ok, a, 1.0), 0.0)
+    s = origin - v0
+    u = f * np.einsum("ij,ij->i", s, h)
+    q = np.cross(s, e1)
+    v = f * (q @ direction)
+    t = f * np.einsum("ij,ij->i", e2, q)
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+    return int(np.argmin(np.where(hit, t, np.inf))) if hit.any() else -1
+
+
+def test_an_open_mouth_shows_the_inside_and_a_closed_one_does_not(model):
+    part = build_mesh().part  # the model's render vertices are the generic mesh's, in order
+    assert len(part) == model.n_vertices
+    ul, ll = model.landmark("lip_upper_inner_mid"), model.landmark("lip_lower_inner_mid")
+
+    def inside_fraction(label):
+        """Share of frontal rays over the mouth region that see the mouth's inside."""
+        pts = model.points(model.alpha_of(label))
+        yc = 0.5 * (pts[ul, 1] + pts[ll, 1])
+        verts = model.render_vertices(model.alpha_of(label))
+        near = np.all(np.abs(verts[model.faces][..., 1] - yc) < 2.5, axis=1)
+        faces = model.faces[near]
+        seen = []
+        for x in np.linspace(-1.0, 1.0, 9):
+            for y in np.linspace(yc - 0.4, yc + 0.4, 17):
+                k = _first_hit(verts, faces, np.array([x, y, 30.0]), np.array([0.0, 0.0, -1.0]))
+                seen.append(k >= 0 and "skin" not in {PARTS[p] for p in part[faces[k]]})
+        return float(np.mean(seen))
+
+    for open_ in ("a:", "a", "E:"):
+        assert inside_fraction(open_) > 0.9, open_
+    for closed in ("apa", "ubu", "_"):
+        assert inside_fraction(closed) < 0.1, closed
+
+
+def test_render_mesh_is_well_formed(model):
+    assert model.faces.min() >= 0 and model.faces.max() < model.n_vertices
+    assert model.uv.shape == (model.n_vertices, 2)
+    assert model.uv.min() >= 0 and model.uv.max() <= 1
+    np.testing.assert_allclose(model.binding.weights.sum(axis=1), 1.0, atol=1e-9)
+    v = model.render_vertices(model.viseme_alpha)
+    assert v.shape == (len(model.viseme_labels), model.n_vertices, 3)
+    np.testing.assert_allclose(v, model.render_from_points(model.points(model.viseme_alpha)),
+                               atol=1e-9)
+    # the face faces the camera: most front triangles are counter-clockwise seen from +z
+    rest = v[0]
+    a, b, c = (rest[model.faces[:, i]] for i in range(3))
+    n = np.cross(b - a, c - a)
+    skin = np.all(build_mesh().part[model.faces] == PARTS.index("skin"), axis=1)
+    front = skin & (a[:, 2] > 0.5) & (np.abs(a[:, 0]) < 3)
+    assert front.sum() > 500
+    assert np.mean(n[front, 2] > 0) > 0.98
+
+
+def test_the_corpus_generator_is_deterministic(corpus):
+    points = make_points()
+    weights = point_weights(points.rest, points.side,
+                            np.array([k != "tooth" for k in points.kind]))
+    _, again, _ = generate_corpus(points, weights)
+    assert np.array_equal(again, corpus[1])
+
+
+def test_the_build_script_reproduces_the_bundled_file_byte_for_byte():
+    result = subprocess.run([sys.executable, str(REPO / "scripts" / "build_generic_head.py"),
+                             "--check"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "up to date" in result.stdout
