@@ -11,6 +11,7 @@ visemes as a Praat TextGrid beside the phones.
 from __future__ import annotations
 
 import json
+import numbers
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -137,7 +138,7 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
     -------
     Curves
     """
-    if not (isinstance(fps, int | float) and 0 < fps <= 10000):
+    if isinstance(fps, bool) or not (isinstance(fps, numbers.Real) and 0 < fps <= 10000):
         raise UsageError(f"frame rate must be between 0 and 10000 frames/s, not {fps!r}")
     if model is None:
         from .model import load_model

@@ -30,6 +30,11 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
                                dir=target.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    # mkstemp creates the file private (0600); give the output the permissions a plain
+    # open() would have given it, i.e. 0666 less the process's umask.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp_path, 0o666 & ~umask)
     # mkstemp creates the file private (0600); an output gets the usual mode (umask)
     os.chmod(tmp_path, 0o666 & ~_umask())
     try:

@@ -653,7 +653,9 @@ def format_report(o: FitOutcome) -> str:
             n = len(o.train if which == "train" else o.heldout)
             lines.append(f"RMSE {which:<8} ({n} utt.): before {b:.5g}{unit}, after {a:.5g}{unit}"
                          f" ({(a - b) / b * 100 if b else 0:+.1f} %)")
-    if not o.heldout:
+    if o.heldout:
+        lines.append(f"held out: {', '.join(o.heldout)}")
+    else:
         lines.append("no utterance held out (--holdout 0): the errors above are training errors")
     lines.append("per quantity (" + ("held out" if o.heldout else "training") + "):")
     for q, (b, a) in o.per_quantity.items():

@@ -123,7 +123,7 @@ def main() -> None:
             k = np.flatnonzero(diff > 0.1 * diff.max())[0]
             print(f"   {name:<12} {vowel_phone:<3} onset {vowel.start:.3f} s  {m:<14} "
                   f"10%: {lead10:6.0f} ms  50%: {lead50:6.0f} ms  (rise {rise:.1f} mm)  "
-                  f"vs {CONTROL[vowel_phone]}: {1000 * (vowel.start - t[k]):6.0f} ms "
+                  f"with {CONTROL[vowel_phone]} instead: {1000 * (vowel.start - t[k]):4.0f} ms "
                   f"(max difference {diff.max():.1f} mm)")
 
 

@@ -338,3 +338,19 @@ def test_the_page_in_chromium_places_every_point_and_saves(model, photos, tmp_pa
     on_disk = json.loads(out.read_text())
     assert on_disk["format"] == "festvis-landmarks"
     assert not [p for p in os.listdir(tmp_path) if ".part" in p]  # atomic: no temp left over
+
+
+def test_an_existing_file_is_loaded_to_be_corrected(model):
+    from festvis.individualize.landmarks import landmarks_from_json
+
+    lm = landmarks_from_json({
+        "format": "festvis-landmarks", "version": 1,
+        "front": {"size": [600, 760], "points": {"nose_root": [300, 200], "old_name": [1, 1]}},
+        "profile": {"size": [640, 720], "side": "left", "points": {"nose_tip": [100, 300]}},
+        "known_distance": {"view": "front", "from": "nose_root", "to": "old_name", "cm": 3}})
+    cfg = page_config(model, "left", lm)
+    assert cfg["initial"]["front"] == {"nose_root": [300.0, 200.0]}  # unknown names dropped
+    assert cfg["initial"]["profile"] == {"nose_tip": [100.0, 300.0]}
+    assert cfg["side"] == "left"
+    profile_names = [s["name"] for s in cfg["steps"] if s["view"] == "profile"]
+    assert "eye_outer_left" in profile_names and "eye_outer_right" not in profile_names

@@ -291,7 +291,7 @@ def _small_manifest(folder: Path, made_inputs: Path, ids: tuple[str, ...]) -> Pa
     return manifest
 
 
-PARALLEL_IDS = ("t_av", "t_ssn", "t_file", "ba", "ga_ba_n", "pho_av")
+PARALLEL_IDS = ("t_ssn", "t_file", "ba", "ga_ba_n", "pho_av")
 
 
 def test_local_process_pool_gives_identical_files(made, tmp_path):

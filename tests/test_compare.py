@@ -127,7 +127,8 @@ def test_numbers_agree_with_festvis_curves(report, curves_of, video_curves_of):
             assert (e["visible"] == "1") == bool(np.any(v[track][on_frames] <= 1.0))
             checked += 1
         assert checked == 5  # 3 bilabials + 2 labiodentals
-        jerk = np.diff(c["lip_aperture_mm"], 3) * 100.0**3
+        jerk = np.diff(c["lip_aperture_mm"], 3) * 100.0**3 / 1000  # m/s^3
+        assert summary["rms_jerk_lip_aperture"]["unit"] == "m/s^3"
         assert _num(summary["rms_jerk_lip_aperture"][model]) == pytest.approx(
             np.sqrt(np.mean(jerk**2)), rel=1e-3)
         assert _num(summary["max_step_jaw_opening"][model]) == pytest.approx(
@@ -237,3 +238,17 @@ def test_bad_input_is_one_line_and_writes_nothing(sentence, tmp_path, capsys):
     assert main(["compare", str(sentence), "--models", "spline,spline", "--no-video",
                  "-o", str(out)]) == 2
     assert "more than once" in capsys.readouterr().err
+
+
+def test_report_is_deterministic(tmp_path):
+    pho = tmp_path / "bam.pho"
+    pho.write_text("_ 200\nb 70\na: 180\nm 80\n_ 150\n")
+    digests = []
+    for k in range(2):
+        out = tmp_path / f"rep{k}"
+        assert main(["-q", "compare", str(pho), "--no-video", "-o", str(out)]) == 0
+        digests.append({p.relative_to(out).as_posix(): p.read_bytes()
+                        for p in sorted(out.rglob("*")) if p.is_file()})
+    assert digests[0].keys() == digests[1].keys()
+    for name, data in digests[0].items():
+        assert data == digests[1][name].replace(b"rep1", b"rep0"), name

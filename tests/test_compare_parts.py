@@ -56,6 +56,12 @@ def test_bilabial_closure_reached_with_interpolated_onset():
     assert r.share == pytest.approx(0.2)  # closed 0.39 .. 0.41 of the 0.1 s segment
 
 
+def test_closure_held_from_before_has_no_onset():
+    aperture = np.interp(T, [0, .5, .6, 1], [0, 0, 10, 10])  # closed from rest
+    (r,) = metrics.bilabial_closure(T, aperture, [ev("bilabial", .35, .45)])
+    assert r.reached and r.share == 1.0 and math.isnan(r.onset_ms)
+
+
 def test_bilabial_closure_missed_is_reported_not_hidden():
     aperture = np.interp(T, [0, .4, 1], [10, 4, 10])
     (r,) = metrics.bilabial_closure(T, aperture, [ev("bilabial", .35, .45)])

@@ -67,6 +67,16 @@ def test_curves_have_one_row_per_frame(model):
         assert c.viseme_map == "paper" and c.coarticulation == "spline"
 
 
+def test_default_curves_do_not_depend_on_the_frame_rate(model):
+    # the default map places key frames at exact times: 25 fps frames are every 4th at 100 fps
+    utt = load("guten_tag_wie_geht_es_ihnen.pho")
+    for coart in ("cohen-massaro", "cosi", "ohman", "linear", "pchip"):
+        a = compute_curves(utt, model, coarticulation=coart, fps=25.0).alpha
+        b = compute_curves(utt, model, coarticulation=coart, fps=100.0).alpha
+        n = min(len(a), len(b[::4]))
+        assert np.allclose(a[:n], b[::4][:n], atol=1e-9), coart
+
+
 def test_paper_spline_curves_hit_the_corpus_visemes_at_the_key_frames(model):
     utt = load("guten_tag_paper.pho")
     c = compute_curves(utt, model, viseme_map="paper", coarticulation="spline", fps=25.0)

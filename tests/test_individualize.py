@@ -261,11 +261,12 @@ def test_cylindrical_texture_keeps_the_sides_of_the_face(model, person, individu
     out = tmp_path / "cyl.npz"
     rc = main(["individualize", "--front", str(paths["front"]), "--profile",
                str(paths["profile"]), "--landmarks", str(paths["landmarks"]), "--texture",
-               "cylindrical", "--method", "direct", "-o", str(out)])
+               "cylindrical", "--texture-size", "512x512", "--method", "direct", "-o",
+               str(out)])
     assert rc == 0
     cyl = load_model(out)
-    # the atlas: the 1024 x 1024 cylindrical texture over the base texture (hidden parts)
-    assert cyl.texture.shape[1] == 1024 and cyl.texture.shape[0] > 1024
+    # the atlas: the 512 x 512 cylindrical texture over the base texture (hidden parts)
+    assert cyl.texture.shape[1] == 512 and cyl.texture.shape[0] > 512
     assert cyl.metadata["individualized"]["base_textured_triangles"] > 0
     assert cyl.metadata["individualized"]["texture"] == "cylindrical"
     opts = RenderOptions(view="profile", size=(240, 320), fov_y=2.0)
@@ -294,6 +295,20 @@ def test_cli_reports_bad_landmarks_on_one_line(person, tmp_path, capsys):
     assert err.count("\n") == 1 and not out.exists()
     assert main([*args, "--landmarks", str(paths["landmarks"]), "--side", "left"]) == 2
     assert "contradicts" in capsys.readouterr().err
+    # the usual marking mistakes: left and right swapped, the profile's side wrong
+    swapped = json.loads(paths["landmarks"].read_text())
+    pts = swapped["front"]["points"]
+    pts["eye_outer_left"], pts["eye_outer_right"] = pts["eye_outer_right"], pts["eye_outer_left"]
+    bad.write_text(json.dumps(swapped))
+    assert main([*args, "--landmarks", str(bad)]) == 2
+    assert "eye_outer_left lies left of eye_outer_right" in capsys.readouterr().err
+    mirrored = json.loads(paths["landmarks"].read_text())
+    width = mirrored["profile"]["size"][0]
+    mirrored["profile"]["points"] = {k: [width - x, y] for k, (x, y)
+                                     in mirrored["profile"]["points"].items()}
+    bad.write_text(json.dumps(mirrored))
+    assert main([*args, "--landmarks", str(bad)]) == 2
+    assert "shows the speaker's left side" in capsys.readouterr().err
     small = tmp_path / "small.png"
     from PIL import Image
 
@@ -305,6 +320,10 @@ def test_cli_reports_bad_landmarks_on_one_line(person, tmp_path, capsys):
                  str(paths["profile"]), "--landmarks", str(paths["landmarks"]), "-o",
                  str(out)]) == 2
     assert "no such photo" in capsys.readouterr().err
+    assert main(["individualize", "--front", str(paths["front"]), "--profile",
+                 str(paths["profile"]), "--landmarks", str(paths["landmarks"]), "--texture",
+                 "cylindrical", "--texture-size", "big", "-o", str(out)]) == 2
+    assert "--texture-size 'big'" in capsys.readouterr().err
     assert not out.exists()
 
 

@@ -1,9 +1,11 @@
-"""MBROLA: finding the program and its voices, and the .pho files it reads.
+"""MBROLA: finding the program and its voices, running it, and the .pho files it reads.
 
-MBROLA and its voices are not installable where festvis is built and tested (not in
-Debian bookworm), so no test here runs MBROLA itself: these tests check that its
-absence is reported clearly (program, or voice with every place looked at), and
-that the .pho files MBROLA voices are driven with read like any other.
+The tests that run MBROLA use the real program and the Debian voices de1 and de2
+(contrib/non-free: mbrola, mbrola-de1, mbrola-de2; `.ci/run` installs them) on
+the real MBROLA German .pho files of the corpus and on .pho that the real
+espeak-ng writes for mb-de1; the video made with `festvis render --mbrola` is
+read back with ffmpeg. The others check what happens when MBROLA or a voice is
+absent, and that the .pho files of every German voice read with their durations.
 """
 
 from __future__ import annotations

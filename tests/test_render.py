@@ -226,3 +226,35 @@ def test_render_rejects_wrong_vertices(sphere):
 def test_unknown_backend(sphere):
     with pytest.raises(UsageError, match="unknown renderer backend"):
         create_renderer(make_scene(sphere), "povray")
+
+
+def test_linear_mesh_normals_equal_the_vertex_normals(sphere):
+    """The quadratic-form normals of a linear mesh are exactly the recomputed normals."""
+    from festvis.render import LinearMeshNormals
+
+    v, f = sphere
+    rng = np.random.default_rng(7)
+    basis = rng.normal(scale=0.3, size=(6, *v.shape))
+    linear = LinearMeshNormals(f, v, basis)
+    direct = VertexNormals(f, len(v))
+    for _ in range(3):
+        alpha = rng.normal(size=6)
+        verts = v + np.tensordot(alpha, basis, axes=(0, 0))
+        np.testing.assert_allclose(linear(alpha), direct(verts), atol=1e-4)
+    with pytest.raises(UsageError):
+        linear(np.zeros(5))
+
+
+def test_fxaa_leaves_no_trace_of_earlier_frames(sphere):
+    """FXAA works inside the mesh's screen rectangle; moving meshes leave nothing behind."""
+    v, _ = sphere
+    scene = make_scene(sphere, samples=1, fxaa=True, background=(0.2, 0.4, 0.6))
+    with create_renderer(scene) as r:
+        fresh = r.render(v)
+    with create_renderer(scene) as r:
+        r.render(v + np.array([4.0, 2.0, 0.0]))
+        r.render(v * 0.5)
+        again = r.render(v)
+    assert np.array_equal(fresh, again)
+    bg = np.array([51, 102, 153])
+    assert (np.abs(fresh[0].astype(int) - bg).max(axis=1) <= 1).all()  # top row: background

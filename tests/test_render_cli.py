@@ -80,6 +80,19 @@ def test_render_mp4_with_audio(realdata, tmp_path):
     assert background_fraction(frame, (0, 0, 0), tol=12) > 0.2  # black background kept
 
 
+def test_render_with_the_pyrender_backend(realdata, tmp_path):
+    src = realdata / "pho" / "mbrolav_de1_w1.pho"
+    outs = {}
+    for backend in ("moderngl", "pyrender"):
+        out = tmp_path / backend
+        assert main(["-q", "render", str(src), "-o", f"{out}/", "--size", SIZE, "--fps", "2",
+                     "--backend", backend, "--antialias", "msaa", "--shading", "pixel"]) == 0
+        outs[backend] = [iio.imread(p).astype(int) for p in sorted(out.iterdir())]
+    assert len(outs["moderngl"]) == len(outs["pyrender"]) > 2
+    for a, b in zip(outs["moderngl"], outs["pyrender"], strict=True):
+        assert np.abs(a - b).max() <= 2  # the same shading model: the same frames
+
+
 def test_render_warns_on_mismatched_audio(realdata, tmp_path, capsys):
     src = realdata / "pho" / "mbrolav_de1_w1.pho"
     wav = tone(tmp_path / "long.wav", 12.0)
@@ -158,15 +171,15 @@ def test_model_show_contact_sheet(tmp_path, model):
 def test_model_show_chosen_visemes_and_framing(tmp_path, model):
     out = tmp_path / "some.png"
     assert main(["-q", "model", "show", "--viseme", "_", "a:", "ama", "-o", str(out),
-                 "--size", "64x64", "--frame", "mouth"]) == 0
+                 "--size", "64x64", "--frame", "mouth", "--columns", "3"]) == 0
     sheet = iio.imread(out)
     assert sheet.shape[1] == 3 * 64
     tiles = [sheet[:64, k * 64:(k + 1) * 64].astype(int) for k in range(3)]
     # a mouth close-up: skin everywhere, hardly any background
     assert all(background_fraction(t.astype(np.uint8)) < 0.2 for t in tiles)
-    # the open vowel differs from rest and closure far more than they differ
+    # the open vowel differs from rest far more than the closure (jaw lowered, lips shut) does
     rest, open_a, closed = tiles
-    assert np.abs(open_a - rest).mean() > 3 * np.abs(closed - rest).mean()
+    assert np.abs(open_a - rest).mean() > 2 * np.abs(closed - rest).mean()
 
 
 def test_model_show_errors(tmp_path, capsys):

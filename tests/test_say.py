@@ -143,3 +143,11 @@ def test_mama_open_vowel_and_lip_closure(tmp_path):
     region_open = frames[open_k][box].astype(int)
     region_closed = frames[closed_k][box].astype(int)
     assert np.abs(region_open - region_closed).mean() > 15  # clearly different mouths
+
+
+def test_say_is_deterministic(tmp_path):
+    """Same text and options: byte-identical video (espeak-ng, curves, frames, encoder)."""
+    outs = [tmp_path / f"run{k}.mp4" for k in range(2)]
+    for out in outs:
+        assert main(["-q", "say", "Guten Tag", "-o", str(out), "--size", "64x48"]) == 0
+    assert outs[0].read_bytes() == outs[1].read_bytes()

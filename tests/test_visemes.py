@@ -6,6 +6,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from festvis.errors import InputError, UnknownPhoneError, UsageError
 from festvis.phonesets import canonicalize
@@ -204,36 +206,34 @@ def test_pause_held_away_from_speech_and_short_pause_collapses_to_its_centre():
     assert np.max(np.diff(pauses[0].knots)) <= 1 / 25 + 1e-12
 
 
+def consonant_visemes(utt, **context):
+    """The consonant visemes of ``utt`` under the default map with other context settings."""
+    from dataclasses import replace
+
+    base = load_viseme_map("default")
+    vmap = replace(base, context=replace(base.context, **context))
+    return [t.viseme for t in place_targets(utt, vmap, 25.0) if t.role == "consonant"]
+
+
 def test_context_policies():
-    # "Strumpf": three consonants before U, two after it
-    utt = read_data("strumpf.pho")
-
-    def visemes(**context):
-        base = load_viseme_map("default")
-        from dataclasses import replace
-
-        vmap = replace(base, context=replace(base.context, **context))
-        return [t.viseme for t in place_targets(utt, vmap, 25.0) if t.role == "consonant"]
-
-    assert visemes() == ["uSu", "utu", "uRu", "umu", "upu", "ufu"]
-    assert visemes(policy="preceding") == ["uSu", "utu", "uRu", "umu", "upu", "ufu"]
+    # "Strumpf": three consonants before U, two after it; every policy finds U
+    strumpf = read_data("strumpf.pho")
+    rounded = ["uSu", "utu", "uRu", "umu", "upu", "ufu"]
+    assert consonant_visemes(strumpf) == rounded
+    assert consonant_visemes(strumpf, policy="preceding") == rounded
     # reach 0: only a vowel directly beside; S and t fall back to the nearest vowel
-    assert visemes(reach=0, fallback="nearest") == ["uSu", "utu", "uRu", "umu", "upu", "ufu"]
+    assert consonant_visemes(strumpf, reach=0, fallback="nearest") == rounded
     utt = utt_of("_ 200 a 100 s 80 t 80 i: 100 _ 200")
-
-    def vis(**context):
-        base = load_viseme_map("default")
-        from dataclasses import replace
-
-        vmap = replace(base, context=replace(base.context, **context))
-        return [t.viseme for t in place_targets(utt, vmap, 25.0) if t.role == "consonant"]
-
-    assert vis(policy="following") == ["isi", "iti"]
-    assert vis(policy="preceding") == ["asa", "ata"]
-    assert vis(policy="nearest") == ["asa", "iti"]
-    assert vis(policy="both") == ["asa", "isi", "ata", "iti"]
-    assert vis(policy="both", reach=0) == ["asa", "iti"]
-    assert vis(policy="following", reach=0, fallback="preceding") == ["asa", "iti"]
+    assert consonant_visemes(utt, policy="following") == ["isi", "iti"]
+    assert consonant_visemes(utt, policy="preceding") == ["asa", "ata"]
+    assert consonant_visemes(utt, policy="nearest") == ["asa", "iti"]
+    assert consonant_visemes(utt, policy="both") == ["asa", "isi", "ata", "iti"]
+    assert consonant_visemes(utt, policy="both", reach=0) == ["asa", "iti"]
+    assert consonant_visemes(utt, policy="following", reach=0, fallback="preceding") == [
+        "asa", "iti"]
+    # the glottal stop does not count as a consonant between (it has no gesture)
+    utt = utt_of("_ 200 a 100 ? 30 t 80 i: 100 _ 200")
+    assert consonant_visemes(utt, policy="preceding", reach=0) == ["ata"]
 
 
 def test_consonants_between_pauses_use_the_isolated_class():
@@ -294,3 +294,44 @@ def test_bad_map_files_are_reported(tmp_path):
         load_viseme_map(bad)
     with pytest.raises(InputError, match="no such"):
         load_viseme_map(tmp_path / "missing.toml")
+
+
+# --------------------------------------------------------------------------- properties
+
+_PHONES = ["_", "a", "a:", "i:", "I", "u:", "U", "O", "y:", "9", "@", "6", "aI", "aU", "OY",
+           "p", "b", "m", "f", "v", "t", "d", "s", "z", "n", "l", "S", "C", "k", "g", "N", "x",
+           "R", "h", "?", "pf", "ts", "tS", "dZ", "j", "Z"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(pairs=st.lists(st.tuples(st.sampled_from(_PHONES), st.integers(0, 3000)), max_size=15),
+       name=st.sampled_from(["paper", "default"]), fps=st.sampled_from([25.0, 50.0, 100.0]))
+def test_every_phone_gets_its_targets_inside_its_segment(pairs, name, fps):
+    utt = utt_of(" ".join(f"{p} {ms}" for p, ms in pairs))
+    vmap = load_viseme_map(name)
+    targets = place_targets(utt, vmap, fps)
+    counts: dict[int, int] = {}
+    for t in targets:
+        counts[t.segment] = counts.get(t.segment, 0) + 1
+        if t.segment < 0:
+            assert t.role == "rest"
+            continue
+        seg = utt.segments[t.segment]
+        if vmap.placement.snap == "none":
+            assert seg.start <= t.time <= t.end <= seg.end, (t, seg)
+        elif t.role != "long-vowel":  # a snapped long vowel's hold may start before
+            # a snapped key frame lies up to a frame before the time it stands for, and
+            # never after the utterance's last frame
+            last = (n_frames(utt.duration, fps) - 1) / fps
+            assert min(seg.start - 1 / fps, last) - 1e-9 <= t.time <= t.end <= seg.end + 1e-9
+    for i, seg in enumerate(utt.segments):
+        kind = vmap.kind(seg.phone)
+        expected = {"pause": 1, "vowel": 1, "diphthong": 2}.get(kind)
+        if seg.phone == "?":
+            expected = 0
+        elif kind == "consonant":
+            parts = len(vmap.consonants[seg.phone].parts)
+            assert counts.get(i, 0) in (parts, 2), seg  # two parts, or two contexts
+            continue
+        assert counts.get(i, 0) == expected, seg
+    assert [t.time for t in targets] == sorted(t.time for t in targets)

@@ -71,10 +71,14 @@ def page_config(model, side: str, initial: Landmarks | None = None) -> dict[str,
               for p in refs]
     config: dict[str, Any] = {"points": points, "steps": _steps(refs, side), "side": side,
                               "diagram": diagram, "initial": None}
-    if initial is not None:
+    if initial is not None:  # points this version does not ask for are left out
         doc = landmarks_to_json(initial)
-        config["initial"] = {"front": doc["front"]["points"], "profile": doc["profile"]["points"],
-                             "known_distance": doc.get("known_distance")}
+        known = {view: {p.name for p in refs if p.in_view(view, side)}
+                 for view in ("front", "profile")}
+        config["initial"] = {
+            view: {k: v for k, v in doc[view]["points"].items() if k in known[view]}
+            for view in ("front", "profile")}
+        config["initial"]["known_distance"] = doc.get("known_distance")
     return config
 
 

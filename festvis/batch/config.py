@@ -152,6 +152,9 @@ class ItemConfig:
         phone it does not know (``"error"`` or ``"warn"``: map it by its features).
     samples
         Multisampling (antialiasing) samples per pixel of the renderer (1 = off).
+    coarticulation_tables_sha256
+        Hash of the shipped coarticulation coefficient tables
+        (``viseme_maps/coarticulation/*.toml``).
     encoder
         Video encoder settings (:mod:`festvis.batch.encoding`).
     version
@@ -188,6 +191,7 @@ class ItemConfig:
     phoneset: str | None = None
     unknown: str = "error"
     samples: int = 4
+    coarticulation_tables_sha256: str | None = None
     encoder: dict[str, Any] = field(default_factory=dict, hash=False)
     version: str = __version__
     extra: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
@@ -217,6 +221,7 @@ class ItemConfig:
             "phoneset": self.phoneset,
             "unknown": self.unknown,
             "samples": self.samples,
+            "coarticulation_tables_sha256": self.coarticulation_tables_sha256,
             "encoder": self.encoder,
             "festvis_version": self.version,
         }
@@ -275,6 +280,20 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
+def _tables_sha256() -> str | None:
+    """One hash over the shipped coarticulation tables (names and contents)."""
+    from ..resources import data_dir
+
+    try:
+        folder = data_dir("viseme_maps") / "coarticulation"
+    except FileNotFoundError:
+        return None
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.toml")):
+        digest.update(path.name.encode("utf-8") + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 def default_seed(item_id: str) -> int:
     """The seed of an item without one: the first 4 bytes of SHA-256 of its id."""
     return int.from_bytes(hashlib.sha256(item_id.encode("utf-8")).digest()[:4], "big")
@@ -302,6 +321,7 @@ class _Resolver:
         from .encoding import encoder_description
 
         self.encoder = encoder_description()
+        self.tables_sha = _tables_sha256()
 
     # -- cells ---------------------------------------------------------------------------
 
@@ -518,6 +538,7 @@ class _Resolver:
             fps=fps, noise=noise, noise_path=noise_path, noise_written=noise_written,
             noise_sha256=noise_sha, snr_db=snr_db, seed=seed, backend=backend,
             phoneset=d.phoneset, unknown=unknown, samples=d.samples, encoder=self.encoder,
+            coarticulation_tables_sha256=self.tables_sha,
             extra=dict(row.extra),
         )
 

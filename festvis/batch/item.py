@@ -112,7 +112,7 @@ def _soundtrack(config: ItemConfig, own_wav: Path | None, workdir: Path,
     write_wav(target, mixture.mix, rate)
     written, _ = read_wav(target)
     info["speech_gain"] = mixture.gain
-    info["snr_db_measured"] = round(measure_snr(mixture.speech, written), 4)
+    info["snr_db_measured"] = round(measure_snr(mixture.speech, written), 6)
     return target, info
 
 

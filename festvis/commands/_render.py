@@ -64,7 +64,7 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--crf", type=int, default=18, metavar="N",
                         help="H.264 quality, 0 (lossless) .. 51; 18 is visually lossless "
                              "(default: %(default)s)")
-    parser.add_argument("--preset", default="fast",
+    parser.add_argument("--preset", default="veryfast",
                         choices=("ultrafast", "superfast", "veryfast", "faster", "fast",
                                  "medium", "slow", "slower", "veryslow"),
                         help="H.264 encoder speed against file size (default: %(default)s)")

@@ -33,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--texture", choices=("frontal", "cylindrical"), default="frontal",
                         help="frontal: the frontal photo projected on the head (the paper's); "
                              "cylindrical: a cylindrical texture blended from both photos")
+    parser.add_argument("--texture-size", default="1024x1024", metavar="WxH",
+                        help="size of a cylindrical texture in pixels (default: %(default)s)")
     parser.add_argument("--method", choices=("incremental", "direct"), default="incremental",
                         help="DFFD: insert the points one by one (the paper's, default) or take "
                              "every displacement from the reference points only")
@@ -64,8 +66,13 @@ def run(args: argparse.Namespace) -> int:
     front = read_photo(args.front)
     profile = read_photo(args.profile)
     model = load_model(args.model)
+    w, sep, h = args.texture_size.lower().partition("x")
+    if not (sep and w.isdigit() and h.isdigit() and 16 <= int(w) <= 8192
+            and 16 <= int(h) <= 8192):
+        raise UsageError(f"--texture-size {args.texture_size!r}: expected WIDTHxHEIGHT, "
+                         "16..8192 pixels each, e.g. 1024x1024")
     options = Options(texture=args.texture, method=args.method, order=args.order,
-                      transfer=args.transfer)
+                      transfer=args.transfer, texture_size=(int(w), int(h)))
     result = individualize(model, landmarks, front, profile, options)
     out = save_model(result.model, Path(args.output))
     if not args.quiet:

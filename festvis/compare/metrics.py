@@ -79,7 +79,9 @@ class EventResult:
         a rounding gesture present).
     onset_ms
         When the criterion was first met, in ms relative to the segment onset
-        (negative: before the onset); NaN if never.
+        (negative: before the onset); NaN if never, and for closures and contacts
+        that already held in the middle of the previous segment (lips closed from
+        the rest position or a preceding bilabial).
     extremum_ms
         Time of the extremum (smallest aperture or distance, largest protrusion)
         in ms relative to the segment onset.
@@ -232,7 +234,9 @@ def _minimum_events(times, track, events, kind, measure, level) -> list[EventRes
         k = int(np.argmin(xx))
         reached = bool(xx[k] <= level)
         wt, wx = window(times, track, e.prev_mid, e.end)
-        onset = first_crossing(wt, wx, level, below=True)
+        # closed already in the middle of the previous segment (rest, a preceding
+        # bilabial): the closure has no onset of its own
+        onset = NAN if wx[0] <= level else first_crossing(wt, wx, level, below=True)
         out.append(EventResult(
             kind, measure, e.index, e.phone, e.start, e.end, float(xx[k]), "mm", reached,
             onset_ms=_ms(onset, e.start), extremum_ms=_ms(float(tt[k]), e.start),
@@ -247,8 +251,9 @@ def bilabial_closure(times: np.ndarray, aperture_mm: np.ndarray, events: Sequenc
     ``value`` is the smallest lip aperture within the segment (mm); ``reached`` is
     true when it is at most ``thresholds.closure_mm``; ``onset_ms`` is when the
     aperture first fell to the threshold, searched from the middle of the previous
-    segment, relative to the segment onset (negative = anticipated closure);
-    ``share`` the fraction of the segment with the lips closed.
+    segment, relative to the segment onset (negative = anticipated closure; NaN
+    when the lips were closed already there); ``share`` the fraction of the
+    segment with the lips closed.
     """
     return _minimum_events(times, aperture_mm, events, "bilabial", "min_lip_aperture",
                            thresholds.closure_mm)

@@ -66,25 +66,39 @@ def _figure(n_panels: int, width: float):
     from matplotlib.figure import Figure
 
     heights = [1.0] * n_panels + [0.45]
-    fig = Figure(figsize=(width, 1.55 * n_panels + 1.0), layout="constrained")
+    height = 1.55 * n_panels + 1.4
+    fig = Figure(figsize=(width, height))
+    # fixed margins (in inches, turned into fractions): constrained layout costs more than
+    # drawing the figure, and these panels all have the same decorations
+    fig.subplots_adjust(left=0.75 / width, right=1 - 0.15 / width, top=1 - 0.75 / height,
+                        bottom=0.5 / height, hspace=0.12)
     axes = fig.subplots(n_panels + 1, 1, sharex=True, gridspec_kw={"height_ratios": heights})
     return fig, axes
+
+
+def _boundaries(ax, spans: Sequence[Span], color: str, lw: float) -> None:
+    """Segment boundaries as one collection (one artist, not one line per segment)."""
+    if not spans:
+        return
+    xs = [s.start for s in spans] + [spans[-1].end]
+    ax.vlines(xs, 0, 1, transform=ax.get_xaxis_transform(), colors=color, lw=lw)
+    for s in spans:
+        if s.pause:
+            ax.axvspan(s.start, s.end, color="0.9" if color == "0.5" else "0.95", lw=0)
 
 
 def _draw_segments(ax, spans: Sequence[Span], keyframes: Sequence[KeyFrame]) -> None:
     ax.set_ylim(0, 1)
     ax.set_yticks([])
+    _boundaries(ax, spans, "0.5", 0.6)
     for s in spans:
-        if s.pause:
-            ax.axvspan(s.start, s.end, color="0.9", lw=0)
-        ax.axvline(s.start, color="0.5", lw=0.6)
         ax.text((s.start + s.end) / 2, 0.74, s.label, ha="center", va="center", fontsize=8,
                 clip_on=True)
-    if spans:
-        ax.axvline(spans[-1].end, color="0.5", lw=0.6)
     shown = sorted({(k.time, k.label) for k in keyframes})
+    if shown:
+        ax.plot([t for t, _ in shown], [0.42] * len(shown), ls="none", marker="^",
+                color="0.25", ms=4, clip_on=True)
     for j, (t, label) in enumerate(shown):
-        ax.plot([t], [0.42], marker="^", color="0.25", ms=4, clip_on=True)
         # alternate two rows so that the labels of close key frames do not overlap
         ax.text(t, 0.02 if j % 2 == 0 else 0.17, label, ha="center", va="bottom",
                 fontsize=5.5, color="0.25", clip_on=True)
@@ -127,10 +141,7 @@ def plot_series(target_stem: str | os.PathLike[str], quantities: Sequence[str],
     units = units or {}
     fig, axes = _figure(len(quantities), width)
     for ax, q in zip(axes[:-1], quantities, strict=False):
-        for s in spans:
-            if s.pause:
-                ax.axvspan(s.start, s.end, color="0.95", lw=0)
-            ax.axvline(s.start, color="0.85", lw=0.5)
+        _boundaries(ax, spans, "0.85", 0.5)
         for j, s in enumerate(series):
             if q in s.values:
                 ax.plot(s.times, s.values[q], color=COLOURS[j % len(COLOURS)], lw=1.3,
@@ -144,7 +155,8 @@ def plot_series(target_stem: str | os.PathLike[str], quantities: Sequence[str],
             ax.plot(kt, kv, ls="none", marker="o", ms=3.5, mfc="white", mec="0.2", mew=0.8,
                     label="key frames", zorder=5)
         unit = units.get(q, "")
-        ax.set_ylabel(f"{q}\n({unit})" if unit else q, fontsize=8)
+        name = q.removesuffix(f"_{unit}") if unit else q
+        ax.set_ylabel(f"{name}\n({unit})" if unit else name, fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(axis="y", color="0.92", lw=0.5)
     handles, labels = axes[0].get_legend_handles_labels()

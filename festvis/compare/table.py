@@ -30,7 +30,7 @@ class SummaryMetric:
     metric
         Machine name (``"bilabial_closed"``, ``"rms_jerk_lip_aperture"``...).
     unit
-        ``"mm"``, ``"ms"``, ``"mm/s^3"``, ``"%"``, ``""`` or ``"of N"`` for counts.
+        ``"mm"``, ``"ms"``, ``"m/s^3"``, ``"%"``, ``""`` or ``"of N"`` for counts.
     description
         What it is, for people.
     values
@@ -117,8 +117,8 @@ def _metric_rows(m: ModelMeasures) -> list[tuple[str, str, str, float]]:
     ]
     for s in m.measure_smoothness:
         short = s.name.removesuffix("_mm")
-        out.append((f"rms_jerk_{short}", "mm/s^3", f"RMS jerk of {short.replace('_', ' ')}",
-                    s.rms_jerk))
+        out.append((f"rms_jerk_{short}", "m/s^3", f"RMS jerk of {short.replace('_', ' ')}",
+                    s.rms_jerk / 1000.0))
     for s in m.measure_smoothness:
         short = s.name.removesuffix("_mm")
         out.append((f"max_step_{short}", "mm",
@@ -157,8 +157,6 @@ def fmt(value: float, unit: str = "") -> str:
         return f"{value:.0f}"
     if unit in ("ms", "%"):
         return f"{value:.0f}" if abs(value) >= 10 else f"{value:.1f}"
-    if unit == "mm/s^3":
-        return f"{value:.0f}"
     return f"{value:.2f}" if abs(value) < 100 else f"{value:.0f}"
 
 

@@ -136,6 +136,25 @@ def _check_marked(lm: Landmarks, expected: dict[str, dict[str, np.ndarray]]) -> 
                              f"{lm.side} profile", file=lm.source)
 
 
+def _check_plausible(scaled: ScaledLandmarks, lm: Landmarks) -> None:
+    """Catch the usual marking mistakes: left and right swapped, the wrong profile side."""
+    f, p = scaled.front, scaled.profile
+    for left, right in (("eye_outer_left", "eye_outer_right"), ("eye_inner_left",
+                        "eye_inner_right"), ("lip_corner_left", "lip_corner_right")):
+        if left in f and right in f and f[left][0] <= f[right][0]:
+            raise InputError(f"in the front photo {left} lies left of {right}: 'left' is the "
+                             "speaker's left, on the right of a frontal photo", file=lm.source)
+    for name, pts in (("front", f), ("profile", p)):
+        if "chin" in pts and pts["chin"][1] >= 0:
+            raise InputError(f"in the {name} photo the chin is not below the nose root",
+                             file=lm.source)
+    if "nose_tip" in p and p["nose_tip"][0] <= 0:
+        other = "left" if lm.side == "right" else "right"
+        raise InputError(f"the profile photo's nose tip is behind the nose root for a "
+                         f"{lm.side} profile: the photo shows the speaker's {other} side "
+                         f"(set \"side\": \"{other}\")", file=lm.source)
+
+
 def _sign_directions(model) -> dict[str, tuple[float, float, float]]:
     """Each parameter's direction in the base model: mean motion of its guide points."""
     out = {}
@@ -187,6 +206,7 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
     anchors, base_proj = reference_positions(model, neutral, side)
     _check_marked(landmarks, base_proj)
     scaled = to_model_units(landmarks, base_proj["front"], base_proj["profile"])
+    _check_plausible(scaled, landmarks)
     target = {"front": scaled.front, "profile": scaled.profile}
 
     render_neutral = model.render_from_points(neutral)
@@ -203,16 +223,19 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
         src = np.array([base_proj[view][n] for n in names])
         dst = np.array([target[view][n] for n in names])
         pts2 = project(neutral, view)
+        render2 = project(render_neutral, view)
+        visemes2 = project(visemes_base, view).reshape(-1, 2)
+        around = np.concatenate([render2, visemes2])
         if opts.method == "incremental":
-            out, fld = deform_incremental(src, dst, pts2, order=opts.order, margin=opts.margin)
+            out, fld = deform_incremental(src, dst, pts2, order=opts.order, margin=opts.margin,
+                                          around=around)
         else:
-            out, fld = deform_direct(src, dst, pts2, margin=opts.margin)
+            out, fld = deform_direct(src, dst, pts2, margin=opts.margin, around=around)
         moved[view] = out
         fields[view] = fld
-        moved_render[view] = fld(project(render_neutral, view))
+        moved_render[view] = fld(render2)
         if opts.transfer == "field":
-            moved_visemes[view] = fld(project(visemes_base, view).reshape(-1, 2)).reshape(
-                n_vis, n_pts, 2)
+            moved_visemes[view] = fld(visemes2).reshape(n_vis, n_pts, 2)
     new_neutral = merge(moved["front"], moved["profile"], opts.y_weight)
     new_render = merge(moved_render["front"], moved_render["profile"], opts.y_weight)
     for view in VIEWS:  # how well the merged 3D head reproduces each photo's points

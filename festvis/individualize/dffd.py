@@ -136,8 +136,8 @@ def frame_points(points: np.ndarray, margin: float = 0.25, per_side: int = 3) ->
     return np.concatenate([bottom, right, top, left])
 
 
-def _controls(source: np.ndarray, target: np.ndarray, points: np.ndarray, margin: float
-              ) -> tuple[np.ndarray, np.ndarray]:
+def _controls(source: np.ndarray, target: np.ndarray, points: np.ndarray, margin: float | None,
+              around: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     src = np.asarray(source, dtype=float)
     dst = np.asarray(target, dtype=float)
     if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 2:
@@ -147,15 +147,18 @@ def _controls(source: np.ndarray, target: np.ndarray, points: np.ndarray, margin
     disp = dst - src
     if margin is None:
         return src, disp
-    frame = frame_points(np.concatenate([src, np.asarray(points, dtype=float).reshape(-1, 2)]),
-                         margin)
+    extent = [src, np.asarray(points, dtype=float).reshape(-1, 2)]
+    if around is not None:
+        extent.append(np.asarray(around, dtype=float).reshape(-1, 2))
+    frame = frame_points(np.concatenate(extent), margin)
     A, b = affine_fit(src, dst)
     frame_disp = frame @ A.T + b - frame
     return np.concatenate([src, frame]), np.concatenate([disp, frame_disp])
 
 
 def deform_direct(source: np.ndarray, target: np.ndarray, points: np.ndarray, *,
-                  margin: float | None = 0.25) -> tuple[np.ndarray, Deformation2D]:
+                  margin: float | None = 0.25, around: np.ndarray | None = None,
+                  ) -> tuple[np.ndarray, Deformation2D]:
     """DFFD with every displacement taken from the reference points alone.
 
     Parameters
@@ -167,13 +170,16 @@ def deform_direct(source: np.ndarray, target: np.ndarray, points: np.ndarray, *,
     margin
         Frame margin (see :func:`frame_points`); ``None`` for no frame, in which
         case every point must lie inside the reference points' convex hull.
+    around
+        (M, 2) further points the field will be asked about (a render mesh, other
+        shapes); the frame is put around them too.
 
     Returns
     -------
     moved, deformation
         (N, 2) deformed points and the field (reference and frame controls).
     """
-    control, disp = _controls(source, target, points, margin)
+    control, disp = _controls(source, target, points, margin, around)
     field = Deformation2D(control, disp, len(source))
     return field(points), field
 
@@ -205,7 +211,7 @@ def insertion_order(source: np.ndarray, points: np.ndarray, order: str | Sequenc
 
 def deform_incremental(source: np.ndarray, target: np.ndarray, points: np.ndarray, *,
                        order: str | Sequence[int] = "index", margin: float | None = 0.25,
-                       ) -> tuple[np.ndarray, Deformation2D]:
+                       around: np.ndarray | None = None) -> tuple[np.ndarray, Deformation2D]:
     """DFFD inserting the points one by one, as the paper describes.
 
     Each point, in ``order``, gets ΔX = Σ w_i D_i over its natural neighbours
@@ -217,7 +223,7 @@ def deform_incremental(source: np.ndarray, target: np.ndarray, points: np.ndarra
 
     Parameters
     ----------
-    source, target, points, margin
+    source, target, points, margin, around
         As for :func:`deform_direct`.
     order
         See :func:`insertion_order`.
@@ -230,7 +236,7 @@ def deform_incremental(source: np.ndarray, target: np.ndarray, points: np.ndarra
         consistently with this one.
     """
     pts = np.asarray(points, dtype=float)
-    control, disp = _controls(source, target, pts, margin)
+    control, disp = _controls(source, target, pts, margin, around)
     from scipy.spatial import Delaunay
 
     n_ctrl = len(control)

@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ModelError
-
 VIEWS = ("front", "profile")
 #: Which model axes each view shows, as (horizontal, vertical).
 AXES = {"front": (0, 1), "profile": (2, 1)}
@@ -60,16 +58,3 @@ def merge(front: np.ndarray, profile: np.ndarray, y_weight: float = 0.5) -> np.n
         raise ValueError(f"y_weight must be in 0..1, got {y_weight}")
     y = y_weight * f[..., 1] + (1.0 - y_weight) * p[..., 1]
     return np.stack([f[..., 0], y, p[..., 0]], axis=-1)
-
-
-def visible_side(points: np.ndarray, side: str, tol: float = 0.05) -> np.ndarray:
-    """Bool mask (P,) of the points a profile photo of ``side`` shows: that half and the midline.
-
-    ``side`` is ``"left"`` (x >= -tol) or ``"right"`` (x <= tol); cm.
-    """
-    x = np.asarray(points, dtype=float)[..., 0]
-    if side == "left":
-        return x >= -tol
-    if side == "right":
-        return x <= tol
-    raise ModelError(f"profile side must be 'left' or 'right', got {side!r}")

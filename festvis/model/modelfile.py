@@ -53,6 +53,9 @@ from .render_binding import RenderBinding
 FORMAT = "festvis-model"
 FORMAT_VERSION = 1
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+#: Members stored uncompressed: the big arrays, whose inflation would dominate the load time
+#: (the binding's floats barely compress anyway).
+_STORED = frozenset({"texture", "bind_weights", "bind_offsets"})
 
 _REQUIRED = (
     "format", "format_version", "params", "mean", "basis", "viseme_labels", "viseme_alpha",
@@ -107,9 +110,10 @@ def model_bytes(model: ArticulatoryModel) -> bytes:
             member = io.BytesIO()
             np.lib.format.write_array(member, np.asarray(arr), allow_pickle=False)
             info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
+            info.compress_type = zipfile.ZIP_STORED if key in _STORED else zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
-            zf.writestr(info, member.getvalue(), compresslevel=6)
+            zf.writestr(info, member.getvalue(), compress_type=info.compress_type,
+                        compresslevel=None if key in _STORED else 6)
     return buf.getvalue()
 
 

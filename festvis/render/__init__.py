@@ -28,7 +28,7 @@ from .animate import (
 )
 from .base import BACKENDS, DEFAULT_BACKEND, Renderer, available_backends, create_renderer
 from .camera import VIEWS, Camera, frame_camera
-from .scene import Light, Scene, VertexNormals, parse_color
+from .scene import Light, LinearMeshNormals, Scene, VertexNormals, parse_color
 from .video import (
     EncoderSettings,
     FrameWriter,
@@ -42,9 +42,9 @@ from .video import (
 
 __all__ = [
     "BACKENDS", "DEFAULT_BACKEND", "FRAMINGS", "VIEWS", "Camera", "EncoderSettings",
-    "FrameWriter", "Light", "RenderOptions", "RenderResult", "Renderer", "Scene", "Timeline",
-    "TimelineWarning", "VertexNormals", "available_backends", "create_renderer", "frame_camera",
-    "framing_bounds", "iter_frames", "model_bounds", "model_scene", "output_kind",
-    "parse_color", "plan_timeline", "read_audio", "render_animation", "render_curves",
-    "render_still", "write_frames",
+    "FrameWriter", "Light", "LinearMeshNormals", "RenderOptions", "RenderResult", "Renderer",
+    "Scene", "Timeline", "TimelineWarning", "VertexNormals", "available_backends",
+    "create_renderer", "frame_camera", "framing_bounds", "iter_frames", "model_bounds",
+    "model_scene", "output_kind", "parse_color", "plan_timeline", "read_audio",
+    "render_animation", "render_curves", "render_still", "write_frames",
 ]

@@ -9,8 +9,10 @@ them, and stream the frames to the writer, which muxes in the audio.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import warnings
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +23,7 @@ from ..errors import UsageError
 from ..progress import progress
 from .base import DEFAULT_BACKEND, create_renderer
 from .camera import frame_camera
-from .scene import Scene
+from .scene import LinearMeshNormals, Scene
 from .video import (
     Audio,
     EncoderSettings,
@@ -162,16 +164,33 @@ def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, 
         raise UsageError(f"alpha must be a (T, 6) array, got shape {alpha.shape}")
     scene = model_scene(model, options)
     backend = (options or RenderOptions()).backend
+    normals = mesh_normals(model)
     with create_renderer(scene, backend) as renderer:
         chunks = range(0, len(alpha), CHUNK_FRAMES)
 
         def frames() -> Iterator[np.ndarray]:
             for start in chunks:
-                verts = model.render_vertices(alpha[start:start + CHUNK_FRAMES])
-                for v in verts:
-                    yield renderer.render(v)
+                block = alpha[start:start + CHUNK_FRAMES]
+                verts = model.render_vertices(block)
+                for a, v in zip(block, verts, strict=True):
+                    yield renderer.render(v, normals(a))
 
         yield from progress(frames(), total=len(alpha), desc=desc, quiet=quiet, unit="frame")
+
+
+_NORMALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def mesh_normals(model) -> LinearMeshNormals:
+    """The model's per-frame normals as a quadratic form in alpha (built once per model)."""
+    try:
+        return _NORMALS[model]
+    except (KeyError, TypeError):
+        pass
+    normals = LinearMeshNormals(model.faces, model.render_mean, model.render_basis)
+    with contextlib.suppress(TypeError):  # not weak-referenceable: no cache
+        _NORMALS[model] = normals
+    return normals
 
 
 def fit_frames(alpha: np.ndarray, n_frames: int) -> np.ndarray:

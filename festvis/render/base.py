@@ -21,7 +21,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..errors import UsageError
-from .scene import Scene
+from .scene import Scene, VertexNormals
 
 #: backend name -> "module:class"
 BACKENDS: dict[str, str] = {
@@ -38,8 +38,12 @@ class Renderer(Protocol):
     name: str
     scene: Scene
 
-    def render(self, vertices: np.ndarray) -> np.ndarray:
-        """Render (V, 3) vertex positions in cm to an (H, W, 3) uint8 RGB frame."""
+    def render(self, vertices: np.ndarray, normals: np.ndarray | None = None) -> np.ndarray:
+        """Render (V, 3) vertex positions in cm to an (H, W, 3) uint8 RGB frame.
+
+        ``normals`` (V, 3), unit length, when the caller has them; else they are
+        computed from the vertices.
+        """
         ...
 
     def close(self) -> None:
@@ -56,14 +60,29 @@ class BaseRenderer(ABC):
         self.scene = scene
         self._closed = False
 
-    def render(self, vertices: np.ndarray) -> np.ndarray:
-        """Render (V, 3) vertex positions in cm to an (H, W, 3) uint8 RGB frame."""
+    def render(self, vertices: np.ndarray, normals: np.ndarray | None = None) -> np.ndarray:
+        """Render (V, 3) vertex positions in cm to an (H, W, 3) uint8 RGB frame.
+
+        ``normals`` (V, 3), unit length, when the caller has them (e.g. from
+        :class:`~festvis.render.scene.LinearMeshNormals`); else they are computed from
+        the vertices.
+        """
         if self._closed:
             raise RuntimeError(f"{self.name} renderer is closed")
-        return self._render(self.scene.check_vertices(vertices))
+        vertices = self.scene.check_vertices(vertices)
+        if normals is None:
+            normals = self._vertex_normals(vertices)
+        else:
+            normals = self.scene.check_vertices(normals)
+        return self._render(vertices, normals)
+
+    def _vertex_normals(self, vertices: np.ndarray) -> np.ndarray:
+        if getattr(self, "_normals", None) is None:
+            self._normals = VertexNormals(self.scene.faces, self.scene.n_vertices)
+        return self._normals(vertices)
 
     @abstractmethod
-    def _render(self, vertices: np.ndarray) -> np.ndarray: ...
+    def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray: ...
 
     def close(self) -> None:
         """Release the GL context and buffers (idempotent)."""

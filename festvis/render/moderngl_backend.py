@@ -5,11 +5,17 @@ buffers on the GPU (Mesa's llvmpipe on a CPU-only machine) for the whole video a
 uploads only the positions and normals of each frame, then reads the resolved frame
 back straight into a NumPy array.
 
-The fragment shader implements the same metallic-roughness BRDF (metallic 0) as
-pyrender's, with the texture filtered as stored and decoded from sRGB in the shader,
-and gamma-2.2 output; rasterization, multisampling (4x) and read-back orientation are
-the same too, so on the same scene the two backends give the same frames (the tests
-compare them).
+The shaders implement the same metallic-roughness BRDF (metallic 0) as pyrender's,
+with the texture filtered as stored and decoded from sRGB in the shader, and gamma-2.2
+output; back faces are culled as pyrender does; rasterization, multisampling (4x) and
+read-back orientation are the same too, so with per-pixel shading the two backends give
+the same frames (the tests compare them).
+
+Options that pyrender lacks, for speed on a software rasterizer: lighting per vertex
+(``Scene.shading = "vertex"``), and FXAA (``Scene.fxaa``), a full-screen pass after the
+draw that smooths edges at a fraction of the cost of multisampling. Each renderer owns
+its EGL context and makes it current for every call, so several can be used side by
+side.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import numpy as np
 
 from ..errors import ToolError
 from .base import BaseRenderer
-from .scene import Scene, VertexNormals, srgb_to_linear
+from .scene import Scene, srgb_to_linear
 
 MAX_LIGHTS = 4
 
@@ -188,6 +194,15 @@ void main() {
 """)
 
 
+def _union(a, b):
+    """Smallest (x, y, w, h) box holding boxes ``a`` and ``b`` (either may be None)."""
+    if a is None or b is None:
+        return a if b is None else b
+    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
+    return (x0, y0, x1 - x0, y1 - y0)
+
+
 def create_context():
     """Create a standalone headless moderngl context through EGL.
 
@@ -217,7 +232,6 @@ class ModernGLRenderer(BaseRenderer):
         super().__init__(scene)
 
         self._ctx = create_context()
-        self._normals = VertexNormals(scene.faces, scene.n_vertices)
         # several renderers may live side by side: each call makes its own context current
         with self._ctx:
             self._setup(scene)
@@ -255,6 +269,9 @@ class ModernGLRenderer(BaseRenderer):
             self._fxaa_prog["scene"].value = 1
             self._fxaa_vao = ctx.vertex_array(self._fxaa_prog, [])
             self._read_fbo = ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4)])
+            self._read_fbo.use()
+            ctx.clear(*(float(c) for c in scene.background), 1.0)
+            self._fxaa_rect = None
         else:
             self._fxaa_prog = self._fxaa_vao = None
             self._read_fbo = self._single_fbo
@@ -264,6 +281,7 @@ class ModernGLRenderer(BaseRenderer):
                                          fragment_shader=fragment_shader)
         cam = scene.camera
         mvp = cam.projection_matrix(scene.aspect) @ cam.view_matrix()
+        self._mvp = mvp.astype(np.float32)
         prog["mvp"].write(mvp.T.astype("f4").tobytes())
         self._set(prog, "cam_pos", tuple(float(c) for c in cam.eye))
         self._set(prog, "base_color", tuple(float(c) for c in srgb_to_linear(scene.base_color)))
@@ -307,14 +325,14 @@ class ModernGLRenderer(BaseRenderer):
         if name in prog:  # the GLSL compiler drops unused uniforms
             prog[name].value = value
 
-    def _render(self, vertices: np.ndarray) -> np.ndarray:
+    def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
         with self._ctx:
-            return self._draw(vertices)
+            return self._draw(vertices, normals)
 
-    def _draw(self, vertices: np.ndarray) -> np.ndarray:
+    def _draw(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
         ctx = self._ctx
         self._vbo_pos.write(vertices)
-        self._vbo_nrm.write(self._normals(vertices))
+        self._vbo_nrm.write(normals)
         self._draw_fbo.use()
         ctx.enable(ctx.DEPTH_TEST)
         if self.scene.double_sided:
@@ -331,11 +349,34 @@ class ModernGLRenderer(BaseRenderer):
             self._read_fbo.use()
             ctx.disable(ctx.DEPTH_TEST)
             self._scene_tex.use(1)
-            self._fxaa_vao.render(vertices=3)
+            # smooth only where the mesh is (or has been: the rectangle only grows, so
+            # nothing outside it was ever written and it all shows the background)
+            self._fxaa_rect = _union(self._fxaa_rect, self._pixel_rect(vertices))
+            if self._fxaa_rect is not None:
+                ctx.scissor = self._fxaa_rect
+                self._fxaa_vao.render(vertices=3)
+                ctx.scissor = None
         width, height = self.scene.size
         frame = np.empty((height, width, 3), dtype=np.uint8)
         self._read_fbo.read_into(frame, components=3, alignment=1)
         return np.ascontiguousarray(frame[::-1])  # GL rows start at the bottom
+
+    def _pixel_rect(self, vertices: np.ndarray) -> tuple[int, int, int, int] | None:
+        """GL scissor box (x, y from the bottom, w, h) around the projected vertices + 2 px."""
+        width, height = self.scene.size
+        clip = vertices @ self._mvp[:3, :3].T + self._mvp[:3, 3]
+        w = vertices @ self._mvp[3, :3] + self._mvp[3, 3]
+        front = w > 1e-6
+        if not front.any():
+            return None
+        ndc = clip[front, :2] / w[front, None]
+        lo = np.floor((np.clip(ndc.min(axis=0), -1, 1) + 1) * 0.5 * (width, height)) - 2
+        hi = np.ceil((np.clip(ndc.max(axis=0), -1, 1) + 1) * 0.5 * (width, height)) + 2
+        x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
+        x1, y1 = min(width, int(hi[0])), min(height, int(hi[1]))
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return (x0, y0, x1 - x0, y1 - y0)
 
     def _release(self) -> None:
         names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_texture", "_prog",

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import ToolError
 from .base import BaseRenderer
-from .scene import Scene, VertexNormals, srgb_to_linear
+from .scene import Scene, srgb_to_linear
 
 
 def _opengl_uses_egl() -> bool:
@@ -81,7 +81,6 @@ class PyrenderRenderer(BaseRenderer):
             self._renderer = pyrender.OffscreenRenderer(width, height)
         except Exception as exc:
             raise ToolError(f"pyrender cannot create an EGL context ({exc})") from None
-        self._normals = VertexNormals(scene.faces, scene.n_vertices)
         self._scene = pyrender.Scene(bg_color=[*scene.background, 1.0],
                                      ambient_light=[scene.ambient] * 3)
         cam = scene.camera
@@ -113,11 +112,11 @@ class PyrenderRenderer(BaseRenderer):
             doubleSided=bool(scene.double_sided))
         self._node = None
 
-    def _render(self, vertices: np.ndarray) -> np.ndarray:
+    def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
         pyrender = self._pr
         scene = self.scene
         primitive = pyrender.Primitive(
-            positions=vertices, normals=self._normals(vertices), indices=scene.faces,
+            positions=vertices, normals=normals, indices=scene.faces,
             texcoord_0=scene.uv, material=self._material)
         if self._node is not None:
             self._scene.remove_node(self._node)

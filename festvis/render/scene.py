@@ -195,6 +195,65 @@ class VertexNormals:
         return np.ascontiguousarray(normals, dtype=np.float32)
 
 
+class LinearMeshNormals:
+    """Vertex normals of a mesh whose vertices are linear in a few parameters.
+
+    For ``v(alpha) = mean + sum_k alpha_k basis_k`` (the articulatory model's render
+    mesh) a face's unnormalized normal ``(v1 - v0) x (v2 - v0)`` is a quadratic form
+    in ``a = (1, alpha)``, and so is the area-weighted vertex normal. Its coefficients
+    are computed once; a frame's normals are then one matrix-vector product (exactly
+    the normals :class:`VertexNormals` computes from the vertices, at a fraction of
+    the cost).
+
+    Parameters
+    ----------
+    faces
+        (F, 3) triangles.
+    mean
+        (V, 3) vertices at alpha = 0, cm.
+    basis
+        (K, V, 3) vertex displacement per unit of each parameter, cm.
+    """
+
+    def __init__(self, faces: np.ndarray, mean: np.ndarray, basis: np.ndarray) -> None:
+        from scipy import sparse
+
+        faces = np.asarray(faces, dtype=np.int64)
+        comps = np.concatenate([np.asarray(mean, float)[None], np.asarray(basis, float)])
+        n_comp, n_vertices = comps.shape[:2]
+        e1 = comps[:, faces[:, 1]] - comps[:, faces[:, 0]]  # (K+1, F, 3)
+        e2 = comps[:, faces[:, 2]] - comps[:, faces[:, 0]]
+        rows = faces.reshape(-1)
+        cols = np.repeat(np.arange(len(faces)), 3)
+        incidence = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)),
+                                      shape=(n_vertices, len(faces)))
+        self._pairs = [(i, j) for i in range(n_comp) for j in range(i, n_comp)]
+        coef = np.empty((len(self._pairs), n_vertices * 3))
+        for p, (i, j) in enumerate(self._pairs):
+            c = np.cross(e1[i], e2[j])
+            if i != j:
+                c += np.cross(e1[j], e2[i])
+            coef[p] = (incidence @ c).reshape(-1)
+        # (pairs, 3V) float32: a frame is one vector-matrix product. Round-off residues
+        # would become subnormal floats, which slow the product down tenfold: zero them.
+        coef[np.abs(coef) < 1e-9 * max(np.abs(coef).max(), 1e-30)] = 0.0
+        self._coef = np.ascontiguousarray(coef, dtype=np.float32)
+        self._i = np.array([i for i, _ in self._pairs])
+        self._j = np.array([j for _, j in self._pairs])
+        self.n_params = n_comp - 1
+
+    def __call__(self, alpha: np.ndarray) -> np.ndarray:
+        """(V, 3) float32 unit normals at parameters ``alpha`` (K,)."""
+        a = np.concatenate([[1.0], np.asarray(alpha, dtype=float).reshape(-1)])
+        if len(a) != self.n_params + 1:
+            raise UsageError(f"alpha must have {self.n_params} values, got {len(a) - 1}")
+        weights = (a[self._i] * a[self._j]).astype(np.float32)
+        normals = (weights @ self._coef).reshape(-1, 3)
+        length = np.sqrt(np.einsum("ij,ij->i", normals, normals))[:, None]
+        normals /= np.maximum(length, np.float32(1e-20))  # a lone vertex stays (0, 0, 0)
+        return normals
+
+
 def srgb_to_linear(c: np.ndarray | tuple[float, ...]) -> np.ndarray:
     """Convert sRGB components in 0..1 to linear light (the IEC 61966-2-1 curve)."""
     c = np.asarray(c, dtype=float)

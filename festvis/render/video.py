@@ -293,7 +293,7 @@ class EncoderSettings:
     """
 
     crf: int = 18
-    preset: str = "fast"
+    preset: str = "veryfast"
     audio_bitrate: str = "128k"
 
 

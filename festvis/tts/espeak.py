@@ -145,8 +145,12 @@ def synthesize_events(text: str, voice: str = "de", *, rate_wpm: int | None = No
 def _run_worker(request: dict) -> tuple[dict, bytes]:
     """Run :mod:`festvis.tts._espeak_lib` in a fresh process (see there for why)."""
     cmd = [sys.executable, "-m", "festvis.tts._espeak_lib"]
+    # the worker must import this same festvis, installed or not
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
     try:
-        proc = subprocess.run(cmd, input=json.dumps(request).encode("utf-8"),
+        proc = subprocess.run(cmd, input=json.dumps(request).encode("utf-8"), env=env,
                               capture_output=True, timeout=TIMEOUT_S, check=False)
     except subprocess.TimeoutExpired:
         raise ToolError(f"espeak-ng took longer than {TIMEOUT_S:.0f} s") from None

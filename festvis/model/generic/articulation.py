@@ -30,7 +30,13 @@ CONDYLE = (-3.2, -8.2)
 #: Share of lip closure done by the upper lip (the rest by the lower lip).
 UPPER_CLOSURE_SHARE = 0.3
 #: Direction of the lower-lip tuck (back and somewhat up), unit vector (y, z).
-TUCK_DIR = np.array([0.33, -0.944])
+TUCK_DIR = np.array([0.15, -0.989])
+#: Vertical extent (cm) over which the jaw's pull fades beside the commissures.
+CORNER_SPREAD = 1.2
+#: Vertical lip thickening per cm of lip narrowing (rounding puckers the lips), 1/cm.
+PUCKER = 0.4
+#: Vertical extent (cm) of the lower-lip tuck below the lip edge (the lip rolls in).
+TUCK_ROLL = 0.55
 #: Larynx (thyroid prominence) rest height, cm.
 LARYNX_Y = -15.4
 
@@ -73,6 +79,7 @@ class Weights:
     lip: np.ndarray   # (P,) 0..1 lip-region weight
     upper: np.ndarray  # (P,) 1 on the upper lip side, 0 lower, 0.5 at the commissures
     central: np.ndarray  # (P,) 1 at the lip midline, 0 at and beyond the commissures
+    opening: np.ndarray  # (P,) the profile of the lip opening along the mouth (1 mid, 0 corner)
     lateral: np.ndarray  # (P,) x / half mouth width, clipped to +-1.3
     larynx: np.ndarray  # (P,) 0..1
 
@@ -89,14 +96,18 @@ def point_weights(rest: np.ndarray, side: np.ndarray,
     x, y, z = rest[:, 0], rest[:, 1], rest[:, 2]
     ax = np.abs(x)
     xc = MOUTH_HALF_WIDTH
-    # --- jaw: a sharp step between the lips, a soft one over the cheeks
+    # --- jaw. Between the lips the two sides part: the lower lip follows the jaw, the upper
+    # lip does not, fully at the midline and less towards the commissures (``opening``, so the
+    # mouth opens as a lens, not a box); over the cheeks the jaw's pull fades smoothly.
+    central = np.sqrt(np.clip(1.0 - (x / xc) ** 2, 0.0, 1.0))
+    opening = central**0.7
     lat = np.clip((ax - xc) / 2.9, 0.0, 1.0)
     y_mand = MOUTH_Y - 0.8 * lat  # the line above which the cheek stops following the jaw
-    tau = 0.04 + 1.7 * lat
+    tau = CORNER_SPREAD + 0.8 * lat
     jaw = _smoothstep((y_mand - y) / tau + 0.5)
     inside = ax <= xc
-    jaw = np.where(inside & (side > 0), 0.0, jaw)
-    jaw = np.where(inside & (side < 0), 1.0, jaw)
+    lower_side = np.where(side < 0, 1.0, 0.0)
+    jaw = np.where(inside & (side != 0), opening * lower_side + (1 - opening) * jaw, jaw)
     jaw = np.where(side == 0, 0.5, jaw)  # the commissures
     jaw = jaw * np.clip(1.0 - (-11.6 - y) / 1.8, 0.0, 1.0)  # the neck does not follow
     jaw = jaw * _smoothstep((z + 9.0) / 2.0)  # nor the back of the head
@@ -105,15 +116,14 @@ def point_weights(rest: np.ndarray, side: np.ndarray,
     lip = np.where(rho <= 1.0, 1.0, np.exp(-(((rho - 1.0) / 0.6) ** 2)))
     lip = lip * _smoothstep((z + 3.0) / 1.5)
     upper = np.where(side > 0, 1.0, np.where(side < 0, 0.0, 0.5))
-    central = np.sqrt(np.clip(1.0 - (x / xc) ** 2, 0.0, 1.0))
     lateral = np.clip(x / xc, -1.3, 1.3)
     if soft is not None:
         lip = np.where(soft, lip, 0.0)
     larynx = np.exp(-((x / 2.2) ** 2) - ((y - LARYNX_Y) / 2.2) ** 2) * _smoothstep(z + 6.5)
     if soft is not None:
         larynx = np.where(soft, larynx, 0.0)
-    return Weights(jaw=jaw, lip=lip, upper=upper, central=central, lateral=lateral,
-                   larynx=larynx)
+    return Weights(jaw=jaw, lip=lip, upper=upper, central=central, opening=opening,
+                   lateral=lateral, larynx=larynx)
 
 
 def jaw_motion(rest: np.ndarray, jaw_deg: float, advance_mm: float) -> np.ndarray:
@@ -139,11 +149,14 @@ def displace(rest: np.ndarray, w: Weights, s: ArticulatoryState) -> np.ndarray:
     # spreading: commissures sideways; they slide back along the teeth when spread
     d[:, 0] += s.spreading_mm / 10.0 * lip * w.lateral
     d[:, 2] -= 0.35 * s.spreading_mm / 10.0 * lip * w.lateral**2
-    # closure independent of the jaw
-    c = s.closure_mm / 10.0 * lip * w.central
+    # rounding puckers the lips vertically, spreading thins them
+    d[:, 1] -= PUCKER * s.spreading_mm / 10.0 * lip * (rest[:, 1] - MOUTH_Y) * w.central
+    # closure independent of the jaw, with the profile of the jaw's opening
+    c = s.closure_mm / 10.0 * lip * w.opening
     d[:, 1] += -UPPER_CLOSURE_SHARE * c * w.upper + (1 - UPPER_CLOSURE_SHARE) * c * (1 - w.upper)
-    # lower-lip tuck
-    t = s.tuck_mm / 10.0 * lip * w.central * (1 - w.upper)
+    # lower-lip tuck: the lip edge goes back and up most, the lip rolls in under the teeth
+    roll = np.exp(-(((rest[:, 1] - MOUTH_Y) / TUCK_ROLL) ** 2))
+    t = s.tuck_mm / 10.0 * lip * w.opening * (1 - w.upper) * roll
     d[:, 1] += t * TUCK_DIR[0]
     d[:, 2] += t * TUCK_DIR[1]
     d[:, 1] += s.larynx_mm / 10.0 * w.larynx

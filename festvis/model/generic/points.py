@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .surface import MOUTH_HALF_WIDTH, MOUTH_Y, front_point, lip_outer_y
+from .surface import MOUTH_HALF_WIDTH, MOUTH_Y, front_point, jaw_border_y, lip_outer_y, surface
 
 N_POINTS = 283
 #: Relative x positions (of the half mouth width) of the 7 interior points of each lip contour.
@@ -95,10 +95,10 @@ def _perioral_points() -> list[tuple[str, np.ndarray, int]]:
 def _jaw_line() -> list[tuple[str, np.ndarray, int]]:
     out = []
     for side, s in (("right", -1.0), ("left", 1.0)):
-        for i, t in enumerate(np.linspace(0.12, 1.0, 10)):
-            x = s * 5.0 * t
-            y = -11.35 + 2.4 * t**2
-            out.append((f"jawline_{side}_{i}", front_point(x, y), -1))
+        for i, t in enumerate(np.linspace(0.1, 1.15, 10)):
+            phi = s * t
+            out.append((f"jawline_{side}_{i}", surface(np.array(phi), jaw_border_y(
+                np.array(phi))), -1))
     out.append(("menton", front_point(0.0, -11.35), -1))
     out.append(("pogonion", front_point(0.0, -9.95), -1))
     return out

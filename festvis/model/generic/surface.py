@@ -22,10 +22,10 @@ Y_TOP = 11.0
 
 # Cross-section profile: y, front z at the midline (without features), back z, half width.
 _PROFILE = np.array([
-    [-20.0, -3.8, -10.6, 6.1],
-    [-15.5, -3.4, -9.6, 5.6],
-    [-12.6, -3.6, -8.9, 5.3],
-    [-12.0, -2.9, -8.8, 4.7],
+    [-20.0, -3.8, -10.6, 5.4],
+    [-15.5, -3.4, -9.6, 4.75],
+    [-12.6, -3.6, -8.9, 4.6],
+    [-12.0, -2.9, -8.8, 4.4],
     [-11.5, -1.0, -8.7, 4.1],
     [-10.8, 0.0, -8.8, 4.4],
     [-9.8, 0.4, -9.0, 5.0],
@@ -121,11 +121,25 @@ def features(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return z
 
 
+#: How far (cm) the jaw line rises from the chin towards the jaw angles.
+JAW_RISE = 2.4
+
+
+def warped_y(phi: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The profile height used at (phi, y): below the mouth, the sides of the face take the
+    profile of lower heights, so the jaw line rises from the chin towards the ears."""
+    phi = np.asarray(phi, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    s = np.where(np.abs(phi) <= np.pi / 2, np.sin(phi) ** 2, 1.0)
+    t = np.clip((-8.2 - y) / 2.5, 0.0, 1.0)
+    return y - JAW_RISE * s * t * t * (3 - 2 * t)
+
+
 def surface(phi: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Neutral head surface points (..., 3) at angles ``phi`` (rad) and heights ``y`` (cm)."""
     phi = np.asarray(phi, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
-    zf, zb, a = profile(y)
+    zf, zb, a = profile(warped_y(phi, y))
     c = 0.5 * (zf + zb)
     b = np.where(np.cos(phi) >= 0, zf - c, c - zb)
     x = a * np.sin(phi)
@@ -140,8 +154,22 @@ def surface(phi: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def front_phi(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The angle ``phi`` of the front-half surface point with frontal coordinate ``x`` at ``y``."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
     _, _, a = profile(y)
-    return np.arcsin(np.clip(np.asarray(x, dtype=np.float64) / a, -0.999, 0.999))
+    phi = np.arcsin(np.clip(x / a, -0.999, 0.999))
+    for _ in range(12):  # the half width depends on phi below the mouth (warped_y)
+        _, _, a = profile(warped_y(phi, y))
+        phi = 0.5 * phi + 0.5 * np.arcsin(np.clip(x / a, -0.999, 0.999))
+    return phi
+
+
+def jaw_border_y(phi: np.ndarray, level: float = -11.4) -> np.ndarray:
+    """Height of the jaw line (the profile height ``level``, under the chin) at angle ``phi``."""
+    y = np.full_like(np.asarray(phi, dtype=np.float64), level)
+    for _ in range(30):
+        y = y + 0.5 * (level - warped_y(phi, y))
+    return y
 
 
 def front_point(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -78,17 +78,24 @@ class _Generator:
         """Solve the tuck that brings the lower lip to the upper incisor edge.
 
         The smallest tuck that reaches the contact is used; where the tuck alone passes the
-        lower lip by the incisor edge (a protruded or low lower lip), the lower lip is also
-        raised, by the least amount that makes the contact possible.
+        lower lip by the incisor edge (a protruded, low or high lower lip), the lower lip is also
+        raised or lowered, by the least amount that makes the contact possible.
         """
         best = (np.inf, 0.0, 0.0)
-        for extra in np.arange(0.0, 8.01, 0.25):
+        steps = np.arange(0.0, 8.01, 0.25)
+        coarse = np.arange(0.0, 15.01, 0.5)
+        for extra in np.stack([steps, -steps], axis=1).ravel()[1:]:
             lifted = replace(s, closure_mm=s.closure_mm + float(extra))
-            for tuck in np.arange(0.0, 15.0, 0.05):
-                d = self.lowerlip_teeth_mm(replace(lifted, tuck_mm=float(tuck)))
-                if d <= LABIODENTAL_CONTACT_MM:
-                    return replace(lifted, tuck_mm=float(tuck))
-                best = min(best, (d, float(tuck), float(extra)))
+            ds = [self.lowerlip_teeth_mm(replace(lifted, tuck_mm=float(t))) for t in coarse]
+            k = next((i for i, d in enumerate(ds) if d <= LABIODENTAL_CONTACT_MM), None)
+            if k is None:
+                i = int(np.argmin(ds))
+                best = min(best, (ds[i], float(coarse[i]), float(extra)))
+                continue
+            for tuck in np.arange(max(coarse[k] - 0.5, 0.0), coarse[k] + 1e-9, 0.05):
+                if self.lowerlip_teeth_mm(replace(lifted, tuck_mm=float(tuck))) \
+                        <= LABIODENTAL_CONTACT_MM:
+                    return replace(lifted, tuck_mm=float(np.round(tuck, 2)))
         return replace(s, closure_mm=s.closure_mm + best[2], tuck_mm=best[1])
 
     def vowel_state(self, spec: dict[str, Any]) -> ArticulatoryState:
