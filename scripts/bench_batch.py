@@ -9,7 +9,7 @@ that the runs wrote byte-identical files.
 Usage::
 
     python scripts/bench_batch.py [--items 100] [--jobs 1 2] [--size 640x480] [--fps 25]
-                                  [--samples 4]
+                                  [--antialias fxaa|msaa|none]
 """
 
 from __future__ import annotations
@@ -68,16 +68,16 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--size", default="640x480")
     parser.add_argument("--fps", type=float, default=25.0)
-    parser.add_argument("--samples", type=int, default=4,
-                        help="antialiasing samples per pixel (festvis's default 4)")
+    parser.add_argument("--antialias", default=None,
+                        help="fxaa, msaa or none (default: the renderer's)")
     args = parser.parse_args()
 
     from festvis import __version__
     from festvis.batch import Defaults, run_batch
 
     print(f"festvis {__version__}: batch of {args.items} items, {args.size} at {args.fps:g} "
-          f"frames/s, {args.samples} samples/pixel, built-in TTS, 1 in 4 with speech-shaped "
-          "noise")
+          f"frames/s, antialias {args.antialias or 'default'}, built-in TTS, 1 in 4 with "
+          "speech-shaped noise")
     digests = {}
     with tempfile.TemporaryDirectory(prefix="festvis-bench-batch-") as tmp:
         root = Path(tmp)
@@ -87,7 +87,7 @@ def main() -> int:
             outdir = root / f"out-{jobs}"
             start = time.perf_counter()
             report = run_batch(manifest, outdir, jobs=jobs, quiet=True,
-                               defaults=Defaults(samples=args.samples))
+                               defaults=Defaults(antialias=args.antialias))
             elapsed = time.perf_counter() - start
             if report.failed:
                 print(f"  {len(report.failed)} items failed, e.g. {report.failed[0].reason}")

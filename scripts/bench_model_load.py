@@ -35,11 +35,12 @@ def main(argv: list[str] | None = None) -> int:
 
     t_import = time.perf_counter() - t0
     path = Path(args.model) if args.model else asset_path(GENERIC_HEAD)
-    loads, firsts, frames = [], [], []
+    loads, cpus, firsts, frames = [], [], [], []
     for _ in range(args.repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         model = load_model_file(path)
         loads.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
         a = model.alpha_of("a:") if model.has_viseme("a:") else np.zeros(6)
         t = time.perf_counter()
         model.render_vertices(a)
@@ -53,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{model.n_vertices} render vertices)")
     print(f"import festvis.model: {t_import * ms:.1f} ms")
     print(f"load + validate: median {statistics.median(loads) * ms:.1f} ms, "
-          f"max {max(loads) * ms:.1f} ms over {args.repeat} loads")
+          f"max {max(loads) * ms:.1f} ms over {args.repeat} loads (wall clock); CPU time "
+          f"median {statistics.median(cpus) * ms:.1f} ms")
     print(f"first render_vertices (builds the render basis): "
           f"median {statistics.median(firsts) * ms:.1f} ms")
     print(f"render_vertices per frame afterwards: median {statistics.median(frames) * ms:.2f} ms")

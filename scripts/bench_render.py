@@ -13,13 +13,17 @@ Run::
     python scripts/bench_render.py [--size 640x480] [--seconds 10] [--antialias fxaa|msaa|none]
                                    [--backends moderngl pyrender]
 
-Figures are printed, one line per measurement; nothing is asserted.
+Figures are printed: wall-clock frames/s (what this run achieved, on a machine that may
+be shared: the load average is printed) and CPU time per frame (this process and its
+llvmpipe threads, plus ffmpeg), which depends far less on other processes; nothing is
+asserted.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -61,26 +65,35 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
     # warm-up: context creation, shader compilation (not part of the per-frame cost)
     next(iter_frames(model, alpha[:1], options))
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu()
     frames = list(iter_frames(model, alpha, options))
-    t_render = time.perf_counter() - t0
+    t_render, c_render = time.perf_counter() - t0, cpu() - c0
 
     audio = fit_audio(read_audio(wav), n / fps)  # exactly as long as the video
     out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "out.mp4"
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu()
     with FrameWriter(out, fps=fps, size=size, audio=audio, n_frames=n,
                      encoder=EncoderSettings()) as writer:
         for f in frames:
             writer.append(f)
-    t_encode = time.perf_counter() - t0
+    t_encode, c_encode = time.perf_counter() - t0, cpu() - c0
     del frames
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu()
     render_animation(model, alpha, fps, out, segments_end=n / fps, audio=audio,
                      options=options, quiet=True)
-    t_total = time.perf_counter() - t0
+    t_total, c_total = time.perf_counter() - t0, cpu() - c0
     return {"render": n / t_render, "encode": n / t_encode, "end2end": n / t_total,
-            "bytes": out.stat().st_size}
+            "cpu_render": 1000 * c_render / n, "cpu_encode": 1000 * c_encode / n,
+            "cpu_total": 1000 * c_total / n, "bytes": out.stat().st_size}
+
+
+def cpu() -> float:
+    """CPU seconds used so far by this process (all threads: llvmpipe's too) and by its
+    finished child processes (ffmpeg)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main() -> int:
@@ -107,6 +120,10 @@ def main() -> int:
         print(f"{backend:9s} render {r['render']:7.1f} frames/s   encode {r['encode']:7.1f} "
               f"frames/s   end2end {r['end2end']:7.1f} frames/s   "
               f"({r['end2end'] / args.fps:.1f}x real time; mp4 {r['bytes'] / 1e6:.2f} MB)")
+        print(f"{'':9s} CPU time per frame: render {r['cpu_render']:.1f} ms, encode "
+              f"{r['cpu_encode']:.1f} ms, end2end {r['cpu_total']:.1f} ms "
+              f"(on 2 idle cores end2end could reach about "
+              f"{2000 / r['cpu_total']:.0f} frames/s)")
         sys.stdout.flush()
     return 0
 

@@ -44,7 +44,7 @@ ROWS = [
     ("ba", "Ba", "", "", "", "", "", SIZE, FPS, "av", "", "", "", "", ""),
     ("ga_ba_n", "Ga", "", "", "", "", "", SIZE, FPS, "av", "white", "3", "ba", "11", ""),
     ("p_profile", "Papa", "", "", "", "", "profile", SIZE, FPS, "av", "", "", "", "", ""),
-    ("p_3q", "Papa", "", "", "", "", "three-quarter", "128x96", FPS, "av", "", "", "", "", ""),
+    ("p_3q", "Papa", "", "", "", "", "three-quarter", "320x240", FPS, "av", "", "", "", "", ""),
     ("p_fps", "Papa", "", "", "", "", "", SIZE, "12.5", "av", "", "", "", "", ""),
     ("c_spline", "Mama", "", "", "spline", "", "", SIZE, FPS, "av", "", "", "", "", ""),
     ("c_linear", "Mama", "", "", "linear", "", "", SIZE, FPS, "v", "", "", "", "", ""),
@@ -291,7 +291,7 @@ def _small_manifest(folder: Path, made_inputs: Path, ids: tuple[str, ...]) -> Pa
     return manifest
 
 
-PARALLEL_IDS = ("t_ssn", "t_file", "ba", "ga_ba_n", "pho_av")
+PARALLEL_IDS = ("t_ssn", "t_file", "ba", "ga_ba_n", "pho_av", "p_3q")
 
 
 def test_local_process_pool_gives_identical_files(made, tmp_path):

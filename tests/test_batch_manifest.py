@@ -264,3 +264,20 @@ def test_a_second_batch_on_the_same_outdir_is_refused(tmp_path):
             second.__enter__()
     with batch_lock(tmp_path):  # released
         pass
+
+
+def test_command_line_defaults_are_checked(tmp_path):
+    path = _write(tmp_path / "m.csv", "id,input\nx,Hallo\n")
+    manifest = read_manifest(path)
+    for defaults, word in ((Defaults(antialias="bogus"), "antialias"),
+                           (Defaults(phoneset="klingon"), "phone set"),
+                           (Defaults(unknown="ignore"), "unknown"),
+                           (Defaults(view="top"), "view"),
+                           (Defaults(coarticulation="magic"), "coarticulation"),
+                           (Defaults(backend="povray"), "backend")):
+        (failure,) = resolve_manifest(manifest, tmp_path / "out", defaults)
+        assert isinstance(failure, RowFailure) and word in failure.reason
+    (ok,) = resolve_manifest(manifest, tmp_path / "out", Defaults(antialias="none",
+                                                                  view="profile"))
+    assert ok.antialias == "none" and ok.view == "profile"
+    assert ok.config_hash != resolve_manifest(manifest, tmp_path / "out")[0].config_hash

@@ -186,6 +186,10 @@ def test_html_page_works_offline(report):
     assert "<script" not in html and "@import" not in html and "url(" not in html
     srcs = [u for t, u in parser.urls if t == "img"]
     assert srcs == ["plots/parameters.svg", "plots/measures.svg"]
+    for title in ("Summary", "Bilabial closure", "Labiodental contact", "Anticipatory rounding",
+                  "Vowel targets", "Rest in pauses"):
+        assert f"<h2>{title}</h2>" in html
+    assert "No video in this report" in html  # written with --no-video, and says so
 
 
 def test_side_by_side_video_with_audio(sentence, tmp_path):
@@ -252,3 +256,18 @@ def test_report_is_deterministic(tmp_path):
     assert digests[0].keys() == digests[1].keys()
     for name, data in digests[0].items():
         assert data == digests[1][name].replace(b"rep1", b"rep0"), name
+
+
+def test_mouth_framing_is_a_close_up():
+    from festvis.compare.video import head_scene
+
+    head = load_model()
+    corners = head.points(head.alpha_of("_"))[[head.landmark("lip_corner_left"),
+                                                 head.landmark("lip_corner_right")]]
+    widths = {}
+    for framing in ("head", "mouth"):
+        scene = head_scene(head, (160, 120), "front", framing)
+        xy = scene.camera.project(corners, scene.size)
+        widths[framing] = abs(xy[0, 0] - xy[1, 0])
+    assert widths["mouth"] > 3 * widths["head"]  # the mouth fills the cell
+    assert widths["mouth"] < 160

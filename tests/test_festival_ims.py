@@ -4,6 +4,7 @@ IMS German Festival cannot be installed where festvis is built, so these tests u
 segment files in its phone set, written the way Festival writes them: utt.save.segs
 (xlabel) and the .pho that MBROLA_Synth hands to MBROLA (save_segments_mbrola: one
 entry per line followed by an empty line, F0 targets in percent of the segment).
+That .pho is spoken by the real MBROLA (Debian's de2), as IMS German does.
 """
 
 from __future__ import annotations
@@ -130,3 +131,39 @@ def test_ims_german_segments_render_through_festvis_render(tmp_path):
     info = probe(out)
     duration = sum(ms for _, ms, _ in GUTEN_TAG) / 1000
     assert info.n_frames == max(1, round(duration * 25))
+
+
+def test_the_pho_festival_hands_to_mbrola_is_spoken_by_the_real_mbrola(tmp_path):
+    # The .pho path IMS German takes, with Debian's MBROLA de2: de2 has no glottal stop "?"
+    # (no t-?, ?-E ... diphones; IMS German runs "mbrola -e"), so the error names the line of
+    # the first; with -e the wave lasts the .pho and the video made with it lasts the wave.
+    import numpy as np
+    from conftest import require_tool
+    from scipy.io import wavfile
+
+    from festvis.errors import InputError
+    from festvis.render.probe import probe
+    from festvis.tts import mbrola
+
+    require_tool("mbrola", "MBROLA (Debian contrib/non-free: mbrola mbrola-de2)")
+    pho = write_festival_pho(tmp_path / "utt0001.pho", GUTEN_TAG)
+    first_t_glottal = 2 * next(i for i in range(1, len(GUTEN_TAG))
+                               if GUTEN_TAG[i - 1][0] == "t" and GUTEN_TAG[i][0] == "?") + 1
+    with pytest.raises(InputError, match=rf"utt0001\.pho:{first_t_glottal}: .* no diphone t-\?"):
+        mbrola.synthesize(pho, "de2", tmp_path / "utt0001.wav")
+    wav = mbrola.synthesize(pho, "de2", tmp_path / "utt0001.wav", ignore_missing_diphones=True)
+    rate, samples = wavfile.read(wav)
+    seconds = len(samples) / rate
+    assert seconds == pytest.approx(sum(ms for _, ms, _ in GUTEN_TAG) / 1000, abs=0.012)
+    a = GUTEN_TAG.index(("a:", 160, [(20, 135), (80, 120)]))
+    a_start = sum(ms for _, ms, _ in GUTEN_TAG[:a]) / 1000
+    middle = samples[int((a_start + 0.04) * rate):int((a_start + 0.12) * rate)] / 32768
+    assert np.sqrt(np.mean(middle ** 2)) > 0.01  # "Tag" is heard where the .pho has its a:
+    out = tmp_path / "utt0001.mp4"
+    proc = subprocess.run([sys.executable, "-m", "festvis", "render", str(pho), "--phoneset",
+                           "ims_german", "--audio", str(wav), "-o", str(out), "--size",
+                           "64x48"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    info = probe(out)
+    assert abs(info.n_frames / info.fps - seconds) <= 1 / info.fps
+    assert abs(info.audio_samples / info.audio_rate - seconds) <= 1 / info.fps

@@ -170,6 +170,7 @@ def test_model_info_cli(capsys):
     out = capsys.readouterr().out
     assert "synthetic:  yes" in out and "jaw1" in out and "lar1" in out
     assert "correlation of each parameter" in out and "98" in out
+    assert "synthetic generator's gestures" in out and "jaw_deg" in out
     assert main(["model", "info", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["synthetic"] is True and len(rep["rms_error_mm"]) == 98
@@ -201,3 +202,39 @@ def test_model_export_errors(tmp_path, capsys):
     assert main(["model", "export", "-o", str(tmp_path / "x.stl")]) == 2
     assert "use one of .obj, .ply, .glb" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_optional_triangles_and_texture_are_used(corpus_dir, tmp_path):
+    from PIL import Image
+
+    (corpus_dir / "triangles.csv").write_text("a,b,c\n# two triangles\np00,p01,p02\np02,p03,p04\n")
+    pts = corpus_dir / "points.csv"
+    pts.write_text("name,u,v\n" + "".join(f"{n},{i / 11:.3f},0.5\n" for i, n in enumerate(POINTS)))
+    Image.fromarray(np.full((4, 8, 3), 200, np.uint8)).save(corpus_dir / "skin.png")
+    toml = corpus_dir / "corpus.toml"
+    _edit(toml, 'visemes = "visemes.csv"',
+          'visemes = "visemes.csv"\ntriangles = "triangles.csv"\ntexture = "skin.png"')
+    c = read_corpus(corpus_dir)
+    assert c.triangles.tolist() == [[0, 1, 2], [2, 3, 4]]
+    assert c.texture.shape == (4, 8, 3) and c.uv.shape == (12, 2)
+    out = tmp_path / "m.npz"
+    assert main(["-q", "build-model", str(corpus_dir), "-o", str(out)]) == 0
+    m = load_model(out)
+    assert m.faces.tolist() == [[0, 1, 2], [2, 3, 4]] and m.texture.shape == (4, 8, 3)
+    assert m.metadata["render_mesh"] == "corpus triangulation"
+    # a triangle naming an unknown point is reported with its line
+    (corpus_dir / "triangles.csv").write_text("a,b,c\np00,p01,p02\np02,p03,zz\n")
+    with pytest.raises(InputError, match="unknown point 'zz'") as info:
+        read_corpus(corpus_dir)
+    assert info.value.line == 3
+
+
+def test_a_model_without_landmarks_still_gets_info(corpus_dir, tmp_path, capsys):
+    toml = corpus_dir / "corpus.toml"
+    text = toml.read_text()
+    toml.write_text(text[: text.index("[landmarks]")])
+    out = tmp_path / "m.npz"
+    assert main(["build-model", str(corpus_dir), "-o", str(out)]) == 0
+    assert "measures are unavailable" in capsys.readouterr().out
+    assert main(["model", "info", str(out)]) == 0
+    assert "measures: unavailable" in capsys.readouterr().out

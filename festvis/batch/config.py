@@ -52,7 +52,7 @@ class Defaults:
     backend: str = "moderngl"
     phoneset: str | None = None
     unknown: str = "error"
-    samples: int = 4
+    antialias: str | None = None
 
 
 @dataclass(frozen=True)
@@ -150,8 +150,9 @@ class ItemConfig:
     phoneset, unknown
         Phone set of segmentation inputs (``None``: detected) and what to do with a
         phone it does not know (``"error"`` or ``"warn"``: map it by its features).
-    samples
-        Multisampling (antialiasing) samples per pixel of the renderer (1 = off).
+    antialias
+        The renderer's antialiasing (``"fxaa"``, ``"msaa"``, ``"none"``; ``None``: the
+        renderer's default).
     coarticulation_tables_sha256
         Hash of the shipped coarticulation coefficient tables
         (``viseme_maps/coarticulation/*.toml``).
@@ -190,7 +191,7 @@ class ItemConfig:
     backend: str
     phoneset: str | None = None
     unknown: str = "error"
-    samples: int = 4
+    antialias: str | None = None
     coarticulation_tables_sha256: str | None = None
     encoder: dict[str, Any] = field(default_factory=dict, hash=False)
     version: str = __version__
@@ -220,7 +221,7 @@ class ItemConfig:
             "backend": self.backend,
             "phoneset": self.phoneset,
             "unknown": self.unknown,
-            "samples": self.samples,
+            "antialias": self.antialias,
             "coarticulation_tables_sha256": self.coarticulation_tables_sha256,
             "encoder": self.encoder,
             "festvis_version": self.version,
@@ -315,6 +316,9 @@ class _Resolver:
         self.coarticulation_models = tuple(available_models())
         self.views = tuple(VIEWS)
         self.backends = tuple(BACKENDS)
+        from ..render import animate
+
+        self.antialias_modes = tuple(getattr(animate, "ANTIALIAS", ()))
         from ..resources import available
 
         self.phonesets = tuple(available("lexicon"))
@@ -526,8 +530,9 @@ class _Resolver:
             raise CellError(f"no phone set named {d.phoneset!r}; available: "
                             f"{', '.join(self.phonesets)}")
         unknown = self.choice("unknown", d.unknown, ("error", "warn"))
-        if d.samples not in (1, 2, 4, 8):
-            raise CellError(f"samples must be 1, 2, 4 or 8, not {d.samples!r}")
+        if d.antialias is not None and d.antialias not in self.antialias_modes:
+            raise CellError(f"antialias must be one of {', '.join(self.antialias_modes)}, "
+                            f"not {d.antialias!r}")
         return dict(
             id=row.id, line=row.line, manifest=self.name, condition=condition, video=video,
             audio=None, audio_from=audio_from, model_path=model_path,
@@ -537,7 +542,7 @@ class _Resolver:
             view=view, width=width, height=height,
             fps=fps, noise=noise, noise_path=noise_path, noise_written=noise_written,
             noise_sha256=noise_sha, snr_db=snr_db, seed=seed, backend=backend,
-            phoneset=d.phoneset, unknown=unknown, samples=d.samples, encoder=self.encoder,
+            phoneset=d.phoneset, unknown=unknown, antialias=d.antialias, encoder=self.encoder,
             coarticulation_tables_sha256=self.tables_sha,
             extra=dict(row.extra),
         )

@@ -10,6 +10,11 @@ and the others are made.
 
 Dask workers write straight into the output directory, which must therefore be a
 path they can all reach (one machine, or a shared file system).
+
+Every item is made with one BLAS thread (:func:`pin_blas_threads`): OpenBLAS gives
+bitwise different matrix products with different thread counts, so without this the
+same item rendered in the main process, in a pool worker and on a Dask worker would
+differ in a few pixels.
 """
 
 from __future__ import annotations
@@ -33,14 +38,38 @@ Callback = Callable[[ItemConfig, str, Any], None]
 _THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
+_pinned = False
+
+
+def pin_blas_threads() -> None:
+    """Limit the BLAS libraries of this process to one thread, for good (threadpoolctl).
+
+    Not undone afterwards: in a threaded worker (Dask) a restore by one item would
+    change the thread count under another item still running.
+    """
+    global _pinned
+    if _pinned:
+        return
+    for name in _THREAD_VARIABLES:  # for libraries loaded later
+        os.environ[name] = "1"
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+    _pinned = True
+
+
 def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any]:
     """Make one item; return ``("made", record dict)`` or ``("failed", reason)``.
 
     A :class:`FestvisError` gives its one-line message; any other exception is a
     bug and is reported as an internal error (with the traceback when ``debug``).
+    The process's BLAS is pinned to one thread first (see the module docstring).
     """
+    import numpy  # noqa: F401 - load OpenBLAS so that the limit reaches it
+
     from .item import make_item
 
+    pin_blas_threads()
     try:
         return "made", make_item(config, outdir).to_dict()
     except FestvisError as exc:
@@ -56,9 +85,9 @@ def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any
 
 
 def _init_worker() -> None:
-    """Keep each worker process to one BLAS thread (the pool provides the parallelism)."""
+    """Start each worker process with one BLAS thread (the pool provides the parallelism)."""
     for name in _THREAD_VARIABLES:
-        os.environ.setdefault(name, "1")
+        os.environ[name] = "1"
 
 
 def _bar(futures: Iterable[Future], total: int, quiet: bool) -> Iterable[Future]:
@@ -68,7 +97,10 @@ def _bar(futures: Iterable[Future], total: int, quiet: bool) -> Iterable[Future]
 
 def run_serial(configs: list[ItemConfig], outdir: Path, on_result: Callback, *,
                quiet: bool = False, debug: bool = False) -> None:
-    """Make the items one after the other in this process."""
+    """Make the items one after the other in this process.
+
+    This process's BLAS stays limited to one thread afterwards (see :func:`work`).
+    """
     for config in progress(configs, total=len(configs), desc="batch", quiet=quiet, unit="item"):
         on_result(config, *work(config, str(outdir), debug))
 

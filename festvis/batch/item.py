@@ -167,11 +167,11 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
             video = targets[0]
             with warnings.catch_warnings():  # a length mismatch goes into the record's notes
                 warnings.simplefilter("ignore", TimelineWarning)
+                look = {} if config.antialias is None else {"antialias": config.antialias}
                 result = render_curves(curves, model, video, audio=wav, view=config.view,
                                        size=(config.width, config.height),
-                                       backend=config.backend, samples=config.samples,
-                                       encoder=encoder_settings(),
-                                       quiet=quiet)
+                                       backend=config.backend, encoder=encoder_settings(),
+                                       quiet=quiet, **look)
             files["video"] = FileEntry.of(outdir, video)
             if wav is not None:
                 files["wav"] = FileEntry.of(outdir, wav)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import threading
 from collections import OrderedDict
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,7 @@ def utterance_from_dict(data: dict[str, Any]) -> Utterance:
 #: Results kept per process: (text, voice) -> (utterance as JSON data, WAV bytes).
 CACHE_SIZE = 64
 _cache: OrderedDict[tuple[str, str], tuple[dict[str, Any], bytes]] = OrderedDict()
+_cache_lock = threading.Lock()  # Dask workers run items in threads
 
 
 def synthesize_isolated(text: str, wav_out: Path, voice: str = "de") -> tuple[Utterance, Path]:
@@ -67,9 +69,12 @@ def synthesize_isolated(text: str, wav_out: Path, voice: str = "de") -> tuple[Ut
     """
     wav_out = Path(wav_out)
     key = (text, voice)
-    if key in _cache:
-        _cache.move_to_end(key)
-        data, wav_bytes = _cache[key]
+    with _cache_lock:
+        hit = _cache.get(key)
+        if hit is not None:
+            _cache.move_to_end(key)
+    if hit is not None:
+        data, wav_bytes = hit
         wav_out.write_bytes(wav_bytes)
         return utterance_from_dict({**data, "audio": str(wav_out)}), wav_out
     request = json.dumps({"text": text, "voice": voice, "wav": str(wav_out)})
@@ -86,9 +91,10 @@ def synthesize_isolated(text: str, wav_out: Path, voice: str = "de") -> tuple[Ut
         if not (isinstance(cls, type) and issubclass(cls, errors.FestvisError)):
             cls = errors.ToolError
         raise cls(reply["error"])
-    _cache[key] = (reply["utterance"], wav_out.read_bytes())
-    while len(_cache) > CACHE_SIZE:
-        _cache.popitem(last=False)
+    with _cache_lock:
+        _cache[key] = (reply["utterance"], wav_out.read_bytes())
+        while len(_cache) > CACHE_SIZE:
+            _cache.popitem(last=False)
     return utterance_from_dict({**reply["utterance"], "audio": str(wav_out)}), wav_out
 
 

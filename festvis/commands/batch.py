@@ -81,8 +81,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                           help="espeak, festival or festival:VOICE (default %(default)s)")
     defaults.add_argument("--backend", default="moderngl",
                           help="renderer backend, for every item (default %(default)s)")
-    defaults.add_argument("--samples", type=int, choices=(1, 2, 4, 8), default=4,
-                          help="antialiasing samples per pixel (default 4; 1 renders faster)")
+    defaults.add_argument("--antialias", metavar="MODE",
+                          help="the renderer's antialiasing: fxaa, msaa or none (default: "
+                          "the renderer's)")
     defaults.add_argument("--phoneset", metavar="NAME",
                           help="phone set of segmentation inputs (default: detected)")
     defaults.add_argument("--unknown", choices=("error", "warn"), default="error",
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
                         viseme_map=vmap, view=args.view, size=args.size,
                         fps=args.fps, condition=args.condition, tts=args.tts,
                         backend=args.backend, phoneset=args.phoneset, unknown=args.unknown,
-                        samples=args.samples)
+                        antialias=args.antialias)
 
     def on_failure(where: str, reason: str) -> None:
         print(f"festvis batch: {where}: failed: {reason}", file=sys.stderr)

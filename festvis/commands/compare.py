@@ -67,6 +67,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="size of each head in the video (default: 320x240)")
     parser.add_argument("--audio", metavar="WAV",
                         help="sound for the video (default: the input's own recording, if any)")
+    parser.add_argument("--view", choices=("front", "profile", "three-quarter"),
+                        default="front", help="camera direction of the video (default: front)")
+    parser.add_argument("--framing", choices=("head", "mouth"), default="head",
+                        help="what the video's camera frames: the whole head (default) or "
+                             "the mouth, close up")
     parser.add_argument("--backend", default="moderngl",
                         help="renderer backend: moderngl (default) or pyrender")
     parser.add_argument("--closure-mm", type=_positive, default=1.0, metavar="MM",
@@ -101,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     comp = compare(utt, head, specs, viseme_map=args.map, fps=args.fps,
                    analysis_fps=args.analysis_fps, reference=reference, thresholds=thresholds)
     out = write_report(comp, args.output, video=args.video, cell=args.size, audio=args.audio,
-                       backend=args.backend, quiet=args.quiet)
+                       backend=args.backend, view=args.view, framing=args.framing,
+                       quiet=args.quiet)
     if not args.quiet:
         from ..compare.table import summary, summary_table, to_markdown
 

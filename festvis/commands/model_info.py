@@ -60,6 +60,14 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {p:6s} " + " ".join(f"{rep['correlations'][p][m]:14.2f}" for m in cols))
     else:
         print(f"measures: unavailable ({rep['measures_unavailable']})")
+    gestures = md.get("generator_gesture_correlations")
+    if gestures:
+        print("correlation of each parameter with the synthetic generator's gestures (r):")
+        cols = list(gestures[model.PARAMS[0]])
+        print("  " + " " * 7 + " ".join(f"{c[:14]:>14s}" for c in cols))
+        for p in model.PARAMS:
+            print(f"  {p:6s} " + " ".join(f"{gestures[p].get(c, float('nan')):14.2f}"
+                                          for c in cols))
     print(f"visemes ({len(model.viseme_labels)}): {' '.join(model.viseme_labels)}")
     if args.visemes:
         cols = ["viseme", *model.PARAMS, "rms_mm", *(MEASURES if "measures_mm" in rep else ())]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..segments import Utterance
-from .analysis import PLOT_MEASURES, SHAPE_MEASURES, ModelMeasures, analyse
+from .analysis import ModelMeasures, analyse
 from .events import Event, find_events
 from .metrics import Thresholds
 from .models import ModelSpec
@@ -214,5 +214,3 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
     return Comparison(utt, head, runs, events, float(fps), float(analysis_fps),
                       str(viseme_map), thresholds, reference, notes)
 
-
-__all__ = ["PLOT_MEASURES", "SHAPE_MEASURES", "Comparison", "ModelRun", "compare"]

@@ -142,8 +142,8 @@ def _plots(comp: Comparison, plot_dir: Path) -> list[Figure]:
 
 def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bool = True,
                  cell: tuple[int, int] = (320, 240), audio: str | os.PathLike[str] | None = None,
-                 backend: str = "moderngl", view: str = "front", quiet: bool = False
-                 ) -> Path:
+                 backend: str = "moderngl", view: str = "front", framing: str = "head",
+                 quiet: bool = False) -> Path:
     """Write the report directory (see the module docstring); return its path.
 
     Parameters
@@ -193,7 +193,7 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
             _, vnotes = write_side_by_side(
                 tmp / VIDEO_NAME, comp.head, labels, [r.video_curves.alpha for r in comp.runs],
                 comp.utterance.segments, fps=comp.fps, cell=cell, audio=sound, view=view,
-                backend=backend, quiet=quiet)
+                framing=framing, backend=backend, quiet=quiet)
             notes += vnotes
             video_src = VIDEO_NAME
             files.append(VIDEO_NAME)

@@ -19,18 +19,34 @@ from ..progress import progress
 from ..segments import Segment
 from .grid import compose, layout
 
+#: What the camera frames: the whole head, or the mouth (lips and the skin around them).
+FRAMINGS = ("head", "mouth")
+_MOUTH_GROUPS = ("lips", "perioral", "lower_lip", "upper_lip")
 
-def head_scene(model, size: tuple[int, int], view: str = "front"):
+
+def head_scene(model, size: tuple[int, int], view: str = "front", framing: str = "head"):
     """The render scene of ``model``'s head at ``size`` = (width, height) px.
 
-    The camera frames the head over every corpus viseme, so no frame of any model
-    clips the jaw.
+    The camera frames the head (``framing="head"``) or the mouth region (``"mouth"``:
+    the model's lip and perioral points) over every corpus viseme, so that no frame
+    of any model leaves the picture.
     """
+    from ..errors import UsageError
     from ..render.camera import frame_camera
     from ..render.scene import Scene
 
-    verts = model.render_vertices(np.asarray(model.viseme_alpha, dtype=float))
-    bounds = np.stack([verts.reshape(-1, 3).min(axis=0), verts.reshape(-1, 3).max(axis=0)])
+    alpha = np.asarray(model.viseme_alpha, dtype=float)
+    if framing == "head":
+        pts = model.render_vertices(alpha).reshape(-1, 3)
+    elif framing == "mouth":
+        idx = sorted({int(i) for g in _MOUTH_GROUPS if g in model.groups
+                      for i in model.groups[g]})
+        if not idx:
+            raise UsageError("the head model has no lip point groups to frame the mouth by")
+        pts = model.points(alpha)[:, idx, :].reshape(-1, 3)
+    else:
+        raise UsageError(f"unknown framing {framing!r}; expected one of {', '.join(FRAMINGS)}")
+    bounds = np.stack([pts.min(axis=0), pts.max(axis=0)])
     camera = frame_camera(bounds, view, size)
     return Scene(faces=model.faces, n_vertices=model.n_vertices, camera=camera, size=size,
                  uv=model.uv, texture=model.texture)
@@ -48,7 +64,8 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
                        alphas: Sequence[np.ndarray], segments: Sequence[Segment], *,
                        fps: float, cell: tuple[int, int] = (320, 240),
                        audio: str | os.PathLike[str] | None = None, view: str = "front",
-                       backend: str = "moderngl", quiet: bool = False) -> tuple[Path, list[str]]:
+                       framing: str = "head", backend: str = "moderngl",
+                       quiet: bool = False) -> tuple[Path, list[str]]:
     """Render every model's trajectory and write them as one labelled grid video.
 
     Parameters
@@ -68,6 +85,9 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
         Size (width, height) of each head in pixels.
     audio
         Sound file to mux in, or None.
+    view, framing
+        Camera direction (``front``, ``profile``, ``three-quarter``) and what it frames
+        (``head`` or ``mouth``).
 
     Returns
     -------
@@ -85,7 +105,7 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     if msg:
         notes.append(msg)
     grid = layout(len(labels), cell)
-    scene = head_scene(model, (int(cell[0]), int(cell[1])), view)
+    scene = head_scene(model, (int(cell[0]), int(cell[1])), view, framing)
     with create_renderer(scene, backend) as renderer, \
             FrameWriter(target, fps=fps, size=grid.size, audio=sound,
                         n_frames=timeline.n_frames) as writer:

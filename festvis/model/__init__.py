@@ -12,6 +12,9 @@ from pathlib import Path
 
 from ..resources import asset_path
 from .articulatory import ArticulatoryModel
+from .build import RenderMesh, build_model
+from .corpus import Corpus
+from .corpus_io import read_corpus, write_corpus
 from .guided_pca import PARAMS, GuidedPCAResult, guided_pca
 from .measures import MEASURES, measure, measure_alpha
 from .modelfile import FORMAT_VERSION, load_model_file, save_model
@@ -19,8 +22,9 @@ from .modelfile import FORMAT_VERSION, load_model_file, save_model
 GENERIC_HEAD = "generic_head.npz"
 
 __all__ = [
-    "FORMAT_VERSION", "GENERIC_HEAD", "MEASURES", "PARAMS", "ArticulatoryModel",
-    "GuidedPCAResult", "guided_pca", "load_model", "measure", "measure_alpha", "save_model",
+    "FORMAT_VERSION", "GENERIC_HEAD", "MEASURES", "PARAMS", "ArticulatoryModel", "Corpus",
+    "GuidedPCAResult", "RenderMesh", "build_model", "guided_pca", "load_model", "measure",
+    "measure_alpha", "read_corpus", "save_model", "write_corpus",
 ]
 
 

@@ -248,7 +248,9 @@ class LinearMeshNormals:
         if len(a) != self.n_params + 1:
             raise UsageError(f"alpha must have {self.n_params} values, got {len(a) - 1}")
         weights = (a[self._i] * a[self._j]).astype(np.float32)
-        normals = (weights @ self._coef).reshape(-1, 3)
+        # einsum, not matmul: a BLAS gemv this small gains nothing from BLAS threads,
+        # which on a busy machine wait for cores and stall the frame
+        normals = np.einsum("p,pn->n", weights, self._coef).reshape(-1, 3)
         length = np.sqrt(np.einsum("ij,ij->i", normals, normals))[:, None]
         normals /= np.maximum(length, np.float32(1e-20))  # a lone vertex stays (0, 0, 0)
         return normals

@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 import shutil
+import signal
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
@@ -203,13 +205,23 @@ def explain_failure(pho: Path, voice: str, database: Path, returncode: int, outp
         return InputError(
             f"MBROLA voice '{voice}' ({database}) has no diphone {first}-{second}{also}: a "
             f"phone not in the voice's phone set, or a sequence it cannot say; fix the "
-            f".pho, use another voice, or ignore missing diphones (mbrola -e) to replace "
-            f"them by silence", file=pho, line=_diphone_line(pho, first, second))
+            f".pho, use another voice, or have missing diphones said as silence with "
+            f"MBROLA's -e (mbrola -e {shlex.quote(str(database))} {shlex.quote(str(pho))} "
+            f"speech.wav, then render with --audio "
+            f"speech.wav)", file=pho, line=_diphone_line(pho, first, second))
     bad = _BAD_LINE.search(output)
     if bad:
         return InputError(f"MBROLA cannot read the line {bad.group(1).strip()!r}: "
                           + _one_line(output), file=pho,
                           line=_content_line(pho, bad.group(1)))
+    if returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = f"signal {-returncode}"
+        said = _one_line(output)
+        return ToolError(f"MBROLA crashed ({name}) with voice {database}: a damaged or "
+                         f"incompatible voice file?{' ' + said if said else ''}", file=pho)
     return ToolError(f"MBROLA failed with voice {database} (exit status {returncode}): "
                      f"{_one_line(output) or 'no message'}", file=pho)
 

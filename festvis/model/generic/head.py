@@ -76,7 +76,8 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
     vm = np.stack([displace(v[skin], vw, s) for s in states])
     fb = fitted_binding(v[skin], rest, pm, vm, cands, reg=0.03, sigma=0.8)
     idx[skin], w[skin] = fb.indices, fb.weights
-    for name, frame in (("upper_teeth", skull_frame), ("lower_teeth", jaw_frame)):
+    for name, frame in (("upper_teeth", skull_frame), ("lower_teeth", jaw_frame),
+                        ("tongue", jaw_frame)):
         sel = np.where(mesh.part == PARTS.index(name))[0]
         ab = affine_binding(v[sel], rest, frame)
         idx[sel, :4] = ab.indices

@@ -21,7 +21,9 @@ from .surface import MOUTH_HALF_WIDTH, MOUTH_Y, Y_BOTTOM, Y_TOP, front_phi, surf
 SKIN_V = 0.86
 TEETH_UV = (0.02, 0.32, 0.885, 0.995)   # u0, u1, v0, v1
 MOUTH_UV = (0.36, 0.98, 0.885, 0.995)
-PARTS = ("skin", "inner_lip", "cavity_front", "cavity_back", "upper_teeth", "lower_teeth")
+TONGUE_UV = (0.325, 0.355, 0.885, 0.995)
+PARTS = ("skin", "inner_lip", "cavity_front", "cavity_back", "upper_teeth", "lower_teeth",
+         "tongue")
 
 
 @dataclass(frozen=True)
@@ -180,9 +182,10 @@ def build_mesh() -> HeadMesh:
     back = b.add(np.array([0.0, MOUTH_Y - 0.3, -3.6]), (mu1, vmid), 0, "cavity_back")
     b.strip([back] * len(cols), ring_up_last)
     b.strip(ring_lo_last, [back] * len(cols))
-    # teeth
+    # teeth and tongue
     for upper in (True, False):
         _teeth(b, upper)
+    _tongue(b)
     return HeadMesh(
         vertices=np.array(b.v), faces=np.array(b.faces, dtype=np.int32), uv=np.array(b.uv),
         side=np.array(b.side, dtype=np.int64), part=np.array(b.part, dtype=np.int64),
@@ -194,7 +197,7 @@ def _teeth(b: _Builder, upper: bool) -> None:
     xs = np.linspace(-2.3, 2.3, 33)
     inc = UPPER_INCISOR if upper else LOWER_INCISOR
     s = 1.0 if upper else -1.0
-    z_front = inc[2] - 0.3 * xs**2 + 0.02 * xs**4 * 0.0
+    z_front = inc[2] - 0.3 * xs**2
     edge = inc[1] + s * 0.07 * xs**2
     # small notches between the teeth along the biting edge
     widths = np.where(np.abs(xs) < 0.9, 0.42, 0.55)
@@ -202,7 +205,7 @@ def _teeth(b: _Builder, upper: bool) -> None:
     edge = edge + s * notch
     h = 0.95 if upper else 0.8
     thick = 0.32
-    # direction towards the inside of the arch (normal of the arch curve in x-z)
+    # outward normal of the arch curve z = z0 - 0.3 x^2 in the x-z plane
     nx, nz = 0.6 * xs, np.ones_like(xs)
     nrm = np.hypot(nx, nz)
     nx, nz = nx / nrm, nz / nrm
@@ -217,8 +220,8 @@ def _teeth(b: _Builder, upper: bool) -> None:
     for r, (yy, inward) in enumerate(rows):
         row = []
         for n in range(len(xs)):
-            p = np.array([xs[n] - nx[n] * inward * 0 + (-nx[n]) * (-inward),
-                          yy[n], z_front[n] + nz[n] * inward])
+            # ``inward`` <= 0: that far behind the front face, along the arch's normal
+            p = np.array([xs[n] + nx[n] * inward, yy[n], z_front[n] + nz[n] * inward])
             vv = v1 - (v1 - v0) * r / (len(rows) - 1)
             row.append(b.add(p, (us[n], vv), 0, part))
         ids.append(row)
@@ -227,3 +230,22 @@ def _teeth(b: _Builder, upper: bool) -> None:
             b.strip(ids[r + 1], ids[r])
         else:
             b.strip(ids[r], ids[r + 1])
+
+
+def _tongue(b: _Builder) -> None:
+    """The tongue on the floor of the mouth, behind the lower teeth (top surface, visible)."""
+    ss = np.linspace(-1.0, 1.0, 17)
+    ts = np.linspace(0.0, 1.0, 13)
+    u0, u1, v0, v1 = TONGUE_UV
+    rows = []
+    for t in ts:
+        row = []
+        for s_ in ss:
+            x = 1.85 * s_ * (0.65 + 0.35 * min(1.0, 2 * t))
+            y = -8.65 + (0.72 + 0.3 * np.sin(np.pi * t)) * np.sqrt(max(0.0, 1 - s_**2))
+            z = LOWER_INCISOR[2] - 0.5 - 3.4 * t
+            row.append(b.add(np.array([x, y, z]), (u0 + (u1 - u0) * (s_ + 1) / 2,
+                                                    v0 + (v1 - v0) * t), 0, "tongue"))
+        rows.append(row)
+    for i in range(len(rows) - 1):
+        b.strip(rows[i], rows[i + 1])

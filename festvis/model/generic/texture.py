@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mesh import MOUTH_UV, SKIN_V, TEETH_UV, skin_params
+from .mesh import MOUTH_UV, SKIN_V, TEETH_UV, TONGUE_UV, skin_params
 from .surface import MOUTH_HALF_WIDTH, lip_outer_y, surface
 
 SKIN = np.array([222, 178, 150], dtype=np.float64)
@@ -23,6 +23,7 @@ TOOTH = np.array([240, 236, 220], dtype=np.float64)
 GUM = np.array([196, 108, 110], dtype=np.float64)
 MUCOSA = np.array([176, 84, 92], dtype=np.float64)
 DARK = np.array([22, 8, 10], dtype=np.float64)
+TONGUE = np.array([168, 78, 84], dtype=np.float64)
 
 
 def _smooth_noise(rng: np.random.Generator, shape: tuple[int, int], cell: int) -> np.ndarray:
@@ -131,4 +132,10 @@ def make_texture(size: int = 1024, seed: int = 7) -> np.ndarray:
     depth = np.clip((uu - m0) / (m1 - m0), 0, 1)
     mcol = _mix(np.broadcast_to(MUCOSA, img.shape).copy(), DARK, np.clip(depth / 0.4, 0, 1))
     img = np.where(mouth[..., None], mcol, img)
+    # tongue patch: pink, darker towards the back
+    g0, g1, h0, h1 = TONGUE_UV
+    tongue = (uu >= g0 - 0.004) & (uu <= g1 + 0.004) & (vv >= h0 - 0.004)
+    back = np.clip((vv - h0) / (h1 - h0), 0, 1)
+    tcol = TONGUE * (1 + 0.06 * n3[..., None]) * (1 - 0.45 * back[..., None])
+    img = np.where(tongue[..., None], tcol, img)
     return np.clip(np.round(img), 0, 255).astype(np.uint8)
