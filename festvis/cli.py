@@ -22,6 +22,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 from types import ModuleType
+from typing import NoReturn
 
 from . import __version__
 from .errors import FestvisError
@@ -58,9 +59,23 @@ def _load_commands() -> list[ModuleType]:
     return modules
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, like festvis's other errors.
+
+    argparse prints the whole usage before the message; a festvis user gets
+    ``festvis: error: COMMAND: MESSAGE (see 'festvis COMMAND --help')`` and
+    status 2 instead, for a misspelt option as for a malformed file.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        words = self.prog.split(maxsplit=1)
+        where = f"{words[1]}: " if len(words) > 1 else ""
+        self.exit(2, f"festvis: error: {where}{message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every command and sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="festvis",
         description="festvis: a talking 3D head for Festival/MBROLA output, Praat TextGrids "
         "and German text.",

@@ -11,7 +11,6 @@ visemes as a Praat TextGrid beside the phones.
 from __future__ import annotations
 
 import json
-import numbers
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,7 +23,14 @@ from .coarticulation import PARAMS, CoarticulationModel, get_model
 from .errors import UsageError
 from .fileio import write_text_atomic
 from .segments import Utterance
-from .visemes import Target, VisemeMap, load_viseme_map, n_frames, select_targets
+from .visemes import (
+    Target,
+    VisemeMap,
+    check_fps,
+    load_viseme_map,
+    n_frames,
+    select_targets,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from .model import ArticulatoryModel
@@ -138,8 +144,7 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
     -------
     Curves
     """
-    if isinstance(fps, bool) or not (isinstance(fps, numbers.Real) and 0 < fps <= 10000):
-        raise UsageError(f"frame rate must be between 0 and 10000 frames/s, not {fps!r}")
+    check_fps(fps)
     if model is None:
         from .model import load_model
 

@@ -57,5 +57,9 @@ class UsageError(FestvisError):
     """Options that contradict each other or name something that does not exist."""
 
 
+class OutputError(FestvisError):
+    """An output cannot be written: its folder cannot be made or is not writable."""
+
+
 class ToolError(FestvisError):
     """An external tool (Festival, MBROLA, ffmpeg, espeak-ng, Chromium) is missing or failed."""

@@ -615,7 +615,13 @@ def fit_references(paths: Sequence[str], model: Any, *, patterns: Sequence[str] 
     ones; the RMSE before and after is computed on both sets.
     """
     from .model import load_model
+    from .visemes import check_fps
 
+    if fps is not None:
+        check_fps(fps, "--fps")
+    if max_evals is not None and max_evals < 1:
+        raise UsageError(f"--max-evals: the limit on model evaluations must be at least 1, "
+                         f"not {max_evals}")
     head = load_model(head_path)
     utts, quantities, notes = load_reference_utterances(
         paths, read_options=read_options, viseme_map=viseme_map, fps=fps, head=head,

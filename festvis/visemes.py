@@ -24,7 +24,6 @@ frames from 1.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cache
@@ -35,6 +34,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import InputError, ModelError, UnknownPhoneError, UsageError
+from .fileio import read_toml
 from .resources import available, data_dir
 from .segments import Segment, Utterance
 
@@ -359,13 +359,7 @@ def parse_viseme_map(data: dict[str, Any], *, name: str | None = None,
 
 @cache
 def _load_path(path: Path, mtime: float) -> VisemeMap:
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", file=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read viseme map: {exc.strerror}", file=path) from None
+    data = read_toml(path, "a TOML viseme map")
     return parse_viseme_map(data, name=path.stem, path=path)
 
 
@@ -474,6 +468,25 @@ class Target:
     def centre(self) -> float:
         """Middle of the key span in seconds."""
         return 0.5 * (self.time + self.end)
+
+
+#: The highest frame rate festvis accepts (frames/s).
+MAX_FPS = 10000.0
+
+
+def check_fps(fps: float, option: str | None = None) -> float:
+    """Return ``fps`` as a float, or raise :class:`UsageError` unless ``0 < fps <= MAX_FPS``.
+
+    ``option`` names the command's option in the message (``"--fps"``). NaN,
+    infinities and booleans are refused.
+    """
+    ok = not isinstance(fps, bool) and isinstance(fps, (int, float, np.number))
+    if not ok or not 0 < float(fps) <= MAX_FPS:
+        shown = f"{fps:g}" if ok else repr(fps)
+        where = f"{option}: " if option else ""
+        raise UsageError(f"{where}frame rate must be more than 0 and at most {MAX_FPS:g} "
+                         f"frames/s, not {shown}")
+    return float(fps)
 
 
 def n_frames(duration: float, fps: float) -> int:
@@ -596,8 +609,7 @@ def place_targets(utt: Utterance, vmap: str | Path | VisemeMap = "default",
         A phone the map has no rule for (names the file and line).
     """
     vmap = load_viseme_map(vmap)
-    if not fps > 0:
-        raise UsageError(f"frame rate must be positive, not {fps}")
+    check_fps(fps)
     pl = vmap.placement
     segs = utt.segments
     last = n_frames(utt.duration, fps) - 1

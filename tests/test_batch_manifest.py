@@ -281,3 +281,17 @@ def test_command_line_defaults_are_checked(tmp_path):
                                                                   view="profile"))
     assert ok.antialias == "none" and ok.view == "profile"
     assert ok.config_hash != resolve_manifest(manifest, tmp_path / "out")[0].config_hash
+
+
+@pytest.mark.parametrize("option", [["--view", "top"], ["--size", "95x72"], ["--fps", "0"],
+                                    ["--map", "nomap"], ["--tts", "google"],
+                                    ["--coarticulation", "magic"], ["--model", "nope.npz"],
+                                    ["--phoneset", "klingon"], ["--antialias", "ssaa"]])
+def test_bad_command_line_defaults_stop_before_anything_is_written(tmp_path, capsys, option):
+    from festvis.cli import main
+
+    path = _write(tmp_path / "m.csv", "id,input\nx,Hallo\n")
+    assert main(["batch", str(path), "-o", str(tmp_path / "out"), *option]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("festvis: error:") and option[0] in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "out").exists()

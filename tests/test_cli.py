@@ -33,3 +33,16 @@ def test_help_does_not_import_heavy_libraries():
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_a_bad_option_is_one_error_line_with_status_2(capsys):
+    try:
+        main(["keyframes", "x.pho", "--fps", "abc"])
+    except SystemExit as exc:
+        assert exc.code == 2
+    else:  # pragma: no cover - the parser must stop
+        raise AssertionError("no SystemExit")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("festvis: error: keyframes: argument --fps: invalid float value")
+    assert "festvis keyframes --help" in err

@@ -294,6 +294,8 @@ def test_curves_command(tmp_path, capsys):
     (["--textgrid", "x.txt", "-o", "x.csv"], "TextGrid"),
     (["--model", "missing.npz", "-o", "x.csv"], "missing.npz"),
     (["--fps", "0", "-o", "x.csv"], "frame rate"),
+    (["--fps", "inf", "-o", "x.csv"], "--fps: frame rate"),
+    (["--fps", "nan", "-o", "x.csv"], "--fps: frame rate"),
 ])
 def test_curves_command_errors_are_one_line_and_write_nothing(tmp_path, capsys, argv, message,
                                                               monkeypatch):
@@ -302,6 +304,33 @@ def test_curves_command_errors_are_one_line_and_write_nothing(tmp_path, capsys, 
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and __import__("re").search(message, err), err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["curves", "keyframes"])
+@pytest.mark.parametrize("make, message", [
+    # Regressions: each of these was a traceback.
+    (lambda d: ["--fps", "inf", "-o", str(d / "x.csv")], "--fps: frame rate"),
+    (lambda d: ["--map", str(d / "binary.toml"), "-o", str(d / "x.csv")],
+     r"binary\.toml: not UTF-8 text"),
+    (lambda d: ["-o", str(d / "binary.toml" / "x.csv")], r"binary\.toml is not a directory"),
+    (lambda d: ["-o", str(d / "taken.csv")], r"taken\.csv: cannot write: is a directory"),
+])
+def test_bad_map_and_output_paths_are_one_line_errors(tmp_path, capsys, command, make, message):
+    (tmp_path / "binary.toml").write_bytes(bytes(range(256)))
+    (tmp_path / "taken.csv").mkdir()
+    assert main([command, str(DATA / "lampe.pho"), *make(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and __import__("re").search(message, err), err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["binary.toml", "taken.csv"]
+
+
+def test_a_failing_textgrid_leaves_no_curves_file(tmp_path, capsys):
+    (tmp_path / "taken.TextGrid").mkdir()
+    argv = ["curves", str(DATA / "lampe.pho"), "-o", str(tmp_path / "c.csv"),
+            "--textgrid", str(tmp_path / "taken.TextGrid")]
+    assert main(argv) == 2
+    assert "taken.TextGrid: cannot write" in capsys.readouterr().err
+    assert [p.name for p in tmp_path.iterdir()] == ["taken.TextGrid"]
 
 
 def test_unknown_phone_in_the_input_is_reported_with_its_line(tmp_path, capsys):

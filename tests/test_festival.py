@@ -86,6 +86,17 @@ def test_text_argument_and_text_file_exclude_each_other(tmp_path, capsys):
     assert "neither" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("timeout", ["0", "-1", "nan"])
+def test_a_timeout_that_is_not_positive_is_refused_before_festival_runs(tmp_path, capsys,
+                                                                        timeout):
+    # Regression: --timeout -1 ran Festival and then said it "did not finish within -1 s".
+    out = tmp_path / "x.mp4"
+    assert main(["festival", "Hallo.", "--timeout", timeout, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "--timeout: Festival's time limit must be" in err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_join_puts_utterances_end_to_end_on_the_wave_time_axis():
     a = Utterance([Segment("pau", 0.0, 0.2), Segment("b", 0.2, 0.3), Segment("pau", 0.3, 0.5)])
     b = Utterance([Segment("pau", 0.0, 0.1), Segment("m", 0.1, 0.4)])

@@ -31,6 +31,16 @@ def festival_env(tmp_path: Path) -> dict[str, str]:
     return dict(os.environ, HOME=str(home))
 
 
+def test_a_dir_that_is_a_file_is_refused(tmp_path, capsys):
+    from festvis.cli import main
+
+    taken = tmp_path / "out"
+    taken.write_text("")
+    assert main(["festival-plugin", "--dir", str(taken)]) == 2
+    captured = capsys.readouterr()
+    assert "exists and is not a directory" in captured.err and captured.out == ""
+
+
 def run(cmd: list[str], env: dict[str, str], **kw) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, env=env, capture_output=True, timeout=120, check=False, **kw)
 

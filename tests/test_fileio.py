@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from festvis.errors import InputError
+from festvis.errors import InputError, OutputError
 from festvis.fileio import atomic_path, read_input_bytes, write_text_atomic
 
 
@@ -38,3 +38,38 @@ def test_read_input_bytes_errors_name_the_file(tmp_path):
         read_input_bytes(tmp_path)
     write_text_atomic(tmp_path / "a.txt", "hi")
     assert read_input_bytes(tmp_path / "a.txt") == b"hi"
+
+
+def test_output_under_a_file_is_an_output_error(tmp_path):
+    blocker = tmp_path / "utt.pho"
+    blocker.write_text("a 80\n")
+    with pytest.raises(OutputError, match=r"utt\.pho is not a directory"), \
+            atomic_path(blocker / "sub" / "out.csv"):
+        pass  # pragma: no cover - not reached
+    assert blocker.read_text() == "a 80\n"
+
+
+def test_output_onto_a_directory_is_an_output_error(tmp_path):
+    (tmp_path / "out.csv").mkdir()
+    with pytest.raises(OutputError, match="is a directory"):
+        write_text_atomic(tmp_path / "out.csv", "x")
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
+
+
+def test_folders_made_for_a_failed_output_are_removed(tmp_path):
+    with pytest.raises(RuntimeError), atomic_path(tmp_path / "a" / "b" / "out.csv") as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in read-only folders")
+def test_output_in_a_read_only_folder_is_an_output_error(tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o555)
+    try:
+        with pytest.raises(OutputError, match="cannot write"):
+            write_text_atomic(folder / "out.csv", "x")
+    finally:
+        folder.chmod(0o755)

@@ -251,6 +251,24 @@ def test_fit_list_and_errors(refdir, tmp_path, capsys):
     assert rc == 2 and "no numeric parameters" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, message", [
+    # Regressions: --max-evals 0 was a scipy ValueError traceback; --fps 0 was taken as
+    # "infer it" and -o p.xyz wrote a parameter file no command would read as one.
+    (["--max-evals", "0"], "--max-evals: the limit on model evaluations must be at least 1"),
+    (["--max-evals", "-3"], "--max-evals: .* not -3"),
+    (["--fps", "0"], "--fps: frame rate must be more than 0"),
+    (["--fps", "-25"], "--fps: frame rate must be more than 0"),
+    (["-o", "OUT/params.xyz"], r"params\.xyz: the fitted parameters are written as a \.toml"),
+])
+def test_fit_option_errors_are_one_line(refdir, tmp_path, capsys, argv, message):
+    out = ["-o", str(tmp_path / "p.toml")] if "-o" not in argv else []
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv]
+    assert main(["fit", str(refdir), *argv, *out]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and re.search(message, err), err
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_fit_without_output_is_a_usage_error(refdir, capsys):
     assert main(["fit", str(refdir)]) == 2
     assert "needs -o" in capsys.readouterr().err

@@ -273,6 +273,27 @@ def test_render_with_a_voice_lacking_a_diphone_is_one_line(mbrola_exe, realdata,
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+def test_render_mbrola_ignore_missing_renders_with_the_lacking_voice(mbrola_exe, realdata,
+                                                                    tmp_path):
+    from festvis.render.probe import probe
+
+    pho = realdata / "pho" / "mbrolav_de1_w7.pho"  # de2 lacks the breath diphone at line 19
+    out = tmp_path / "w7.mp4"
+    assert main(["-q", "render", str(pho), "--mbrola", "de2", "--mbrola-ignore-missing",
+                 "-o", str(out), "--size", "64x48"]) == 0
+    info = probe(out)
+    assert info.codecs("audio") == ["aac"]
+    assert abs(info.audio_samples / info.audio_rate - info.n_frames / info.fps) <= 1 / info.fps
+
+
+def test_mbrola_ignore_missing_without_mbrola_is_a_usage_error(realdata, tmp_path, capsys):
+    pho = realdata / "pho" / "mbrolav_de1_w7.pho"
+    rc = main(["render", str(pho), "--mbrola-ignore-missing", "-o", str(tmp_path / "x.mp4")])
+    assert rc == 2
+    assert "--mbrola-ignore-missing needs --mbrola" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 # --- espeak-ng's .pho for MBROLA voices ----------------------------------------------------
 
 def _espeak_pho(tmp_path: Path, text: str, voice: str = "mb-de1") -> Path:

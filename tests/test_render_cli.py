@@ -7,10 +7,11 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from conftest import require_tool
 from scipy.io import wavfile
 
 from festvis.cli import main
-from festvis.render.probe import probe, read_frames
+from festvis.render.probe import probe, read_audio_track, read_frames
 
 SIZE = "96x72"
 
@@ -70,12 +71,13 @@ def test_render_mp4_with_audio(realdata, tmp_path):
     wav = tone(tmp_path / "speech.wav", end)
     out = tmp_path / "w1.mp4"
     assert main(["-q", "render", str(src), "--audio", str(wav), "-o", str(out),
-                 "--size", SIZE, "--view", "three-quarter", "--background", "black"]) == 0
+                 "--size", SIZE, "--view", "three-quarter", "--background", "black",
+                 "--fps", "10"]) == 0
     info = probe(out)
     assert info.codecs("video") == ["h264"] and info.codecs("audio") == ["aac"]
-    n = max(1, round(end * 25))
-    assert info.n_frames == n
-    assert info.audio_duration == pytest.approx(n / 25, abs=0.07)
+    n = max(1, round(end * 10))
+    assert info.n_frames == n and info.fps == 10
+    assert info.audio_duration == pytest.approx(n / 10, abs=0.07)
     frame = read_frames(out)[0]
     assert background_fraction(frame, (0, 0, 0), tol=12) > 0.2  # black background kept
 
@@ -105,13 +107,13 @@ def test_render_warns_on_mismatched_audio(realdata, tmp_path, capsys):
 
 def test_render_mismatch_note_for_video(realdata, tmp_path, capsys):
     src = realdata / "pho" / "mbrolav_de1_w1.pho"
-    wav = tone(tmp_path / "long.wav", 30.0)
+    wav = tone(tmp_path / "long.wav", 12.0)
     out = tmp_path / "long.mp4"
     assert main(["render", str(src), "--audio", str(wav), "-o", str(out), "--size", "48x36",
                  "--fps", "5"]) == 0
     err = capsys.readouterr().err
     assert "holds its last pose" in err
-    assert probe(out).n_frames == 150  # the video follows the 30 s recording
+    assert probe(out).n_frames == 60  # the video follows the 12 s recording, not the 6 s
 
 
 @pytest.mark.parametrize(("extra", "message"), [
@@ -130,6 +132,23 @@ def test_render_user_errors(realdata, tmp_path, capsys, extra, message):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not any(p.name.startswith("out") for p in tmp_path.iterdir())
+
+
+def test_render_with_mbrola_speech(realdata, tmp_path):
+    """--mbrola: MBROLA speaks the .pho, and that speech is the video's soundtrack."""
+    from festvis.readers import read
+
+    require_tool("mbrola", "the MBROLA synthesizer (apt: mbrola mbrola-de1)")
+    src = realdata / "pho" / "mbrolav_de1_w1.pho"
+    out = tmp_path / "w1.mp4"
+    assert main(["-q", "render", str(src), "--mbrola", "de1", "-o", str(out),
+                 "--size", "64x48", "--fps", "10"]) == 0
+    info = probe(out)
+    assert info.codecs("audio") == ["aac"] and info.audio_rate == 16000
+    n = round(read(src).end * 10)
+    assert info.n_frames == n
+    assert info.audio_duration == pytest.approx(n / 10, abs=1 / 10)
+    assert np.sqrt(np.mean(read_audio_track(out) ** 2)) > 0.02  # speech, not silence
 
 
 def test_render_mbrola_needs_pho(realdata, tmp_path, capsys):
@@ -180,6 +199,31 @@ def test_model_show_chosen_visemes_and_framing(tmp_path, model):
     # the open vowel differs from rest far more than the closure (jaw lowered, lips shut) does
     rest, open_a, closed = tiles
     assert np.abs(open_a - rest).mean() > 2 * np.abs(closed - rest).mean()
+
+
+@pytest.mark.parametrize("view", ["front", "profile", "three-quarter"])
+def test_model_show_views_put_the_nose_where_the_camera_says(tmp_path, model, view):
+    """The rendered nose tip lies where the view's camera projects the model's nose tip."""
+    from festvis.render import RenderOptions, model_scene
+
+    out = tmp_path / f"{view}.png"
+    assert main(["-q", "model", "show", "-o", str(out), "--size", "160x160", "--view", view,
+                 "--frame", "face"]) == 0
+    img = iio.imread(out).astype(int)
+    cam = model_scene(model, RenderOptions(size=(160, 160), view=view, framing="face")).camera
+    rest = model.points(model.alpha_of("_"))
+    nose = cam.project(rest[model.landmarks["nose_tip"]][None], (160, 160))[0]
+    root = cam.project(rest[model.landmarks["nose_root"]][None], (160, 160))[0]
+    assert 0 < nose[0] < 160 and 0 < nose[1] < 160
+    if view == "front":
+        assert abs(nose[0] - 80) < 3  # the nose on the vertical midline
+    else:
+        # seen from the speaker's right the face looks right: at the nose tip's row the
+        # head's rightmost pixel is the nose tip
+        row = img[int(nose[1])]
+        skin = np.nonzero(np.any(np.abs(row - 255) > 6, axis=1))[0]
+        assert abs(skin.max() - nose[0]) <= 3
+        assert nose[0] > root[0]
 
 
 def test_model_show_errors(tmp_path, capsys):

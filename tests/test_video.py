@@ -230,3 +230,16 @@ def test_failed_write_keeps_the_old_file(tmp_path):
             FrameWriter(target, fps=FPS, size=(W, H)) as w:
         w.append(np.zeros((10, 10, 3), np.uint8))
     assert target.read_bytes() == b"old video"
+
+
+def test_encoder_threads_setting_is_reproducible(tmp_path):
+    from festvis.render.video import EncoderSettings
+
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"t{k}.mp4"
+        write_frames(out, frames(12), fps=FPS, size=(W, H),
+                     encoder=EncoderSettings(threads=1, preset="medium"))
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+    assert probe(tmp_path / "t0.mp4").n_frames == 12

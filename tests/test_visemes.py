@@ -290,10 +290,20 @@ def test_bad_map_files_are_reported(tmp_path):
     with pytest.raises(InputError, match="corpus consonants"):
         load_viseme_map(bad)
     bad.write_text("this is = = not toml")
-    with pytest.raises(InputError, match="not valid TOML"):
+    with pytest.raises(InputError, match="invalid TOML"):
         load_viseme_map(bad)
     with pytest.raises(InputError, match="no such"):
         load_viseme_map(tmp_path / "missing.toml")
+    bad.write_bytes(bytes(range(256)))  # was a UnicodeDecodeError traceback
+    with pytest.raises(InputError, match=r"bad\.toml: not UTF-8 text"):
+        load_viseme_map(bad)
+
+
+@pytest.mark.parametrize("fps", [0, -5, float("nan"), float("inf"), 1e6, True])
+def test_frame_rates_out_of_range_are_usage_errors(fps):
+    # inf was an OverflowError traceback from n_frames
+    with pytest.raises(UsageError, match="frame rate must be more than 0"):
+        place_targets(utt_of("_ 100 a: 100 _ 100"), "default", fps)
 
 
 # --------------------------------------------------------------------------- properties

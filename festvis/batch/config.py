@@ -32,6 +32,10 @@ TTS_ENGINES = ("espeak", "festival")
 #: File extensions that make an ``input`` cell a file rather than text.
 INPUT_FILE_SUFFIXES = (".lab", ".seg", ".segs", ".utt", ".pho", ".textgrid", ".mlf", ".rec",
                        ".txt", ".json", ".xlabel")
+#: Other spellings of the noise kinds (after lower-casing, ``_`` and spaces to ``-``).
+NOISE_ALIASES = {"ssn": "speech-shaped", "speechshaped": "speech-shaped",
+                 "speech-shaped-noise": "speech-shaped", "white-noise": "white",
+                 "": "none", "off": "none", "no": "none"}
 SNR_RANGE_DB = (-60.0, 60.0)
 MAX_FPS = 240.0
 MAX_SIZE = 4096
@@ -382,6 +386,7 @@ class _Resolver:
     def size(value: Any) -> tuple[int, int]:
         if isinstance(value, list | tuple) and len(value) == 2:
             parts = [str(v) for v in value]
+            value = "x".join(parts)
         else:
             parts = re.split(r"\s*[x×X*,]\s*", str(value).strip())
         try:
@@ -494,8 +499,7 @@ class _Resolver:
         fps = self.number("fps", values.get("fps", d.fps), 1.0, MAX_FPS, "frames/s")
         noise_cell = str(values.get("noise", "none")).strip()
         noise = noise_cell.lower().replace("_", "-").replace(" ", "-")
-        noise = {"ssn": "speech-shaped", "speechshaped": "speech-shaped", "": "none",
-                 "off": "none", "no": "none"}.get(noise, noise)
+        noise = NOISE_ALIASES.get(noise, noise)
         noise_path = noise_written = noise_sha = None
         if noise not in ("none", "white", "speech-shaped"):
             path, noise_sha = self.file("noise", noise_cell, (".wav",))
@@ -546,6 +550,48 @@ class _Resolver:
             coarticulation_tables_sha256=self.tables_sha,
             extra=dict(row.extra),
         )
+
+
+def check_defaults(defaults: Defaults, base: Path | None = None) -> None:
+    """Refuse command-line defaults that would fail every row, before any row is tried.
+
+    Raises
+    ------
+    UsageError
+        Naming the option and what it accepts.
+    """
+    from ..errors import UsageError
+
+    manifest = Manifest(path=(base or Path.cwd()) / "-", format="csv", rows=[], columns=[],
+                        extra_columns=[])
+    resolver = _Resolver(manifest, defaults, Path.cwd())
+    d = defaults
+    checks = [
+        ("--condition", lambda: resolver.choice("condition", d.condition, CONDITIONS)),
+        ("--tts", lambda: resolver.tts(d.tts)),
+        ("--size", lambda: resolver.size(d.size)),
+        ("--fps", lambda: resolver.number("fps", d.fps, 1.0, MAX_FPS, "frames/s")),
+        ("--view", lambda: resolver.choice("view", d.view, resolver.views)),
+        ("--backend", lambda: resolver.choice("backend", d.backend, resolver.backends)),
+        ("--unknown", lambda: resolver.choice("unknown", d.unknown, ("error", "warn"))),
+        ("--map", lambda: resolver.viseme_map(d.viseme_map)),
+    ]
+    if d.model is not None and not Path(d.model).is_file():
+        raise UsageError("--model: no such file", file=d.model)
+    for option, check in checks:
+        try:
+            check()
+        except CellError as exc:
+            raise UsageError(f"{option}: {re.sub(r'^column [^:]+: ', '', str(exc))}") from None
+    if d.coarticulation not in resolver.coarticulation_models:
+        raise UsageError(f"--coarticulation: no model named {d.coarticulation!r}; available: "
+                         f"{', '.join(resolver.coarticulation_models)}")
+    if d.phoneset is not None and d.phoneset not in resolver.phonesets:
+        raise UsageError(f"--phoneset: no phone set named {d.phoneset!r}; available: "
+                         f"{', '.join(resolver.phonesets)}")
+    if d.antialias is not None and d.antialias not in resolver.antialias_modes:
+        raise UsageError(f"--antialias: expected one of {', '.join(resolver.antialias_modes)}, "
+                         f"got {d.antialias!r}")
 
 
 def resolve_manifest(manifest: Manifest, outdir: Path,

@@ -52,9 +52,12 @@ def pin_blas_threads() -> None:
         return
     for name in _THREAD_VARIABLES:  # for libraries loaded later
         os.environ[name] = "1"
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(limits=1, user_api="blas")
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - a dependency; without it only new processes
+        pass
+    else:
+        threadpool_limits(limits=1, user_api="blas")
     _pinned = True
 
 

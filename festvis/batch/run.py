@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UsageError
-from .config import Defaults, ItemConfig, RowFailure, resolve_manifest
+from .config import Defaults, ItemConfig, RowFailure, check_defaults, resolve_manifest
 from .executors import run_dask, run_local, run_serial
 from .layout import LISTS_DIR, batch_lock, remove_temporaries
 from .lists import cell_of, presentation_lists, write_lists
@@ -121,8 +121,11 @@ def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,
     InputError
         If the manifest as a whole cannot be read (rows with problems fail on their own).
     UsageError
-        If ``outdir`` is a file or another batch is writing into it.
+        If ``outdir`` is a file, another batch is writing into it, or a value of
+        ``defaults`` is invalid (it would fail every row).
     """
+    if defaults is not None:
+        check_defaults(defaults)
     manifest = read_manifest(manifest_path)
     outdir = Path(outdir).absolute()
     if outdir.exists() and not outdir.is_dir():

@@ -15,7 +15,6 @@ target to its class.
 from __future__ import annotations
 
 import copy
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, UsageError
+from ..fileio import read_toml
 from ..resources import data_dir
 from ..visemes import Target
 from .base import PARAMS
@@ -51,11 +51,7 @@ def read_table(spec: str | Path | dict[str, Any]) -> tuple[dict[str, Any], str]:
     if isinstance(spec, dict):
         return copy.deepcopy(spec), "<parameters>"
     path = table_path(spec)
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh), str(path)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"not valid TOML: {exc}", file=path) from None
+    return read_toml(path, "a TOML coarticulation parameter table"), str(path)
 
 
 @dataclass

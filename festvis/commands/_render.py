@@ -68,6 +68,9 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
                         choices=("ultrafast", "superfast", "veryfast", "faster", "fast",
                                  "medium", "slow", "slower", "veryslow"),
                         help="H.264 encoder speed against file size (default: %(default)s)")
+    parser.add_argument("--threads", type=int, default=None, metavar="N",
+                        help="H.264 encoder threads (default: from the number of cores; the "
+                             "bytes of the file depend on it)")
 
 
 def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
@@ -104,7 +107,9 @@ def encoder_from_args(args: argparse.Namespace):
 
     if not 0 <= args.crf <= 51:
         raise UsageError(f"--crf {args.crf}: expected 0 .. 51")
-    return EncoderSettings(crf=args.crf, preset=args.preset)
+    if args.threads is not None and not 1 <= args.threads <= 64:
+        raise UsageError(f"--threads {args.threads}: expected 1 .. 64")
+    return EncoderSettings(crf=args.crf, preset=args.preset, threads=args.threads)
 
 
 def curves_from_args(utt, model, args: argparse.Namespace):

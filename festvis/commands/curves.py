@@ -61,32 +61,38 @@ def parse_params(items: list[str]) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the curves and write them."""
+    import contextlib
     from pathlib import Path
 
     from ..curves import compute_curves, curves_csv, viseme_textgrid, write_curves
     from ..errors import UsageError
     from ..fileio import atomic_path
     from ..model import load_model
-    from ..visemes import load_viseme_map
+    from ..visemes import check_fps, load_viseme_map
 
     if args.output != "-" and Path(args.output).suffix.lower() not in (".csv", ".json"):
         raise UsageError(f"{args.output}: curves are written as .csv or .json")
     if args.textgrid is not None and Path(args.textgrid).suffix.lower() != ".textgrid":
         raise UsageError(f"{args.textgrid}: the viseme tiers are written as a .TextGrid")
+    check_fps(args.fps, "--fps")
     params = parse_params(args.param)
     vmap = load_viseme_map(args.map)
     model = load_model(args.model)
     utt = load_input(args)
     curves = compute_curves(utt, model, viseme_map=vmap, coarticulation=args.coarticulation,
                             fps=args.fps, params=params)
-    tg = viseme_textgrid(curves) if args.textgrid else None
-    if args.output == "-":
-        sys.stdout.write(curves_csv(curves))
-    else:
-        write_curves(curves, args.output)
-    if tg is not None:
-        with atomic_path(args.textgrid) as tmp:
-            tg.save(str(tmp), format="long_textgrid", includeBlankSpaces=True)
+    with contextlib.ExitStack() as stack:
+        # Both files go to temporary names first; the TextGrid is renamed into place
+        # before the curves, and a failure in either leaves neither file.
+        out = None if args.output == "-" else stack.enter_context(atomic_path(args.output))
+        if args.textgrid:
+            tmp = stack.enter_context(atomic_path(args.textgrid))
+            viseme_textgrid(curves).save(str(tmp), format="long_textgrid",
+                                         includeBlankSpaces=True)
+        if out is None:
+            sys.stdout.write(curves_csv(curves))
+        else:
+            write_curves(curves, out)
     if not args.quiet:
         for note in utt.notes:
             print(f"festvis: note: {note}", file=sys.stderr)

@@ -89,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
     if bad or not save:
         raise UsageError(f"--save: unknown file kind(s) {', '.join(bad) or '(none given)'}; "
                          "expected a comma-separated list of segs, utt, wave, pho")
+    if Path(args.dir).exists() and not Path(args.dir).is_dir():
+        raise UsageError(f"--dir {args.dir}: exists and is not a directory")
     if args.render and ("wave" not in save or not {"segs", "utt"} & set(save)):
         raise UsageError("--render needs wave and segs or utt in --save")
     sys.stdout.write(snippet(args.dir, render=args.render, stream=args.stream, save=save,

@@ -79,6 +79,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ..errors import UsageError
     from ..fit import fit_references, format_report, initial_model, list_parameters
 
@@ -88,6 +90,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if not args.output:
         raise UsageError("festvis fit needs -o PARAMS.toml (the fitted parameter file)")
+    if Path(args.output).suffix.lower() != ".toml":
+        raise UsageError(f"{args.output}: the fitted parameters are written as a .toml file "
+                         "(festvis compare and curves recognize parameter files by it)")
     patterns = [p.strip() for item in args.fit for p in item.split(",") if p.strip()]
     outcome = fit_references(args.references, model, patterns=patterns, tie=args.tie,
                              fit_to=args.fit_to, holdout=args.holdout, seed=args.seed,

@@ -86,14 +86,13 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import UsageError
     from ..fileio import write_text_atomic
     from ..model import load_model
-    from ..visemes import load_viseme_map, select_targets
+    from ..visemes import check_fps, load_viseme_map, select_targets
 
     suffix = Path(args.output).suffix.lower() if args.output else None
     if suffix not in (None, ".csv", ".tsv", ".json"):
         raise UsageError(f"{args.output}: the key-frame table is written as .csv, .tsv or "
                          ".json")
-    if not args.fps > 0:
-        raise UsageError(f"--fps must be positive, not {args.fps:g}")
+    check_fps(args.fps, "--fps")
     vmap = load_viseme_map(args.map)
     model = load_model(args.model)
     utt = load_input(args)

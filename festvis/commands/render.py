@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="make the audio from the .pho input with MBROLA and this voice "
                             "(de1, de2, ... or a voice file)")
     sound.add_argument("--silent", action="store_true", help="write no audio track")
+    parser.add_argument("--mbrola-ignore-missing", action="store_true",
+                        help="with --mbrola: let MBROLA skip diphones the voice lacks (mbrola -e), "
+                             "as IMS German Festival does")
     add_curve_arguments(parser)
     add_look_arguments(parser)
     add_video_arguments(parser)
@@ -56,15 +59,20 @@ def run(args: argparse.Namespace) -> int:
     if args.mbrola is not None and utt.format != "pho":
         raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was read as "
                          f"{utt.format}")
-    curves = curves_from_args(utt, model, args)
-    if args.silent:
-        return render_and_report(curves, model, args.output, args, audio=None, notes=notes)
+    if args.mbrola_ignore_missing and args.mbrola is None:
+        raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
     if args.mbrola is not None:
         from ..tts import mbrola
 
+        # MBROLA runs before the curves so that a missing voice or diphone fails fast.
         with tempfile.TemporaryDirectory(prefix="festvis-mbrola-") as tmp:
-            wav = mbrola.synthesize(args.input, args.mbrola, Path(tmp) / "speech.wav")
+            wav = mbrola.synthesize(args.input, args.mbrola, Path(tmp) / "speech.wav",
+                                    ignore_missing_diphones=args.mbrola_ignore_missing)
+            curves = curves_from_args(utt, model, args)
             return render_and_report(curves, model, args.output, args, audio=wav, notes=notes)
+    curves = curves_from_args(utt, model, args)
+    if args.silent:
+        return render_and_report(curves, model, args.output, args, audio=None, notes=notes)
     audio = args.audio if args.audio is not None else utt.audio
     if audio is None and output_kind(args.output) == "video":
         notes.append("no audio given (--audio WAV): the video is silent")

@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..fileio import read_input_bytes, write_text_atomic
+from ..fileio import read_toml, write_text_atomic
 
 HEADER = "# festvis coarticulation parameters"
 #: Top-level keys of the file itself (everything else belongs to the coefficient table).
@@ -52,18 +52,7 @@ def load_params_file(path: str | os.PathLike[str]) -> tuple[str, dict[str, Any]]
         ``model`` string, ``params`` not a table, ``table`` without a ``[classes]``
         table.
     """
-    import tomllib
-
-    data = read_input_bytes(path)
-    try:
-        doc = tomllib.loads(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text; expected a TOML parameter file", file=path) from None
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"\(at line (\d+), column \d+\)", str(exc))
-        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(exc))
-        raise InputError(f"invalid TOML: {msg}", file=path,
-                         line=int(m.group(1)) if m else None) from None
+    doc = read_toml(path, "a TOML parameter file")
     model = doc.get("model")
     if not isinstance(model, str) or not model:
         raise InputError("no 'model = \"NAME\"' line (the coarticulation model the "

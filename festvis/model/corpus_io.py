@@ -65,14 +65,13 @@ from __future__ import annotations
 import csv
 import io
 import os
-import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError, ModelError
+from ..fileio import parse_toml, read_input_text
 from .corpus import DEFAULT_DIRECTIONS, DEFAULT_GUIDES, Corpus
 from .guided_pca import PARAMS
 
@@ -88,14 +87,7 @@ def _line_of(text: str, needle: str) -> int | None:
 
 
 def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise InputError("no such file", file=path) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", file=path) from None
-    except OSError as exc:
-        raise InputError(f"cannot read: {exc.strerror}", file=path) from None
+    return read_input_text(path, "a corpus file (TOML or CSV)")
 
 
 def _csv_rows(path: Path, header: tuple[str, ...], optional: tuple[str, ...] = ()) -> tuple[
@@ -158,12 +150,7 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:
     """
     toml_path = corpus_toml_path(path)
     text = _read_text(toml_path)
-    try:
-        meta = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise InputError(f"invalid TOML: {str(exc).split(' (at')[0]}", file=toml_path,
-                         line=int(m.group(1)) if m else None) from None
+    meta = parse_toml(text, toml_path)
     if meta.get("format") != FORMAT:
         raise InputError(f"not a festvis corpus: expected format = \"{FORMAT}\"",
                          file=toml_path, line=_line_of(text, "format"))

@@ -290,11 +290,16 @@ class EncoderSettings:
         x264 speed/size trade-off (``ultrafast`` .. ``veryslow``).
     audio_bitrate
         AAC bit rate, e.g. ``"128k"``.
+    threads
+        x264 encoder threads; ``None`` lets x264 choose from the number of cores. The
+        encoded bytes depend on the thread count, so reproducible files across
+        machines need a fixed number (the batch runner uses 1).
     """
 
     crf: int = 18
     preset: str = "veryfast"
     audio_bitrate: str = "128k"
+    threads: int | None = None
 
 
 class FrameWriter:
@@ -392,6 +397,8 @@ class FrameWriter:
         ffmpeg_exe()  # a clear ToolError if the binary is missing
         output_params = ["-crf", str(self.encoder.crf), "-preset", self.encoder.preset,
                          "-map_metadata", "-1"]
+        if self.encoder.threads is not None:
+            output_params += ["-threads", str(int(self.encoder.threads))]
         if path.suffix in (".mp4", ".m4v", ".mov"):
             output_params += ["-movflags", "+faststart"]
         if audio_path is not None:

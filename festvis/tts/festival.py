@@ -16,6 +16,7 @@ The plugin writes each utterance Festival synthesizes as ``uttNNNN.segs``,
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import shutil
@@ -251,10 +252,14 @@ def run_festival(
     Raises
     ------
     UsageError
-        For empty text or an unknown or malformed voice name.
+        For empty text, an unknown or malformed voice name, or a timeout that is
+        not a positive number.
     ToolError
         If Festival is missing, fails, or saves no utterance.
     """
+    if timeout is not None and not 0 < timeout < math.inf:
+        raise UsageError(f"--timeout: Festival's time limit must be a positive number of "
+                         f"seconds, not {timeout:g}")
     festival = festival_program(program)
     if not text.strip():
         raise UsageError("no text to synthesize (the text is empty)")

@@ -205,10 +205,10 @@ def explain_failure(pho: Path, voice: str, database: Path, returncode: int, outp
         return InputError(
             f"MBROLA voice '{voice}' ({database}) has no diphone {first}-{second}{also}: a "
             f"phone not in the voice's phone set, or a sequence it cannot say; fix the "
-            f".pho, use another voice, or have missing diphones said as silence with "
-            f"MBROLA's -e (mbrola -e {shlex.quote(str(database))} {shlex.quote(str(pho))} "
-            f"speech.wav, then render with --audio "
-            f"speech.wav)", file=pho, line=_diphone_line(pho, first, second))
+            f".pho, use another voice, or have missing diphones said as silence "
+            f"(festvis render --mbrola-ignore-missing, i.e. MBROLA's -e: mbrola -e "
+            f"{shlex.quote(str(database))} {shlex.quote(str(pho))} speech.wav)",
+            file=pho, line=_diphone_line(pho, first, second))
     bad = _BAD_LINE.search(output)
     if bad:
         return InputError(f"MBROLA cannot read the line {bad.group(1).strip()!r}: "
