@@ -432,9 +432,7 @@ def initial_model(name: str, params_file: str | None = None,
         For an unknown model, a parameter file of another model, a malformed item, or
         a model without numeric parameters.
     """
-    import json
-
-    from .coarticulation import get_model
+    from .coarticulation import get_model, parse_params
     from .compare.paramsfile import load_params_file
 
     params: dict[str, Any] = {}
@@ -442,14 +440,7 @@ def initial_model(name: str, params_file: str | None = None,
         file_model, params = load_params_file(params_file)
         if file_model != name:
             raise UsageError(f"{params_file} holds parameters of {file_model!r}, not {name!r}")
-    for item in param_items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise UsageError(f"--param {item!r}: expected KEY=VALUE")
-        try:
-            params[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
-            params[key.strip()] = value
+    params.update(parse_params(list(param_items)))
     model = get_model(name, **params)
     if not callable(getattr(model, "vector_names", None)) or not model.vector_names():
         raise UsageError(f"coarticulation model {name!r} has no numeric parameters to fit")

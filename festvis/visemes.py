@@ -99,10 +99,20 @@ class ConsonantRule:
     shape
         ``"corpus"`` (targets ``ctx + part + ctx``) or ``"context"`` (no target of
         its own: it takes its neighbours' shape, as the glottal stop).
+    hold
+        ``None`` (a key frame at the placement's position), or one ``(start, end)``
+        span per part, as fractions of the segment (0 onset, 1 offset), over which
+        the part's target is *held*: the occlusion of a stop or nasal (the lips
+        stay closed from the onset to the release of p, b, m), the constriction
+        of a fricative. Every coarticulation model keeps a held target over its
+        whole span (interpolators get a knot at every frame of it, dominance
+        models take tau = 0 inside it), so the closure shows in every video frame
+        of the segment at any frame rate.
     """
 
     parts: tuple[str, ...]
     shape: str = "corpus"
+    hold: tuple[tuple[float, float], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -298,6 +308,27 @@ def _check_class(value: Any, phone: str, where: str) -> str:
     return value
 
 
+def _parse_hold(value: Any, phone: str, n_parts: int, shape: str,
+                where: str) -> tuple[tuple[float, float], ...] | None:
+    """A consonant's ``hold``: ``[x0, x1]`` (one part) or one such span per part."""
+    if value is None:
+        return None
+    if shape != "corpus":
+        raise InputError(f"consonant {phone!r}: a hold needs a corpus shape", file=where)
+    spans = value if n_parts > 1 else [value]
+    ok = isinstance(spans, list) and len(spans) == n_parts and all(
+        isinstance(sp, list) and len(sp) == 2
+        and all(isinstance(x, int | float) and not isinstance(x, bool) and 0 <= x <= 1
+                for x in sp) and sp[0] <= sp[1] for sp in spans)
+    if ok and any(b[0] < a[1] for a, b in pairwise(spans)):
+        ok = False
+    if not ok:
+        shown = "[start, end]" if n_parts == 1 else "[[start, end], [start, end]] (one per part)"
+        raise InputError(f"consonant {phone!r}: hold must be {shown}, fractions of the "
+                         f"segment from 0 to 1 in increasing order, not {value!r}", file=where)
+    return tuple((float(a), float(b)) for a, b in spans)
+
+
 def parse_viseme_map(data: dict[str, Any], *, name: str | None = None,
                      path: Path | None = None) -> VisemeMap:
     """Build a :class:`VisemeMap` from the parsed TOML ``data``; errors name ``path``."""
@@ -341,7 +372,9 @@ def parse_viseme_map(data: dict[str, Any], *, name: str | None = None,
             if not isinstance(parts, list) or not 1 <= len(parts) <= 2 or bad:
                 raise InputError(f"consonant {phone!r}: {parts!r} is not one or two corpus "
                                  f"consonants ({' '.join(CORPUS_CONSONANTS)})", file=where)
-        consonants[phone] = ConsonantRule(tuple(parts) if shape == "corpus" else (), shape)
+        hold = _parse_hold(rule.get("hold"), phone, len(parts), shape, where)
+        consonants[phone] = ConsonantRule(tuple(parts) if shape == "corpus" else (), shape,
+                                          hold)
     pauses: dict[str, str] = {}
     for phone, rule in data.get("pauses", {"_": {"viseme": REST}}).items():
         pauses[phone] = rule.get("viseme", REST) if isinstance(rule, dict) else REST
@@ -425,7 +458,10 @@ class Target:
     context
         The vowel context class (a, i, u, 9) of a consonant target, else ``None``.
     knots
-        Key-frame times in seconds: ``(time,)``, or every frame of a hold.
+        Key-frame times in seconds: ``(time,)``, or the knots of a hold (evenly
+        spaced at most a frame apart for vowels and pauses; for a consonant hold,
+        its two ends and every video frame between them; every frame of a
+        snapped hold).
     frames
         ``(first, last)`` video frame of the key frame(s) when the map snaps to
         frames, else ``None``.
@@ -654,6 +690,26 @@ def place_targets(utt: Utterance, vmap: str | Path | VisemeMap = "default",
         return {"time": k0 / fps, "end": k1 / fps,
                 "knots": tuple(k / fps for k in range(k0, k1 + 1)), "frames": (k0, k1)}
 
+    def held(t0: float, t1: float) -> dict[str, Any]:
+        """A consonant hold from t0 to t1 (s): exact, or the frames within it if snapped.
+
+        The knots of an exact hold are its ends and every video frame between them,
+        so that interpolating models (spline, pchip, linear) pass through the
+        target at each frame of the hold, not only at evenly spaced knots that
+        a spline may bend away from between them.
+        """
+        if not snapped:
+            if t1 <= t0:
+                return span(t0, t1)
+            k = np.arange(math.floor(t0 * fps) + 1, math.ceil(t1 * fps)) / fps
+            inner = [float(x) for x in k if t0 + 1e-4 < x < t1 - 1e-4]
+            return {"time": t0, "end": t1, "knots": (t0, *inner, t1)}
+        k0 = math.ceil(t0 * fps - _EPS)
+        k1 = min(math.floor(t1 * fps + _EPS), last)
+        if k1 < k0:  # no frame inside: the frame nearest the centre
+            k0 = k1 = _frame_of(0.5 * (t0 + t1), fps, pl.snap, last)
+        return frame_span(k0, k1)
+
     targets: list[Target] = []
     for i, seg in enumerate(segs):
         ph, kind = phones[i], kinds[i]
@@ -712,6 +768,20 @@ def place_targets(utt: Utterance, vmap: str | Path | VisemeMap = "default",
             if rule.shape == "context":
                 continue
             ctxs = _contexts(i, (before[i], after[i]), segs, vmap)
+            if rule.hold is not None:
+                spans = list(rule.hold)
+                if len(rule.parts) == 1 and len(ctxs) == 2:
+                    # two contexts: the first half of the hold in the preceding vowel's
+                    # context, the second in the following one's
+                    (h0, h1), = spans
+                    spans = [(h0, 0.5 * (h0 + h1)), (0.5 * (h0 + h1), h1)]
+                parts = rule.parts * len(spans) if len(rule.parts) == 1 else rule.parts
+                cs = ctxs * (len(spans) // len(ctxs))
+                for part, c, (h0, h1) in zip(parts, cs, spans, strict=True):
+                    where = held(pos(h0), pos(h1))
+                    targets.append(Target(viseme=c + part + c, phone=ph, segment=i,
+                                          role="consonant", part=part, context=c, **where))
+                continue
             if len(rule.parts) == 1:
                 xs = pl.consonant_both if len(ctxs) == 2 else (pl.consonant,)
                 plan = [(rule.parts[0], c, x) for c, x in zip(ctxs, xs, strict=True)]

@@ -53,13 +53,15 @@ def write_manifest(path: Path, n: int, size: str, fps: float) -> None:
                              "0" if noisy else "", size, fps])
 
 
-def tree_digest(outdir: Path) -> str:
-    digest = hashlib.sha256()
-    for path in sorted(outdir.rglob("*")):
-        if path.is_file():
-            digest.update(path.relative_to(outdir).as_posix().encode())
-            digest.update(hashlib.sha256(path.read_bytes()).digest())
-    return digest.hexdigest()
+def tree_digests(outdir: Path) -> dict[str, str]:
+    """Relative path -> SHA-256 of every file under ``outdir``."""
+    return {p.relative_to(outdir).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(outdir.rglob("*")) if p.is_file()}
+
+
+def config_hashes(outdir: Path) -> dict[str, str]:
+    results = json.loads((outdir / "results.json").read_text(encoding="utf-8"))
+    return {item["id"]: item["config_hash"] for item in results["items"]}
 
 
 def main() -> int:
@@ -95,14 +97,26 @@ def main() -> int:
             results = json.loads((outdir / "results.json").read_text(encoding="utf-8"))
             seconds = sum(item["video_duration_s"] for item in results["items"])
             frames = sum(item["frames"] for item in results["items"])
-            digests[jobs] = tree_digest(outdir)
+            digests[jobs] = (tree_digests(outdir), config_hashes(outdir))
             print(f"jobs={jobs}: {args.items} stimuli ({seconds:.1f} s of video, mean "
                   f"{seconds / args.items:.2f} s, {frames} frames) in {elapsed:.1f} s: "
                   f"{args.items / elapsed * 60:.1f} stimuli/min, "
                   f"{seconds / elapsed:.2f} s of stimulus per s, {frames / elapsed:.1f} frames/s")
-    identical = len(set(digests.values())) == 1
-    print(f"outputs identical across job counts: {'yes' if identical else 'NO'}")
-    return 0 if identical else 1
+    runs = list(digests.values())
+    first_files, first_hashes = runs[0]
+    differing = sorted({name for files, _ in runs[1:] for name in set(files) | set(first_files)
+                        if files.get(name) != first_files.get(name)})
+    changed = sorted({i for _, hashes in runs[1:] for i in hashes
+                      if hashes[i] != first_hashes.get(i)})
+    if not differing:
+        print("outputs identical across job counts: yes")
+        return 0
+    print(f"outputs identical across job counts: NO ({len(differing)} of {len(first_files)} "
+          f"files differ, e.g. {differing[0]})")
+    if changed:
+        print(f"  the configuration of {len(changed)} items changed between the runs (festvis "
+              "code or data edited meanwhile), so the runs are not comparable")
+    return 1
 
 
 if __name__ == "__main__":

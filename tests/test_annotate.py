@@ -139,6 +139,17 @@ def test_refuses_to_bind_to_anything_but_loopback(model, photos, tmp_path):
     assert "127.0.0.1" in result.stderr and "Traceback" not in result.stderr
 
 
+def test_an_output_that_is_not_json_is_refused_before_serving(photos, tmp_path, capsys):
+    # Regression: -o lm.xyz started the server and would have saved JSON under any name.
+    from festvis.cli import main
+
+    assert main(["annotate", str(photos[0]), str(photos[1]), "-o", str(tmp_path / "lm.xyz"),
+                 "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "lm.xyz: the landmarks are written as a .json" in err
+    assert not (tmp_path / "lm.xyz").exists()
+
+
 def test_foreign_host_header_and_missing_token_are_refused(model, photos, tmp_path):
     out = tmp_path / "lm.json"
     with _server(model, photos, out) as srv:

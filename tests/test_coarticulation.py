@@ -488,3 +488,13 @@ def test_ohman_parameter_vector():
                            ("a", "vowel", "a", 0.3)])
     pchip = get_model("pchip").trajectory([], [targets[0], targets[2]], [0.2])
     assert np.allclose(m.trajectory([], targets, [0.2]), pchip)
+
+
+def test_param_items_are_json_or_text_and_malformed_ones_are_refused():
+    from festvis.coarticulation import parse_params
+
+    assert parse_params(["cutoff=9", "bc_type=natural", " k =[1, 2]"]) == {
+        "cutoff": 9, "bc_type": "natural", "k": [1, 2]}
+    for bad in ("noequals", "=3"):
+        with pytest.raises(UsageError, match="expected KEY=VALUE"):
+            parse_params([bad])

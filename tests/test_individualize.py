@@ -325,6 +325,11 @@ def test_cli_reports_bad_landmarks_on_one_line(person, tmp_path, capsys):
                  "cylindrical", "--texture-size", "big", "-o", str(out)]) == 2
     assert "--texture-size 'big'" in capsys.readouterr().err
     assert not out.exists()
+    # Regression: -o person.xyz wrote a model under a name no command loads as one.
+    assert main([*args[:-2], "--landmarks", str(paths["landmarks"]), "-o",
+                 str(tmp_path / "person.xyz")]) == 2
+    assert "person.xyz: a model file is written as .npz" in capsys.readouterr().err
+    assert not (tmp_path / "person.xyz").exists()
 
 
 # ---------------------------------------------------------------------- texture helpers

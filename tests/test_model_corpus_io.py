@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -150,6 +151,24 @@ def test_build_model_cli_error_is_one_line_and_writes_nothing(corpus_dir, tmp_pa
     err = capsys.readouterr().err.strip()
     assert "visemes.csv:5: unknown point 'nosuch'" in err and "\n" not in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("make, message", [
+    # Regressions: -o m.xyz wrote a model under any name; a report that could not be
+    # written left the model written beside nothing.
+    (lambda d: ["-o", str(d / "m.xyz")], r"m\.xyz: a model file is written as \.npz"),
+    (lambda d: ["-o", str(d / "m.npz"), "--report", str(d / "r.txt")],
+     r"r\.txt: the report is written as a \.json"),
+    (lambda d: ["-o", str(d / "m.npz"), "--report", str(d / "taken.json")],
+     r"taken\.json: cannot write: is a directory"),
+])
+def test_build_model_output_errors_leave_nothing(corpus_dir, tmp_path, capsys, make, message):
+    out_dir = tmp_path / "out"
+    (out_dir / "taken.json").mkdir(parents=True)
+    assert main(["build-model", str(corpus_dir), *make(out_dir)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and re.search(message, err), err
+    assert [p.name for p in out_dir.iterdir()] == ["taken.json"]
 
 
 def test_the_exported_generic_corpus_rebuilds_the_bundled_model(tmp_path):

@@ -107,6 +107,8 @@ def test_files_that_are_not_models(tmp_path):
     with pytest.raises(ModelError, match="not a festvis model file") as info:
         load_model(junk)
     assert str(junk) in str(info.value)
+    # Regression: a text file was read as a pickle and the message spoke of allow_pickle.
+    assert "not an .npz archive" in str(info.value) and "pickle" not in str(info.value)
     with pytest.raises(ModelError, match="no such model file"):
         load_model(tmp_path / "absent.npz")
     with zipfile.ZipFile(tmp_path / "empty.npz", "w"):

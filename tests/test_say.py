@@ -143,6 +143,15 @@ def test_mama_open_vowel_and_lip_closure(tmp_path):
     region_open = frames[open_k][box].astype(int)
     region_closed = frames[closed_k][box].astype(int)
     assert np.abs(region_open - region_closed).mean() > 15  # clearly different mouths
+    # EVERY bilabial closes, in every frame of its occlusion (not just the most closed
+    # one): the m m b m of "Mama baut eine Mauer", each shown by at least one frame
+    bilabials = [s for s in utt.segments if s.phone in {"m", "b", "p"}]
+    assert [s.phone for s in bilabials] == ["m", "m", "b", "m"]
+    for seg in bilabials:
+        ks = [k for k in range(len(frames)) if seg.start <= k / FPS < seg.end]
+        assert ks, seg
+        heights = [cavity_height(frames[k], box) for k in ks]
+        assert max(heights) <= 0.5, (seg, ks, heights)
 
 
 def test_say_is_deterministic(tmp_path):

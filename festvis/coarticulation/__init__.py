@@ -110,3 +110,27 @@ def get_model(name: str | CoarticulationModel, **params: Any) -> CoarticulationM
     if not callable(getattr(model, "trajectory", None)):
         raise UsageError(f"coarticulation model {name!r} has no trajectory() method")
     return model
+
+
+def parse_params(items: list[str]) -> dict[str, Any]:
+    """Model settings from ``--param KEY=VALUE`` items, each VALUE as JSON or else as text.
+
+    ``["cutoff=9", "bc_type=natural"]`` -> ``{"cutoff": 9, "bc_type": "natural"}``.
+
+    Raises
+    ------
+    UsageError
+        For an item without ``=`` or with an empty key.
+    """
+    import json
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"--param {item!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out

@@ -19,9 +19,13 @@ order, each to the result of the previous ones,
 .. math:: x^{(s)} = x^{(s-1)} + k_s(t)\\, w_s \\odot (c_s - x^{(s-1)}),
 
 and a consonant's rise (fall) is shortened so that it does not reach into the
-key span of the consonant before (after) it; thus within a cluster each
-consonant still reaches :math:`w_s` of its own target, and the lips close fully
-for a bilabial (:math:`w = 1`). Every step is a convex combination, so the
+key span of the consonant before (after) it, nor back (on) past the key frame of
+the nearest vowel or pause before (after) it; thus within a cluster each
+consonant still reaches :math:`w_s` of its own target, the lips close fully
+for a bilabial (:math:`w = 1`) over its whole key span (the viseme map holds
+p, b, m over the occlusion), and a vowel between two consonants still reaches
+its target at its key frame instead of being covered by their overlapping
+gestures. Every step is a convex combination, so the
 result stays within the range of the targets; :math:`k` is continuous, so the
 trajectory is. Each gesture touches only the frames within its ramps: the cost
 is linear in the length of the utterance. Coefficients per phone class and
@@ -125,14 +129,25 @@ class OhmanModel(CoarticulationModel):
         w = self._table.per_target(cons)["w"]
         t0 = np.array([t.time for t in cons])
         t1 = np.array([t.end for t in cons])
+        # key frames of the vowel track: a gesture ramps up from the carrier before
+        # it and back down to the carrier after it, not past them
+        track = [t for t in targets if t.role != "consonant"]
+        c_end = np.sort([t.end for t in track])
+        c_start = np.sort([t.time for t in track])
         for i, tgt in enumerate(cons):
             start = t0[i] - self.rise
             if i > 0:
                 start = max(start, t1[i - 1])
+            k = int(np.searchsorted(c_end, t0[i], side="right"))
+            if k > 0:
+                start = max(start, c_end[k - 1])
             start = min(start, t0[i] - MIN_RAMP)
             stop = t1[i] + self.fall
             if i + 1 < len(cons):
                 stop = min(stop, t0[i + 1])
+            k = int(np.searchsorted(c_start, t1[i], side="left"))
+            if k < len(c_start):
+                stop = min(stop, c_start[k])
             stop = max(stop, t1[i] + MIN_RAMP)
             lo = int(np.searchsorted(times, start, side="left"))
             hi = int(np.searchsorted(times, stop, side="right"))

@@ -49,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port must be 0..65535, got {args.port}")
     front, profile, output = Path(args.front), Path(args.profile), Path(args.output)
+    if output.suffix.lower() != ".json":
+        raise UsageError(f"{output}: the landmarks are written as a .json file")
     initial = read_landmarks(output) if output.exists() else None
     side = args.side or (initial.side if initial is not None else "right")
     if initial is not None and args.side and initial.side != args.side:

@@ -26,22 +26,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the corpus, run guided PCA, write the model."""
+    import contextlib
     import json
+    from pathlib import Path
 
     import numpy as np
 
-    from ..fileio import write_text_atomic
+    from ..errors import UsageError
+    from ..fileio import atomic_path, write_text_atomic
     from ..model.build import build_model
     from ..model.corpus_io import read_corpus
-    from ..model.modelfile import save_model
+    from ..model.modelfile import check_model_path, save_model
     from ..model.report import model_report
 
+    check_model_path(args.output)
+    if args.report and Path(args.report).suffix.lower() != ".json":
+        raise UsageError(f"{args.report}: the report is written as a .json file")
     corpus = read_corpus(args.corpus)
     model, result = build_model(corpus)
-    save_model(model, args.output)
     rep = model_report(model, result)
-    if args.report:
-        write_text_atomic(args.report, json.dumps(rep, indent=2, sort_keys=True) + "\n")
+    with contextlib.ExitStack() as stack:
+        # The report goes to its temporary name first and into place just before the
+        # model: a failure in either leaves neither file.
+        out = stack.enter_context(atomic_path(args.output))
+        if args.report:
+            report = stack.enter_context(atomic_path(args.report))
+            write_text_atomic(report, json.dumps(rep, indent=2, sort_keys=True) + "\n")
+        save_model(model, out)
     if not args.quiet:
         ve = result.variance_explained
         print(f"{args.output}: {len(model.viseme_labels)} visemes, {model.n_points} points")

@@ -9,7 +9,6 @@ teeth) as CSV or JSON, and optionally the chosen visemes as a Praat TextGrid
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from ._common import add_input_arguments, load_input
@@ -44,19 +43,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def parse_params(items: list[str]) -> dict:
-    """``["cutoff=9", "bc_type=natural"]`` -> ``{"cutoff": 9, "bc_type": "natural"}``."""
-    from ..errors import UsageError
+    """``["cutoff=9", "bc_type=natural"]`` -> ``{"cutoff": 9, "bc_type": "natural"}``.
 
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise UsageError(f"--param {item!r}: expected KEY=VALUE")
-        try:
-            out[key.strip()] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key.strip()] = value
-    return out
+    See :func:`festvis.coarticulation.parse_params` (kept here for the commands that
+    import it from this module).
+    """
+    from ..coarticulation import parse_params as parse
+
+    return parse(items)
 
 
 def run(args: argparse.Namespace) -> int:

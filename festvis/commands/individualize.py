@@ -56,7 +56,9 @@ def run(args: argparse.Namespace) -> int:
     from ..individualize.landmarks import read_landmarks
     from ..individualize.photos import read_photo
     from ..model import load_model, save_model
+    from ..model.modelfile import check_model_path
 
+    check_model_path(args.output)
     landmarks = read_landmarks(args.landmarks)
     if args.side is not None and args.side != landmarks.side:
         if landmarks.profile.points:

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..errors import ModelError
+from ..errors import ModelError, UsageError
 from ..fileio import atomic_path
 from .articulatory import ArticulatoryModel
 from .guided_pca import PARAMS
@@ -117,9 +117,26 @@ def model_bytes(model: ArticulatoryModel) -> bytes:
     return buf.getvalue()
 
 
-def save_model(model: ArticulatoryModel, path: str | os.PathLike[str]) -> Path:
-    """Write ``model`` to ``path`` atomically (same model, same bytes)."""
+def check_model_path(path: str | os.PathLike[str]) -> Path:
+    """Return ``path`` if it names a model file to write (``.npz``), else raise UsageError.
+
+    Commands call it before their work, so that a wrong name fails at once.
+    """
     path = Path(path)
+    if path.suffix.lower() != ".npz":
+        raise UsageError(f"{path}: a model file is written as .npz (a NumPy archive)")
+    return path
+
+
+def save_model(model: ArticulatoryModel, path: str | os.PathLike[str]) -> Path:
+    """Write ``model`` to ``path`` atomically (same model, same bytes).
+
+    Raises
+    ------
+    UsageError
+        If ``path`` does not end in ``.npz``.
+    """
+    path = check_model_path(path)
     data = model_bytes(model)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
@@ -146,6 +163,9 @@ def load_model_file(path: str | os.PathLike[str]) -> ArticulatoryModel:
     path = Path(path)
     if not path.is_file():
         raise _fail(path, "no such model file" if not path.exists() else "is not a file")
+    if not zipfile.is_zipfile(path):
+        # np.load would try such a file as a pickle and speak of allow_pickle.
+        raise _fail(path, "not a festvis model file (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}

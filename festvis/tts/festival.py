@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import shutil
 import subprocess
 import unicodedata
 import wave
@@ -31,6 +30,7 @@ from ..errors import InputError, ToolError, UsageError
 from ..fileio import atomic_path
 from ..resources import asset_path
 from ..segments import Segment, Utterance, Word
+from . import find_program
 
 #: Name pattern a voice must have (Festival voices are ``voice_NAME`` functions).
 VOICE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]*")
@@ -134,13 +134,7 @@ def festival_program(program: str | os.PathLike[str] | None = None) -> str:
     ToolError
         If it cannot be found; the message says what to install.
     """
-    name = "festival" if program is None else os.fspath(program)
-    found = shutil.which(name)
-    if found is None:
-        where = "on PATH" if os.sep not in name else "there"
-        raise ToolError(f"Festival ('{name}') is not installed or not found {where}; "
-                        + _INSTALL_HINT)
-    return found
+    return find_program(program, "festival", "Festival", _INSTALL_HINT)
 
 
 def scheme_string(text: str) -> str:

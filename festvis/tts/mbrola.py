@@ -27,7 +27,6 @@ from __future__ import annotations
 import os
 import re
 import shlex
-import shutil
 import signal
 import subprocess
 from collections.abc import Sequence
@@ -35,6 +34,7 @@ from pathlib import Path
 
 from ..errors import FestvisError, InputError, ToolError
 from ..fileio import atomic_path
+from . import find_program
 
 #: Directories searched for voices by name, after ``$MBROLA_VOICES``
 #: (Debian's ``mbrola-*`` packages install ``/usr/share/mbrola/NAME/NAME``).
@@ -68,13 +68,7 @@ def mbrola_program(program: str | os.PathLike[str] | None = None) -> str:
     ToolError
         If ``program`` (default ``mbrola`` on ``PATH``) cannot be found.
     """
-    name = "mbrola" if program is None else os.fspath(program)
-    found = shutil.which(name)
-    if found is None:
-        where = "on PATH" if os.sep not in name else "there"
-        raise ToolError(f"MBROLA ('{name}') is not installed or not found {where}; "
-                        + _INSTALL_HINT)
-    return found
+    return find_program(program, "mbrola", "MBROLA", _INSTALL_HINT)
 
 
 def voice_candidates(voice: str, search_dirs: Sequence[str | os.PathLike[str]] | None = None
