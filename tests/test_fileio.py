@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import stat
+from pathlib import Path
 
 import pytest
 
@@ -63,13 +64,57 @@ def test_folders_made_for_a_failed_output_are_removed(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes in read-only folders")
+def _write_as(user: int | None, target: Path) -> str:
+    """Try the atomic write in a forked child, as ``user`` if given; return its message."""
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns into pytest
+        code = 1
+        try:
+            os.close(read)
+            if user is not None:
+                os.setgid(user)
+                os.setuid(user)
+            try:
+                write_text_atomic(target, "x")
+                code = 0
+            except OutputError as exc:
+                os.write(write, str(exc).encode())
+                code = 3
+        finally:
+            os._exit(code)
+    os.close(write)
+    with os.fdopen(read) as pipe:
+        message = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 3, message
+    return message
+
+
 def test_output_in_a_read_only_folder_is_an_output_error(tmp_path):
-    folder = tmp_path / "ro"
+    """A folder the user may not write to gives a one-line OutputError and no file.
+
+    Root may write anywhere, so under root (as in CI) the write runs as user 'nobody'
+    (in a forked child) in a folder that only root may write to.
+    """
+    import shutil
+    import tempfile
+
+    if os.geteuid() == 0:
+        base = Path(tempfile.mkdtemp(prefix="festvis-ro-"))
+        base.chmod(0o755)
+        user: int | None = 65534  # nobody
+    else:
+        base, user = tmp_path, None
+    folder = base / "ro"
     folder.mkdir()
     folder.chmod(0o555)
     try:
-        with pytest.raises(OutputError, match="cannot write"):
-            write_text_atomic(folder / "out.csv", "x")
+        message = _write_as(user, folder / "out.csv")
+        assert "cannot write" in message and str(folder / "out.csv") in message
+        assert "\n" not in message
+        assert list(folder.iterdir()) == []
     finally:
         folder.chmod(0o755)
+        if user is not None:
+            shutil.rmtree(base)
