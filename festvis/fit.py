@@ -39,9 +39,7 @@ from typing import Any
 import numpy as np
 
 from .errors import UsageError
-
-#: The articulatory parameters (the last component of tied group names is dropped if one).
-PARAMS = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
+from .parameters import PARAMS  # (the last component of tied group names is dropped if one)
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,8 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from ..errors import UsageError
-from .base import PARAMS, CoarticulationModel, keyframe_knots
+from ..parameters import PARAMS
+from .base import CoarticulationModel, keyframe_knots
 
 ENTRY_POINT_GROUP = "festvis.coarticulation"
 

@@ -23,9 +23,9 @@ import numpy as np
 
 from ..errors import InputError, UsageError
 from ..fileio import read_toml
+from ..parameters import PARAMS
 from ..resources import data_dir
 from ..visemes import Target
-from .base import PARAMS
 
 SUBDIR = "coarticulation"
 

@@ -27,9 +27,6 @@ from ..errors import UsageError
 from ..segments import Segment
 from ..visemes import Target, target_matrix
 
-#: The articulatory parameters, in the order of the model's alpha vectors.
-PARAMS = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
-
 
 class CoarticulationModel:
     """Base class (and protocol) of coarticulation models.

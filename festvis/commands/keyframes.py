@@ -12,12 +12,11 @@ import argparse
 import json
 import sys
 
+from ..parameters import PARAMS
 from ._common import add_input_arguments, load_input
 
 NAME = ("keyframes",)
 HELP = "print the key frames of a segmentation: frame, time, phone, viseme, alpha"
-
-PARAMS = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -29,9 +29,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileio import read_input_bytes
+from ..parameters import PARAMS
 
-#: The articulatory parameters, in model order.
-PARAMS = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
 #: The geometric measures (mm) a reference may hold.
 MEASURES = ("lip_aperture_mm", "lip_width_mm", "lip_protrusion_mm", "jaw_opening_mm",
             "lowerlip_teeth_mm")

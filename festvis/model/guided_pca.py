@@ -26,9 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ModelError
-
-#: The six articulatory parameters, in the order they are extracted.
-PARAMS: tuple[str, ...] = ("jaw1", "lips1", "lips2", "lips3", "jaw2", "lar1")
+from ..parameters import PARAMS  # the six parameters, in the order they are extracted
 
 
 @dataclass(frozen=True)
