@@ -10,7 +10,7 @@ config       resolving rows into hashed item configurations
 layout       output paths, id safety, locking
 audio        WAV reading and writing
 noise        white, speech-shaped and file noise; mixing at an SNR
-tts_process  the built-in TTS in a fresh process (deterministic output)
+tts_cache    the built-in TTS, each text made once per worker
 encoding     video encoder settings that give the same bytes on any machine
 item         making one stimulus
 record       the per-item record beside the outputs; up-to-date checks
@@ -19,8 +19,8 @@ lists        counterbalanced presentation orders (Williams designs)
 executors    serial, local process pool, Dask
 run          the whole batch
 
-The names below are imported on first use, so that importing a submodule (as the
-TTS child process does) stays cheap.
+The names below are imported on first use, so that importing a submodule stays
+cheap.
 """
 
 from __future__ import annotations

@@ -48,9 +48,9 @@ def _synthesize(source: SpeechSource, workdir: Path) -> tuple[Any, Path]:
         festival_dir.mkdir()
         run = run_festival(source.text or "", festival_dir, voice=voice or None)
         return run.utterance, run.wave
-    from .tts_process import synthesize_isolated
+    from .tts_cache import synthesize_cached
 
-    return synthesize_isolated(source.text or "", workdir / f"tts-{number}.wav")
+    return synthesize_cached(source.text or "", workdir / f"tts-{number}.wav")
 
 
 def load_source(source: SpeechSource, workdir: Path, phoneset: str | None = None,
