@@ -114,15 +114,23 @@ def framing_bounds(model, framing: str = "head") -> np.ndarray:
     model's landmarks (eyes, jaw angles, chin, nose tip; lip corners, subnasale,
     chin) over all corpus visemes, padded. A model without those landmarks gets the
     whole head.
+
+    The box is computed once per model and framing and then kept (it takes every
+    render vertex at every viseme, a noticeable part of a short video's rendering
+    time otherwise); see :func:`_cached_bounds` for when it is recomputed.
     """
     if framing not in FRAMINGS:
         raise UsageError(f"unknown framing {framing!r}; expected one of: {', '.join(FRAMINGS)}")
     if framing == "head":
         return model_bounds(model)
+    return _cached_bounds(model, framing, _framing_bounds)
+
+
+def _framing_bounds(model, framing: str) -> np.ndarray:
     names = _FRAMING_LANDMARKS[framing]
     landmarks = getattr(model, "landmarks", {}) or {}
     if not all(n in landmarks for n in names):
-        return model_bounds(model)
+        return _model_bounds(model)
     alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
     pts = model.points(alphas)[:, [landmarks[n] for n in names]].reshape(-1, 3)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -134,11 +142,47 @@ def model_bounds(model) -> np.ndarray:
     """(2, 3) min and max corner in cm of the render mesh over all corpus visemes.
 
     Framing on these bounds keeps the camera fixed for the whole video and still shows
-    the widest-open jaw.
+    the widest-open jaw. Computed once per model (see :func:`framing_bounds`).
     """
+    return _cached_bounds(model, "model", lambda m, _: _model_bounds(m))
+
+
+def _model_bounds(model) -> np.ndarray:
     alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
     verts = model.render_vertices(alphas)
     return np.array([verts.min(axis=(0, 1)), verts.max(axis=(0, 1))])
+
+
+#: model -> {(what, viseme parameters as bytes): (2, 3) bounds}; weak, so a model that is
+#: no longer used takes its entries with it
+_BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _cached_bounds(model, what: str, compute) -> np.ndarray:
+    """``compute(model, what)``, kept per model object.
+
+    Models are immutable (frozen dataclasses whose render mesh is itself a cached
+    property), so the object identifies its geometry; a changed model is a new object
+    (``dataclasses.replace``) and gets its own entry. The viseme parameters, which
+    decide the box and are a few hundred bytes, are part of the key as well, so even an
+    array edited in place is not framed by a stale box. Objects that cannot be weakly
+    referenced are not cached. Each call returns a fresh copy.
+    """
+    try:
+        key = (what, np.asarray(model.viseme_alpha, dtype=float).tobytes())
+    except AttributeError:
+        return compute(model, what)
+    try:
+        per_model = _BOUNDS.setdefault(model, {})
+    except TypeError:  # not weak-referenceable (or unhashable): no cache
+        return compute(model, what)
+    bounds = per_model.get(key)
+    if bounds is None:
+        if len(per_model) >= 8:  # parameters edited again and again: keep only the latest
+            per_model.clear()
+        bounds = per_model[key] = np.array(compute(model, what), dtype=float)
+        bounds.flags.writeable = False
+    return bounds.copy()
 
 
 def model_scene(model, options: RenderOptions | None = None) -> Scene:

@@ -13,14 +13,25 @@ the same frames (the tests compare them).
 
 Options that pyrender lacks, for speed on a software rasterizer: lighting per vertex
 (``Scene.shading = "vertex"``), and FXAA (``Scene.fxaa``), a full-screen pass after the
-draw that smooths edges at a fraction of the cost of multisampling. Each renderer owns
-its EGL context and makes it current for every call, so several can be used side by
-side.
+draw that smooths edges at a fraction of the cost of multisampling.
+
+The renderers of a process share one EGL context (:func:`shared_context`), and in it
+each texture image is uploaded, with its mipmaps, once (:class:`_TextureCache`): on
+llvmpipe a fresh context's first mipmap build costs about 0.1 s (the blit shader is
+compiled), as much as a few frames, and a batch renders one short video after another
+from the same model. Each renderer still has its own buffers, framebuffers and shader
+program, makes the context current for every call (under a lock, so renderers on
+different threads do not interleave) and sets all the state it draws with, so several
+can be used side by side and one renderer's frames do not depend on any other.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import os
+import threading
+from collections import OrderedDict
 
 import numpy as np
 
@@ -223,6 +234,98 @@ def create_context():
             "install libegl1 libegl-mesa0 libgl1-mesa-dri") from None
 
 
+#: The process's shared context: (pid, context, texture cache); see :func:`shared_context`.
+_SHARED: tuple[int, object, _TextureCache] | None = None
+#: Contexts that became invalid (see :func:`forget_shared_context`): never used again.
+_INHERITED: list = []
+#: Serializes the use of the shared context (a GL context is current in one thread only).
+GL_LOCK = threading.RLock()
+
+
+class _TextureCache:
+    """The texture images uploaded to one context, with their mipmaps, by content.
+
+    A renderer :meth:`acquire` s the texture of its image (uploaded and mipmapped on the
+    first request) and :meth:`release` s it when it closes. Keyed on the image's size
+    and SHA-256 digest (about 3 ms for a 1024x1024 image), so an image changed in place
+    is a new texture, never a stale one. Textures no renderer uses are kept, the most
+    recently used :attr:`keep` of them, for the next renderer.
+    """
+
+    keep = 4
+
+    def __init__(self, ctx) -> None:
+        self._ctx = ctx
+        self._entries: OrderedDict[tuple, list] = OrderedDict()  # key -> [texture, users]
+
+    def acquire(self, image: np.ndarray) -> tuple[tuple, object]:
+        """Return (key, texture) for an (H, W, 3) uint8 image, GL row order (v = 0 first)."""
+        import moderngl
+
+        image = np.ascontiguousarray(image, dtype=np.uint8)
+        key = (image.shape, hashlib.sha256(memoryview(image).cast("B")).digest())
+        entry = self._entries.get(key)
+        if entry is None:
+            th, tw = image.shape[:2]
+            tex = self._ctx.texture((tw, th), 3, image.tobytes(), alignment=1)
+            tex.build_mipmaps()
+            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+            entry = self._entries[key] = [tex, 0]
+        self._entries.move_to_end(key)
+        entry[1] += 1
+        return key, entry[0]
+
+    def release(self, key: tuple) -> None:
+        """A renderer no longer uses the texture ``key``; drop unused ones beyond :attr:`keep`."""
+        entry = self._entries.get(key)
+        if entry is not None:
+            entry[1] = max(0, entry[1] - 1)
+        unused = [k for k, (_, users) in self._entries.items() if users == 0]
+        for k in unused[:max(0, len(unused) - self.keep)]:  # the least recently used first
+            tex, _ = self._entries.pop(k)
+            with contextlib.suppress(Exception):
+                tex.release()
+
+
+def shared_context():
+    """The process's moderngl context and its texture cache, made on first use.
+
+    A child made with ``fork`` never touches its parent's context (a new one is made;
+    Mesa itself does not support going on with OpenGL after a fork, which is why the
+    batch runner spawns its workers).
+
+    Raises
+    ------
+    ToolError
+        If moderngl or an EGL-capable OpenGL 3.3 driver is missing.
+    """
+    global _SHARED
+    with GL_LOCK:
+        if _SHARED is not None and _SHARED[0] != os.getpid():
+            forget_shared_context()
+        if _SHARED is None:
+            ctx = create_context()
+            _SHARED = (os.getpid(), ctx, _TextureCache(ctx))
+        return _SHARED[1], _SHARED[2]
+
+
+def forget_shared_context() -> None:
+    """Drop the shared context without touching it; the next renderer makes a new one.
+
+    For when the context is no longer valid: after a fork, or after another EGL client
+    in the process terminated the EGL display (pyrender's renderer does when it is
+    deleted, which also ends any moderngl renderer alive at that moment, as it did before
+    the context was shared). Its objects are kept referenced but never used or released:
+    a dead context cannot release them.
+    """
+    global _SHARED
+    with GL_LOCK:
+        if _SHARED is not None:
+            _INHERITED.append(_SHARED)
+            _SHARED = None
+
+
 class ModernGLRenderer(BaseRenderer):
     """Render a :class:`Scene` with moderngl (see the module docstring)."""
 
@@ -231,9 +334,10 @@ class ModernGLRenderer(BaseRenderer):
     def __init__(self, scene: Scene) -> None:
         super().__init__(scene)
 
-        self._ctx = create_context()
-        # several renderers may live side by side: each call makes its own context current
-        with self._ctx:
+        self._ctx, self._textures = shared_context()
+        self._texture_key = None
+        # several renderers may live side by side: each call makes the context current
+        with GL_LOCK, self._ctx:
             self._setup(scene)
 
     def _setup(self, scene: Scene) -> None:
@@ -244,6 +348,15 @@ class ModernGLRenderer(BaseRenderer):
         samples = min(scene.samples, max(1, ctx.max_samples))
         self.samples = samples
         size = (width, height)
+        # every renderbuffer made here, released with the renderer (the context outlives it)
+        self._buffers: list = []
+
+        def renderbuffer(depth: bool = False, **kw):
+            make = ctx.depth_renderbuffer if depth else ctx.renderbuffer
+            buf = make(size, **kw) if depth else make(size, 4, **kw)
+            self._buffers.append(buf)
+            return buf
+
         # draw target -> (MSAA resolve) -> (FXAA pass) -> the framebuffer that is read back
         if scene.fxaa:
             self._scene_tex = ctx.texture(size, 4)
@@ -252,15 +365,15 @@ class ModernGLRenderer(BaseRenderer):
             single = [self._scene_tex]
         else:
             self._scene_tex = None
-            single = [ctx.renderbuffer(size, 4)]
+            single = [renderbuffer()]
         if samples > 1:
             self._draw_fbo = ctx.framebuffer(
-                color_attachments=[ctx.renderbuffer(size, 4, samples=samples)],
-                depth_attachment=ctx.depth_renderbuffer(size, samples=samples))
+                color_attachments=[renderbuffer(samples=samples)],
+                depth_attachment=renderbuffer(depth=True, samples=samples))
             self._single_fbo = ctx.framebuffer(color_attachments=single)
         else:
             self._draw_fbo = ctx.framebuffer(color_attachments=single,
-                                             depth_attachment=ctx.depth_renderbuffer(size))
+                                             depth_attachment=renderbuffer(depth=True))
             self._single_fbo = self._draw_fbo
         if scene.fxaa:
             self._fxaa_prog = ctx.program(vertex_shader=FXAA_SHADERS[0],
@@ -268,7 +381,7 @@ class ModernGLRenderer(BaseRenderer):
             self._fxaa_prog["inv_size"].value = (1.0 / width, 1.0 / height)
             self._fxaa_prog["scene"].value = 1
             self._fxaa_vao = ctx.vertex_array(self._fxaa_prog, [])
-            self._read_fbo = ctx.framebuffer(color_attachments=[ctx.renderbuffer(size, 4)])
+            self._read_fbo = ctx.framebuffer(color_attachments=[renderbuffer()])
             self._read_fbo.use()
             ctx.clear(*(float(c) for c in scene.background), 1.0)
             self._fxaa_rect = None
@@ -308,12 +421,8 @@ class ModernGLRenderer(BaseRenderer):
         if textured:
             self._vbo_uv = ctx.buffer(scene.uv.astype("f4").tobytes())
             content.append((self._vbo_uv, "2f", "in_uv"))
-            image = np.ascontiguousarray(scene.texture[::-1])  # GL rows start at v = 0
-            th, tw = image.shape[:2]
-            tex = self._texture = ctx.texture((tw, th), 3, image.tobytes(), alignment=1)
-            tex.build_mipmaps()
-            tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-            tex.repeat_x = tex.repeat_y = False
+            # GL rows start at v = 0; uploaded and mipmapped once per process and image
+            self._texture_key, self._texture = self._textures.acquire(scene.texture[::-1])
             self._set(prog, "base_texture", 0)
         content = [c for c in content if c[2] in prog]
         self._vao = ctx.vertex_array(prog, content, index_buffer=self._ibo, index_element_size=4)
@@ -326,7 +435,7 @@ class ModernGLRenderer(BaseRenderer):
             prog[name].value = value
 
     def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
-        with self._ctx:
+        with GL_LOCK, self._ctx:
             return self._draw(vertices, normals)
 
     def _draw(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -379,17 +488,27 @@ class ModernGLRenderer(BaseRenderer):
         return (x0, y0, x1 - x0, y1 - y0)
 
     def _release(self) -> None:
-        names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_texture", "_prog",
+        # the shared context stays (and the texture, in its cache, for the next renderer)
+        names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_prog",
                  "_fxaa_vao", "_fxaa_prog", "_read_fbo", "_single_fbo", "_draw_fbo",
                  "_scene_tex")
         ctx = getattr(self, "_ctx", None)
         if ctx is None:
             return
-        with ctx:
-            for name in names:
-                res = getattr(self, name, None)
-                if res is not None:
+        self._ctx = None
+        with GL_LOCK:
+            if _SHARED is None or _SHARED[1] is not ctx:  # made before a fork: not ours
+                return
+            with ctx:
+                for name in names:
+                    res = getattr(self, name, None)
+                    if res is not None:
+                        with contextlib.suppress(Exception):
+                            res.release()
+                for res in getattr(self, "_buffers", ()):
                     with contextlib.suppress(Exception):
                         res.release()
-        ctx.release()
-        self._ctx = None
+                if self._texture_key is not None:
+                    self._textures.release(self._texture_key)
+                    self._texture_key = None
+            self._texture = None

@@ -129,3 +129,8 @@ class PyrenderRenderer(BaseRenderer):
         if renderer is not None:
             renderer.delete()
             self._renderer = None
+            # delete() terminates the EGL display, and with it the context the moderngl
+            # renderers share: they must make a new one
+            from .moderngl_backend import forget_shared_context
+
+            forget_shared_context()
