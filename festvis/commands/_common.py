@@ -1,8 +1,10 @@
-"""What every command that takes a segmentation shares: its input options.
+"""What every command that takes a segmentation shares: its input and curve options.
 
 ``add_input_arguments(parser)`` adds ``INPUT`` (a file or ``-``), ``--format``,
 ``--tier``, ``--phoneset`` and ``--unknown``; ``load_input(args)`` reads the
-input and maps it onto German SAMPA. Importing this module stays cheap.
+input and maps it onto German SAMPA. ``add_curve_arguments(parser)`` adds the
+coarticulation model, its settings, the viseme map and the head model. Importing
+this module stays cheap.
 """
 
 from __future__ import annotations
@@ -49,3 +51,24 @@ def load_input(args: argparse.Namespace) -> Utterance:
         load_phoneset(args.phoneset)  # a wrong name fails before the file is read
     utt = read(args.input, getattr(args, "format", None), tier=getattr(args, "tier", None))
     return canonicalize(utt, args.phoneset, unknown=getattr(args, "unknown", "error"))
+
+
+def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--coarticulation``, ``--param``, ``--map`` and ``--model``.
+
+    The options every command that computes articulatory curves shares (``curves``,
+    ``render``, ``say``, ``festival``).
+    """
+    parser.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
+                        help="coarticulation model: spline (the paper's), linear, pchip, "
+                             "cohen-massaro, cosi, ohman, or one installed as a plugin "
+                             "(default: %(default)s)")
+    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                        help="a setting of the coarticulation model (VALUE as JSON or text), "
+                             "e.g. --param cutoff=9 or --param params=my_dominance.toml; "
+                             "repeatable")
+    parser.add_argument("--map", default="default", metavar="MAP",
+                        help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
+                             "file (default: %(default)s)")
+    parser.add_argument("--model", default=None, metavar="MODEL",
+                        help="articulatory model file (default: the bundled generic head)")

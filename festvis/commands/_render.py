@@ -1,9 +1,10 @@
 """Options shared by the commands that render video (``render``, ``say``) or stills.
 
 ``add_look_arguments`` adds what a frame looks like (view, size, background, backend,
-multisampling); ``add_video_arguments`` the frame rate and encoder settings;
-``add_curve_arguments`` the coarticulation model, viseme map and head model. The
-``*_from_args`` functions turn parsed options into festvis objects. Cheap to import.
+multisampling); ``add_video_arguments`` the frame rate and encoder settings (the
+coarticulation model, viseme map and head model come from
+:func:`festvis.commands._common.add_curve_arguments`). The ``*_from_args`` functions
+turn parsed options into festvis objects. Cheap to import.
 """
 
 from __future__ import annotations
@@ -73,20 +74,6 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
                              "bytes of the file depend on it)")
 
 
-def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--coarticulation``, ``--param``, ``--map``, ``--model``."""
-    parser.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
-                        help="coarticulation model: spline (the paper's), linear, pchip, "
-                             "cohen-massaro, ... (default: %(default)s)")
-    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                        help="a setting of the coarticulation model; repeatable")
-    parser.add_argument("--map", default="default", metavar="MAP",
-                        help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
-                             "file (default: %(default)s)")
-    parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="articulatory model file (default: the bundled generic head)")
-
-
 def look_from_args(args: argparse.Namespace):
     """Return the :class:`festvis.render.RenderOptions` the options ask for."""
     from ..errors import UsageError
@@ -114,10 +101,10 @@ def encoder_from_args(args: argparse.Namespace):
 
 def curves_from_args(utt, model, args: argparse.Namespace):
     """Compute the curves of ``utt`` with the model, map and coarticulation options."""
+    from ..coarticulation import parse_params
     from ..curves import compute_curves
     from ..render.video import check_fps
     from ..visemes import load_viseme_map
-    from .curves import parse_params
 
     fps = check_fps(args.fps)
     return compute_curves(utt, model, viseme_map=load_viseme_map(args.map),

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_input_arguments, load_input
+from ._common import add_curve_arguments, add_input_arguments, load_input
 
 NAME = ("curves",)
 HELP = "compute articulatory curves (alpha and measures per frame) with a coarticulation model"
@@ -20,21 +20,9 @@ HELP = "compute articulatory curves (alpha and measures per frame) with a coarti
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the input options and the curve options."""
     add_input_arguments(parser)
-    parser.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
-                        help="coarticulation model: spline (the paper's), linear, pchip, "
-                             "cohen-massaro, ohman, or one installed as a plugin "
-                             "(default: %(default)s)")
-    parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
-                        help="a setting of the coarticulation model (VALUE as JSON or text), "
-                             "e.g. --param cutoff=9 or --param params=my_dominance.toml; "
-                             "repeatable")
-    parser.add_argument("--map", default="default", metavar="MAP",
-                        help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
-                             "file (default: %(default)s)")
+    add_curve_arguments(parser)
     parser.add_argument("--fps", type=float, default=25.0, metavar="N",
                         help="video frame rate in frames/s (default: %(default)s)")
-    parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="articulatory model file (default: the bundled generic head)")
     parser.add_argument("-o", "--output", default="-", metavar="FILE",
                         help="curves file, .csv or .json ('-': CSV on standard output, "
                              "the default)")
@@ -42,22 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also write the chosen visemes as a TextGrid")
 
 
-def parse_params(items: list[str]) -> dict:
-    """``["cutoff=9", "bc_type=natural"]`` -> ``{"cutoff": 9, "bc_type": "natural"}``.
-
-    See :func:`festvis.coarticulation.parse_params` (kept here for the commands that
-    import it from this module).
-    """
-    from ..coarticulation import parse_params as parse
-
-    return parse(items)
-
-
 def run(args: argparse.Namespace) -> int:
     """Compute the curves and write them."""
     import contextlib
     from pathlib import Path
 
+    from ..coarticulation import parse_params
     from ..curves import compute_curves, curves_csv, viseme_textgrid, write_curves
     from ..errors import UsageError
     from ..fileio import atomic_path

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import argparse
 
-from ._render import add_curve_arguments, add_look_arguments, add_video_arguments
+from ._common import add_curve_arguments
+from ._render import add_look_arguments, add_video_arguments
 
 NAME = ("festival",)
 HELP = "synthesize text with Festival and render the talking head with its audio"
@@ -77,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
     import tempfile
     from pathlib import Path
 
+    from ..coarticulation import parse_params
     from ..errors import UsageError
     from ..model import load_model
     from ..phonesets import canonicalize, load_phoneset
@@ -90,7 +92,6 @@ def run(args: argparse.Namespace) -> int:
         write_segs,
     )
     from ._render import curves_from_args, look_from_args, render_and_report
-    from .curves import parse_params
 
     # Everything that can be checked is checked before Festival runs.
     if args.from_dir is not None:

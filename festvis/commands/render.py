@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_input_arguments, load_input
-from ._render import add_curve_arguments, add_look_arguments, add_video_arguments
+from ._common import add_curve_arguments, add_input_arguments, load_input
+from ._render import add_look_arguments, add_video_arguments
 
 NAME = ("render",)
 HELP = "render a segmentation (TextGrid, .pho, Festival, HTK) to video with its audio"

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import argparse
 
-from ._render import add_curve_arguments, add_look_arguments, add_video_arguments
+from ._common import add_curve_arguments
+from ._render import add_look_arguments, add_video_arguments
 
 NAME = ("say",)
 HELP = "speak German text with the built-in voice (espeak-ng) and render the talking head"
