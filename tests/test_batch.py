@@ -252,6 +252,16 @@ def test_second_run_writes_nothing(made, capsys):
     assert _tree(outdir) == tree
 
 
+def _items_made_while_running(outdir: Path) -> int:
+    """Count the finished items in ``outdir`` while a batch is writing into it.
+
+    ``os.walk`` skips a folder that vanishes while it is being listed (the video
+    writer removes its working folder when a video is done), where ``Path.rglob``
+    would raise FileNotFoundError.
+    """
+    return sum(name.endswith(".item.json") for _, _, names in os.walk(outdir) for name in names)
+
+
 def test_killed_batch_resumes_to_identical_outputs(made, tmp_path):
     manifest, reference, _ = made
     outdir = tmp_path / "out"
@@ -262,7 +272,7 @@ def test_killed_batch_resumes_to_identical_outputs(made, tmp_path):
     deadline = time.monotonic() + 120
     done = 0
     while time.monotonic() < deadline and proc.poll() is None:
-        done = len(list(outdir.rglob("*.item.json"))) if outdir.exists() else 0
+        done = _items_made_while_running(outdir)
         if done >= len(ROWS) // 2:
             break
         time.sleep(0.02)
