@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ToolError, UsageError
+from ..visemes import n_frames as frame_count
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
 GIF_SUFFIXES = (".gif",)
@@ -124,7 +125,7 @@ def plan_timeline(segments_end: float, fps: float,
     """
     fps = check_fps(fps)
     duration = max(float(segments_end), audio_duration or 0.0)
-    n_frames = max(1, round(duration * fps))
+    n_frames = frame_count(duration, fps)
     return Timeline(fps=fps, n_frames=n_frames, segments_end=float(segments_end),
                     audio_duration=audio_duration)
 
