@@ -74,7 +74,10 @@ class SpeechSource:
     path, written, sha256
         The input file: absolute path, as written in the manifest, content hash.
     audio_path, audio_written, audio_sha256
-        The recording for a segmentation input, if any.
+        The recording for a segmentation input, if any: the ``audio`` cell
+        (``audio_written`` as written), or else the sound file the readers find beside
+        the input (:func:`festvis.readers.find_audio`; ``audio_written`` is then
+        ``None``). Its content hash is part of the configuration hash either way.
     """
 
     kind: str
@@ -98,6 +101,9 @@ class SpeechSource:
             out["file_sha256"] = self.sha256
         if self.audio_written is not None:
             out["audio"] = self.audio_written
+        elif self.audio_path is not None:  # found beside the input: its name, not its path
+            out["audio_beside"] = Path(self.audio_path).name
+        if self.audio_sha256 is not None:
             out["audio_sha256"] = self.audio_sha256
         return out
 
@@ -158,8 +164,9 @@ class ItemConfig:
         The renderer's antialiasing (``"fxaa"``, ``"msaa"``, ``"none"``; ``None``: the
         renderer's default).
     coarticulation_tables_sha256
-        Hash of the shipped coarticulation coefficient tables
-        (``viseme_maps/coarticulation/*.toml``).
+        Hash of the shipped coarticulation coefficient tables the model reads
+        (``viseme_maps/coarticulation/<model>.toml``, or all of them for a model
+        without a table of its name).
     encoder
         Video encoder settings (:mod:`festvis.batch.encoding`).
     version
@@ -285,16 +292,24 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
-def _tables_sha256() -> str | None:
-    """One hash over the shipped coarticulation tables (names and contents)."""
+def _tables_sha256(coarticulation: str) -> str | None:
+    """One hash over the shipped coarticulation tables that model ``coarticulation`` reads.
+
+    A built-in table model reads the table of its own name
+    (``viseme_maps/coarticulation/<name>.toml``): only that file is hashed, so editing
+    one table re-makes only the items whose model reads it. For any other model (a
+    plug-in might read any shipped table) every table is hashed, names and contents.
+    """
     from ..resources import data_dir
 
     try:
         folder = data_dir("viseme_maps") / "coarticulation"
     except FileNotFoundError:
         return None
+    own = folder / f"{coarticulation}.toml"
+    paths = [own] if own.is_file() else sorted(folder.glob("*.toml"))
     digest = hashlib.sha256()
-    for path in sorted(folder.glob("*.toml")):
+    for path in paths:
         digest.update(path.name.encode("utf-8") + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 
@@ -329,7 +344,13 @@ class _Resolver:
         from .encoding import encoder_description
 
         self.encoder = encoder_description()
-        self.tables_sha = _tables_sha256()
+        self._tables: dict[str, str | None] = {}
+
+    def tables_sha(self, coarticulation: str) -> str | None:
+        """:func:`_tables_sha256` of ``coarticulation``, computed once per batch."""
+        if coarticulation not in self._tables:
+            self._tables[coarticulation] = _tables_sha256(coarticulation)
+        return self._tables[coarticulation]
 
     # -- cells ---------------------------------------------------------------------------
 
@@ -345,9 +366,13 @@ class _Resolver:
             raise CellError(f"column {column!r}: {written!r}: expected a "
                             f"{'/'.join(suffixes)} file")
         path = path.resolve()
+        return path, self.digest(path)
+
+    def digest(self, path: Path) -> str:
+        """SHA-256 of the (resolved) file ``path``, computed once per batch."""
         if path not in self._hashes:
             self._hashes[path] = sha256_file(path)
-        return path, self._hashes[path]
+        return self._hashes[path]
 
     def bundled_model_sha(self) -> str | None:
         """Hash of the bundled generic head (so that a new head makes items stale)."""
@@ -456,6 +481,15 @@ class _Resolver:
         if audio is not None:
             audio_file, audio_digest = self.file("audio", str(audio), (".wav",))
             audio_path = str(audio_file)
+        else:
+            # the recording the reader would find beside the input: its bytes decide the
+            # soundtrack as much as a given audio cell's, so they are hashed the same way
+            from ..readers import find_audio
+
+            beside = find_audio(path)
+            if beside is not None:
+                beside = beside.resolve()
+                audio_path, audio_digest = str(beside), self.digest(beside)
         return SpeechSource(kind="file", path=str(path), written=raw, sha256=digest,
                             audio_path=audio_path,
                             audio_written=None if audio is None else str(audio),
@@ -547,7 +581,7 @@ class _Resolver:
             fps=fps, noise=noise, noise_path=noise_path, noise_written=noise_written,
             noise_sha256=noise_sha, snr_db=snr_db, seed=seed, backend=backend,
             phoneset=d.phoneset, unknown=unknown, antialias=d.antialias, encoder=self.encoder,
-            coarticulation_tables_sha256=self.tables_sha,
+            coarticulation_tables_sha256=self.tables_sha(coarticulation),
             extra=dict(row.extra),
         )
 
