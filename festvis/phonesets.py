@@ -517,14 +517,99 @@ def coverage(labels: Iterable[str], phoneset: str) -> tuple[int, int]:
 # --------------------------------------------------------------------------- canonicalize
 
 
-#: Phone sets that win ties of detection, by input format (missing names are ignored).
-_FORMAT_PREFERENCE = {
+#: The phone sets each reader's files are usually written in; the first is the format's
+#: prior, the set a file of that format is read in unless its labels clearly say otherwise
+#: (:func:`choose_phoneset`); the others win ties among the alternatives. Every reader in
+#: :data:`festvis.readers.FORMATS` has an entry (a test checks it).
+FORMAT_PHONESETS: dict[str, tuple[str, ...]] = {
+    # MBROLA's German voices de1-de8 (the English voices en1/us1 write English SAMPA)
     "pho": ("mbrola_de", "sampa_en"),
+    # WebMAUS (German SAMPA); MFA German IPA; ARPAbet and MFA English IPA
     "textgrid": ("webmaus_sampa", "mfa_de_ipa", "arpabet", "mfa_en_ipa"),
+    # Festival: the IMS German voices; Festival's English voices use radio
     "festival-segs": ("ims_german", "radio"),
     "est-utt": ("ims_german", "radio"),
+    # HTK/HTS labels come mostly from English recipes (CMU ARCTIC, Merlin)
     "htk": ("radio", "arpabet"),
 }
+
+#: How the notes name each format's files.
+_FORMAT_TITLES = {"pho": "MBROLA .pho", "textgrid": "TextGrid",
+                  "festival-segs": "xlabel/Festival .segs", "est-utt": "Festival utterance",
+                  "htk": "HTK label"}
+
+#: How many more distinct labels another phone set must know than the format's prior
+#: before detection reads a file in that other set. One label the prior lacks is far
+#: likelier a typo or a stray symbol (an English ``th`` in a German ``.pho``) than a
+#: sign that the whole file is in another alphabet, so it is reported as an unknown
+#: phone; two or more that one other set explains mean the file is in that set.
+SWITCH_MARGIN = 2
+
+
+@dataclass(frozen=True)
+class PhonesetChoice:
+    """The phone set detection picked for a file's labels, and why.
+
+    Attributes
+    ----------
+    name
+        The phone set.
+    note
+        One line for the run's notes: which set, how many labels it knows, and,
+        when it is not the format's prior, which labels the prior does not know.
+    """
+
+    name: str
+    note: str
+
+
+def _unknown_labels(ps: PhoneSet, distinct: Sequence[str]) -> list[str]:
+    return [lab for lab in distinct if ps.lookup(lab) is None]
+
+
+def choose_phoneset(labels: Iterable[str], fmt: str | None) -> PhonesetChoice:
+    """Pick the phone set of a file's labels, starting from its format's prior.
+
+    Parameters
+    ----------
+    labels
+        Phone labels as they stand in the file.
+    fmt
+        The reader's format name (``"pho"``, ``"textgrid"`` ...). A format with an
+        entry in :data:`FORMAT_PHONESETS` has a prior, its first set.
+
+    Returns
+    -------
+    PhonesetChoice
+        The prior, unless another set knows at least :data:`SWITCH_MARGIN` more
+        distinct labels than it (then that set, and the note names the labels the
+        prior lacks). A format without a prior gets :func:`detect_phoneset`.
+        Labels the chosen set does not know are left to :func:`canonicalize`,
+        which reports them as unknown phones.
+    """
+    distinct = sorted({lab.strip() for lab in labels if lab.strip()})
+    usual = FORMAT_PHONESETS.get(fmt or "", ())
+    if not usual:
+        name = detect_phoneset(distinct)
+        known, total = coverage(distinct, name)
+        return PhonesetChoice(name, f"phone set detected: {name} ({known} of {total} "
+                                    f"distinct labels known)")
+    prior = usual[0]
+    title = _FORMAT_TITLES.get(fmt or "", fmt)
+    best = detect_phoneset(distinct, prefer=usual)
+    prior_unknown = _unknown_labels(load_phoneset(prior), distinct)
+    best_unknown = _unknown_labels(load_phoneset(best), distinct)
+    total = len(distinct)
+    if best == prior or len(prior_unknown) - len(best_unknown) < SWITCH_MARGIN:
+        return PhonesetChoice(prior, f"phone set detected: {prior}, the usual set of {title} "
+                                     f"files ({total - len(prior_unknown)} of {total} "
+                                     f"distinct labels known)")
+    shown = ", ".join(repr(lab) for lab in prior_unknown[:8])
+    if len(prior_unknown) > 8:
+        shown += f" and {len(prior_unknown) - 8} more"
+    return PhonesetChoice(best, f"phone set detected: {best} ({total - len(best_unknown)} "
+                                f"of {total} distinct labels known), not {prior}, the usual "
+                                f"set of {title} files, which does not know {shown}")
 
 
 def canonicalize(utt: Utterance, phoneset: str | None = None,
@@ -536,8 +621,9 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
     utt
         An utterance as a reader returned it (raw labels).
     phoneset
-        Name of the labels' phone set; ``None`` uses ``utt.phoneset`` or detects it
-        (:func:`detect_phoneset`) and says so in ``notes``.
+        Name of the labels' phone set; ``None`` uses ``utt.phoneset`` or picks it
+        from the format's prior and the labels (:func:`choose_phoneset`) and says so,
+        and why, in ``notes``.
     unknown
         ``"error"``: an unknown label raises :class:`UnknownPhoneError` naming the
         phone, the file and the line. ``"warn"``: it is mapped to the nearest
@@ -555,10 +641,9 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
     notes = list(utt.notes)
     name = phoneset or utt.phoneset
     if name is None:
-        prefer = _FORMAT_PREFERENCE.get(utt.format or "", ())
-        name = detect_phoneset(utt.labels(), prefer=prefer)
-        known, total = coverage(utt.labels(), name)
-        notes.append(f"phone set detected: {name} ({known} of {total} distinct labels known)")
+        choice = choose_phoneset(utt.labels(), utt.format)
+        name = choice.name
+        notes.append(choice.note)
     ps = load_phoneset(name)
     canonical = _canonical_features()
     where = "<stdin>" if utt.source == "-" else utt.source

@@ -383,7 +383,7 @@ def test_audio_found_beside_input(tmp_path):
     (tmp_path / "utt1.wav").write_bytes(b"RIFF")
     utt = read(lab)
     assert utt.audio == tmp_path / "utt1.wav"
-    assert "audio: utt1.wav (found beside the input)" in utt.notes
+    assert not any("audio" in n for n in utt.notes)  # reading uses none; commands say
 
 
 def test_textgrid_old_short_header(tmp_path):

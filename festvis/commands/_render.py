@@ -112,15 +112,47 @@ def curves_from_args(utt, model, args: argparse.Namespace):
                           params=parse_params(args.param))
 
 
+def audio_note(audio, source: str, kind: str) -> str:
+    """The note that names the soundtrack a render actually uses.
+
+    Parameters
+    ----------
+    audio
+        The sound file handed to the renderer, or ``None``.
+    source
+        Where it comes from (``"speech.wav (--audio)"``, ``"MBROLA de1 speech"``) or,
+        without audio, why there is none (``"--silent"``).
+    kind
+        The output kind (:func:`festvis.render.video.output_kind`): only a video
+        carries sound.
+    """
+    if audio is None:
+        return f"audio: none ({source})" if source else "audio: none"
+    what = source or str(audio)
+    if kind != "video":
+        return f"audio: none ({kind.upper()} output has no sound track; {what} not used)"
+    return f"audio: {what}"
+
+
 def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
-                      audio=None, notes: list[str] | None = None) -> int:
-    """Render ``curves`` to ``output`` and print the notes and a one-line summary."""
+                      audio=None, audio_source: str = "",
+                      notes: list[str] | None = None) -> int:
+    """Render ``curves`` to ``output`` and print the notes and a one-line summary.
+
+    ``audio_source`` says where ``audio`` comes from, or why there is none; the
+    notes name the audio actually used (:func:`audio_note`).
+    """
     import warnings
 
     from ..render import TimelineWarning, render_animation
+    from ..render.video import output_kind
 
     options = look_from_args(args)
     encoder = encoder_from_args(args)
+    kind = output_kind(output)
+    notes = [*(notes or []), audio_note(audio, audio_source, kind)]
+    if kind != "video":
+        audio = None  # frames and GIFs carry no sound; the note above says so
     with warnings.catch_warnings():
         # the mismatch is reported below as a note, once
         warnings.simplefilter("ignore", TimelineWarning)
@@ -128,7 +160,7 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
                                   segments_end=curves.utterance.end, audio=audio,
                                   options=options, encoder=encoder, quiet=args.quiet)
     if not args.quiet:
-        for note in [*(notes or []), *result.notes]:
+        for note in [*notes, *result.notes]:
             print(f"festvis: note: {note}", file=sys.stderr)
         t = result.timeline
         sound = ""

@@ -66,7 +66,9 @@ def run(args: argparse.Namespace) -> int:
         else:
             write_curves(curves, out)
     if not args.quiet:
-        for note in utt.notes:
+        beside = ("" if utt.audio is None
+                  else f"; {Path(utt.audio).name} beside the input not read")
+        for note in [*utt.notes, f"audio: none (curves come from the segment times{beside})"]:
             print(f"festvis: note: {note}", file=sys.stderr)
         if args.output != "-":
             print(f"festvis: {curves.n_frames} frames ({curves.coarticulation}, map "

@@ -131,5 +131,7 @@ def run(args: argparse.Namespace) -> int:
             phoneset = festival_phoneset
         utt = canonicalize(joined, phoneset, unknown=args.unknown)
         curves = curves_from_args(utt, model, args)
+        source = ("the parts' recordings, joined" if text is None
+                  else f"Festival's speech (voice {result.voice})")
         return render_and_report(curves, model, args.output, args, audio=joined.audio,
-                                 notes=list(utt.notes))
+                                 audio_source=source, notes=list(utt.notes))

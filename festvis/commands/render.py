@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
                          f"{utt.format}")
     if args.mbrola_ignore_missing and args.mbrola is None:
         raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
+    beside = "" if utt.audio is None else f"; {Path(utt.audio).name} beside the input not used"
     if args.mbrola is not None:
         from ..tts import mbrola
 
@@ -69,11 +70,20 @@ def run(args: argparse.Namespace) -> int:
             wav = mbrola.synthesize(args.input, args.mbrola, Path(tmp) / "speech.wav",
                                     ignore_missing_diphones=args.mbrola_ignore_missing)
             curves = curves_from_args(utt, model, args)
-            return render_and_report(curves, model, args.output, args, audio=wav, notes=notes)
+            return render_and_report(
+                curves, model, args.output, args, audio=wav, notes=notes,
+                audio_source=f"MBROLA voice {args.mbrola} speaking {args.input}{beside}")
     curves = curves_from_args(utt, model, args)
     if args.silent:
-        return render_and_report(curves, model, args.output, args, audio=None, notes=notes)
-    audio = args.audio if args.audio is not None else utt.audio
-    if audio is None and output_kind(args.output) == "video":
-        notes.append("no audio given (--audio WAV): the video is silent")
-    return render_and_report(curves, model, args.output, args, audio=audio, notes=notes)
+        return render_and_report(curves, model, args.output, args, audio=None, notes=notes,
+                                 audio_source=f"--silent{beside}")
+    if args.audio is not None:
+        audio, source = args.audio, f"{args.audio} (--audio{beside})"
+    elif utt.audio is not None:
+        audio, source = utt.audio, f"{Path(utt.audio).name} (found beside the input)"
+    else:
+        audio, source = None, "no --audio WAV given and none beside the input"
+        if output_kind(args.output) == "video":
+            source += ": the video is silent"
+    return render_and_report(curves, model, args.output, args, audio=audio, notes=notes,
+                             audio_source=source)

@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         utt = canonicalize(utt, utt.phoneset, unknown=args.unknown)
         curves = curves_from_args(utt, model, args)
         status = render_and_report(curves, model, args.output, args, audio=wav,
+                                   audio_source=f"espeak-ng speech (voice {args.voice})",
                                    notes=list(utt.notes))
         if args.wav is not None:
             with atomic_path(args.wav) as out:

@@ -164,9 +164,8 @@ def read(path: str | os.PathLike[str], fmt: str | None = None, *,
         utt.notes.insert(0, f"decoded as {text.encoding}")
     utt.source = source
     if source != "-" and utt.audio is None:
+        # no note here: reading uses no audio; the commands that do say which they use
         utt.audio = find_audio(Path(source))
-        if utt.audio is not None:
-            utt.notes.append(f"audio: {utt.audio.name} (found beside the input)")
     return utt
 
 
