@@ -44,6 +44,7 @@ COMMAND_MODULES = (
     "build_model",
     "model_info",
     "model_export",
+    "export",
     "model_show",
 )
 

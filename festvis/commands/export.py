@@ -1,0 +1,136 @@
+"""``festvis export``: an utterance's talking head as an animated glTF (``.glb``/``.gltf``).
+
+The head with one morph target per articulatory channel, one animation of the weights
+per coarticulation model (a key per video frame), the texture, and the sound beside it
+(same stem) with the timing in the file's ``extras``. See :mod:`festvis.export.animated`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ._common import add_curve_arguments, add_input_arguments, load_input
+
+NAME = ("export",)
+HELP = "export an utterance's animated head as glTF (.glb, .gltf) with its audio beside it"
+
+
+def add_sound_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--audio``, ``--mbrola``, ``--silent`` (where the sound comes from)."""
+    sound = parser.add_mutually_exclusive_group()
+    sound.add_argument("--audio", default=None, metavar="WAV",
+                       help="the recording to put beside the output (default: the input's "
+                            "own audio where the reader found one)")
+    sound.add_argument("--mbrola", default=None, metavar="VOICE",
+                       help="make the audio from the .pho input with MBROLA and this voice "
+                            "(de1, de2, ... or a voice file)")
+    sound.add_argument("--silent", action="store_true", help="write no sound")
+    parser.add_argument("--mbrola-ignore-missing", action="store_true",
+                        help="with --mbrola: let MBROLA skip diphones the voice lacks (mbrola -e)")
+
+
+def add_models_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--models A,B``: several coarticulation models, one animation each."""
+    parser.add_argument("--models", default=None, metavar="A,B,...",
+                        help="several coarticulation models, comma-separated (one animation "
+                             "each, in sync); overrides --coarticulation")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the input, curve, sound and output options."""
+    add_input_arguments(parser)
+    parser.add_argument("-o", "--output", required=True, metavar="FILE",
+                        help="output: .glb (one file) or .gltf (with a .bin beside it)")
+    add_curve_arguments(parser)
+    add_models_argument(parser)
+    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+                        help="key frames per second (default: %(default)s)")
+    add_sound_arguments(parser)
+
+
+def model_names(args: argparse.Namespace) -> list[str]:
+    """The coarticulation models asked for: ``--models`` split, or ``--coarticulation``."""
+    from ..errors import UsageError
+
+    if args.models is None:
+        return [args.coarticulation]
+    names = [n.strip() for n in args.models.split(",")]
+    if not all(names):
+        raise UsageError(f"--models {args.models!r}: expected names separated by commas")
+    if len(set(names)) != len(names):
+        raise UsageError(f"--models {args.models!r}: a model is named twice")
+    return names
+
+
+def sound_of(args: argparse.Namespace, utt, workdir) -> tuple[object, str]:
+    """The sound file to use and where it comes from (or ``None`` and why not)."""
+    from pathlib import Path
+
+    from ..errors import UsageError
+
+    beside = "" if utt.audio is None else f"; {Path(utt.audio).name} beside the input not used"
+    if args.mbrola_ignore_missing and args.mbrola is None:
+        raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
+    if args.mbrola is not None:
+        from ..tts import mbrola
+
+        if args.input == "-":
+            raise UsageError("--mbrola needs the .pho input as a file, not standard input")
+        if utt.format != "pho":
+            raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was read "
+                             f"as {utt.format}")
+        wav = mbrola.synthesize(args.input, args.mbrola, Path(workdir) / "speech.wav",
+                                ignore_missing_diphones=args.mbrola_ignore_missing)
+        return wav, f"MBROLA voice {args.mbrola} speaking {args.input}{beside}"
+    if args.silent:
+        return None, f"--silent{beside}"
+    if args.audio is not None:
+        return args.audio, f"{args.audio} (--audio{beside})"
+    if utt.audio is not None:
+        return utt.audio, f"{Path(utt.audio).name} (found beside the input)"
+    return None, "no --audio WAV given and none beside the input"
+
+
+def curves_for(utt, model, args: argparse.Namespace, names: list[str]) -> list:
+    """The curves of ``utt`` under each coarticulation model in ``names``."""
+    from ..coarticulation import parse_params
+    from ..curves import compute_curves
+    from ..visemes import check_fps, load_viseme_map
+
+    fps = check_fps(args.fps, "--fps")
+    vmap = load_viseme_map(args.map)
+    params = parse_params(args.param)
+    if len(names) > 1 and params:
+        from ..errors import UsageError
+
+        raise UsageError("--param sets one model's settings; it cannot go with several --models")
+    return [compute_curves(utt, model, viseme_map=vmap, coarticulation=name, fps=fps,
+                           params=params) for name in names]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Compute the curves and write the glTF with its sound."""
+    import tempfile
+
+    from ..export.animated import check_output, write_animated_head
+    from ..model import load_model
+
+    check_output(args.output)
+    names = model_names(args)
+    model = load_model(args.model)
+    utt = load_input(args)
+    with tempfile.TemporaryDirectory(prefix="festvis-export-") as tmp:
+        audio, source = sound_of(args, utt, tmp)
+        curves = curves_for(utt, model, args, names)
+        result = write_animated_head(args.output, model, curves, audio=audio,
+                                     audio_source=source)
+    if not args.quiet:
+        sound = (f"audio: {source} -> {result.companions[0].name}" if audio is not None
+                 else f"audio: none ({source})")
+        for note in [*utt.notes, sound]:
+            print(f"festvis: note: {note}", file=sys.stderr)
+        print(f"festvis: {result.n_frames} frames at {curves[0].fps:g} fps, "
+              f"{len(model.PARAMS)} morph targets, animations {', '.join(result.animations)} "
+              f"-> {args.output}", file=sys.stderr)
+    return 0

@@ -1,0 +1,166 @@
+"""Write an utterance's talking head as an animated glTF (``.glb`` or ``.gltf``) with its audio.
+
+The file holds the head with one morph target per articulatory channel
+(:mod:`festvis.export.gltf`), one animation of the morph weights per coarticulation model
+(a key at every video frame ``k / fps``, linear interpolation, so the weights between two
+frames are what the linear model gives there), the texture, and under
+``extras["festvis"]`` the timing: frame rate, frame count, duration, the phone segments,
+and the sound file written beside it (same stem), which starts at time 0 of the animation.
+
+Every file (the ``.bin`` of a ``.gltf``, the sound, the glTF itself) is written to a
+temporary name and renamed into place (:func:`festvis.fileio.atomic_path`); a failure
+leaves none of them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import UsageError
+from ..fileio import atomic_path, read_input_bytes
+from .gltf import Track, build_gltf, glb_bytes, head_mesh
+
+FORMATS = (".glb", ".gltf")
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """What :func:`write_animated_head` wrote.
+
+    Attributes
+    ----------
+    path
+        The glTF file.
+    companions
+        Files written beside it (the ``.bin`` of a ``.gltf``, the sound).
+    n_frames
+        Keys per animation.
+    animations
+        Their names (the coarticulation models).
+    """
+
+    path: Path
+    companions: tuple[Path, ...]
+    n_frames: int
+    animations: tuple[str, ...]
+
+
+def check_output(path: str | os.PathLike[str]) -> Path:
+    """``path`` as a Path, or UsageError when its suffix is not ``.glb``/``.gltf``."""
+    out = Path(path)
+    if out.suffix.lower() not in FORMATS:
+        raise UsageError(f"{out}: an animated head is written as .glb or .gltf")
+    return out
+
+
+def timing_extras(curves_list: Sequence, audio_name: str | None,
+                  audio_source: str = "") -> dict[str, Any]:
+    """The ``extras["festvis"]`` of the file: timing, audio, segments, models."""
+    first = curves_list[0]
+    utt = first.utterance
+    return {
+        "format": "festvis-animation",
+        "version": 1,
+        "fps": float(first.fps),
+        "n_frames": int(first.n_frames),
+        "duration_s": float(utt.duration),
+        "frame_time": "frame k shows time k / fps (s)",
+        "units": "metres (festvis's cm x 0.01); +y up, +z out of the face, +x speaker's left",
+        "weights": "morph weights are the articulatory parameters alpha (unbounded)",
+        "audio": None if audio_name is None else {"uri": audio_name, "start_s": 0.0,
+                                                  "source": audio_source},
+        "source": str(utt.source) if utt.source is not None else None,
+        "animations": [{"name": c.coarticulation, "coarticulation": c.coarticulation,
+                        "viseme_map": c.viseme_map, "params": _plain(c.params)}
+                       for c in curves_list],
+        "segments": [{"label": s.label, "phone": s.phone, "start": float(s.start),
+                      "end": float(s.end)} for s in utt.segments],
+    }
+
+
+def _plain(value: Any) -> Any:
+    """JSON-safe copy (numbers, strings, lists, dicts; anything else as text)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, np.generic):
+        return value.item()
+    return str(value)
+
+
+def animated_document(model, curves_list: Sequence, *, audio_name: str | None = None,
+                      audio_source: str = "") -> tuple[dict[str, Any], bytes]:
+    """The glTF document and buffer of ``curves_list`` (one animation each) on ``model``."""
+    if not curves_list:
+        raise UsageError("nothing to export: no curves")
+    fps = {float(c.fps) for c in curves_list}
+    frames = {int(c.n_frames) for c in curves_list}
+    if len(fps) > 1 or len(frames) > 1:
+        raise UsageError("the animations of one file need the same frame rate and length")
+    names = [c.coarticulation for c in curves_list]
+    if len(set(names)) != len(names):
+        raise UsageError(f"coarticulation models named twice: {', '.join(names)}")
+    mesh = head_mesh(model)
+    tracks = [Track(c.coarticulation, np.asarray(c.times, dtype=float),
+                    np.asarray(c.alpha, dtype=float)[:, :len(mesh.channels)])
+              for c in curves_list]
+    return build_gltf(mesh, tracks, extras=timing_extras(curves_list, audio_name, audio_source))
+
+
+def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequence, *,
+                        audio: str | os.PathLike[str] | None = None,
+                        audio_source: str = "") -> ExportResult:
+    """Write the animated head to ``path`` (``.glb`` or ``.gltf``) and the sound beside it.
+
+    Parameters
+    ----------
+    path
+        The glTF file. A ``.gltf`` gets its buffer in ``<stem>.bin`` beside it.
+    model
+        The articulatory model the curves were computed with.
+    curves_list
+        One :class:`festvis.curves.Curves` per coarticulation model (same frames).
+    audio
+        A sound file to copy beside the glTF as ``<stem><its suffix>`` (named in the
+        extras), or ``None``.
+    audio_source
+        Where the sound comes from, recorded in the extras.
+    """
+    out = check_output(path)
+    sound = None
+    if audio is not None:
+        audio = Path(audio)
+        sound = out.with_name(out.stem + (audio.suffix.lower() or ".wav"))
+    doc, binary = animated_document(model, curves_list,
+                                    audio_name=None if sound is None else sound.name,
+                                    audio_source=audio_source)
+    companions: list[Path] = []
+    with contextlib.ExitStack() as stack:
+        if sound is not None:
+            data = read_input_bytes(audio)
+            same = sound.exists() and os.path.samefile(sound, audio)
+            if not same:
+                stack.enter_context(atomic_path(sound)).write_bytes(data)
+            companions.append(sound)
+        if out.suffix.lower() == ".gltf":
+            bin_path = out.with_name(out.stem + ".bin")
+            doc["buffers"][0]["uri"] = bin_path.name
+            stack.enter_context(atomic_path(bin_path)).write_bytes(binary)
+            companions.append(bin_path)
+            text = json.dumps(doc, indent=1) + "\n"
+            stack.enter_context(atomic_path(out)).write_text(text, encoding="utf-8")
+        else:
+            stack.enter_context(atomic_path(out)).write_bytes(glb_bytes(doc, binary))
+    return ExportResult(out, tuple(companions), int(curves_list[0].n_frames),
+                        tuple(c.coarticulation for c in curves_list))
