@@ -660,7 +660,7 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
         if phones is None:
             if unknown == "error":
                 others = [n for n in available_phonesets()
-                          if n != name and seg.label.strip() in load_phoneset(n).symbols]
+                          if n != name and load_phoneset(n).lookup(seg.label) is not None]
                 hint = f" (known in: {', '.join(others[:4])})" if others else ""
                 raise UnknownPhoneError(
                     f"unknown phone {seg.label!r} in phone set {name}{hint}; choose another "

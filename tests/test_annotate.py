@@ -166,6 +166,17 @@ def test_foreign_host_header_and_missing_token_are_refused(model, photos, tmp_pa
             urllib.request.urlopen(bad, timeout=10)
         assert err.value.code == 400
         assert "outside" in json.loads(err.value.read())["error"]
+        # a token that is present but wrong is refused before the body is looked at (the
+        # same body with the right token was a 400 above): same length, a prefix, empty
+        flipped = ("A" if srv.token[0] != "A" else "B") + srv.token[1:]
+        for token in (flipped, srv.token[:-1], ""):
+            wrong = urllib.request.Request(
+                srv.url + "api/save", method="POST", headers={"X-Festvis-Token": token},
+                data=json.dumps({"front": {"nose_root": [5000, 1]}, "profile": {}}).encode())
+            with pytest.raises(urllib.error.HTTPError) as err:
+                urllib.request.urlopen(wrong, timeout=10)
+            assert err.value.code == 403, token
+            assert json.loads(err.value.read())["error"] == "bad session token"
     assert not out.exists()  # nothing half written
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import require_tool
+from conftest import require_module, require_tool
 from scipy.io import wavfile
 
 from festvis.cli import main
@@ -316,7 +316,8 @@ def test_local_process_pool_gives_identical_files(made, tmp_path):
 
 
 def test_dask_cluster_gives_identical_files(made, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    require_module("distributed", "dask")
+    import distributed
     manifest, reference, _ = made
     ids = ("t_white", "ga_ba", "ba")
     small = _small_manifest(tmp_path / "in", manifest.parent, ids)
@@ -334,7 +335,7 @@ def test_dask_cluster_gives_identical_files(made, tmp_path):
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
-    pytest.importorskip("distributed")
+    require_module("distributed", "dask")
     from festvis.batch.executors import run_dask
     from festvis.errors import ToolError
 

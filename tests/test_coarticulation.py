@@ -399,14 +399,60 @@ def test_cohen_massaro_parameters_from_a_file(tmp_path):
 
 
 def test_every_viseme_the_maps_call_for_has_a_class():
+    """Each target of each map gets a class of its kind (vowels a vowel class, ...)."""
+    vowel_classes = {"vowel", "rounded_vowel"}
+    places = {"p": "bilabial", "b": "bilabial", "m": "bilabial", "f": "labiodental",
+              "v": "labiodental", "t": "alveolar", "k": "velar", "h": "glottal"}
     for name in ("cohen-massaro", "cosi", "ohman"):
         model = get_model(name)
+        checked = 0
         for vmap in ("paper", "default"):
             vm = load_viseme_map(vmap)
             for phone in vm.phones():
                 utt = utt_of([("_", 100), ("a", 100), (phone, 100), ("a", 100), ("_", 100)])
                 for t in place_targets(utt, vm, 25.0):
-                    model._table.class_of(t)
+                    cls = model._table.class_of(t)
+                    assert cls in model._table.order
+                    if t.role in ("pause", "rest"):
+                        assert cls == "pause", (name, t)
+                    elif t.role == "consonant":
+                        assert cls not in vowel_classes | {"pause"}, (name, t)
+                        if t.part in places:
+                            assert cls == places[t.part], (name, t)
+                    else:  # vowels, long vowels, diphthong parts
+                        assert cls in vowel_classes, (name, t)
+                    checked += 1
+        assert checked > 200, (name, checked)
+
+
+def test_cohen_massaro_dominance_follows_the_exponent_c():
+    """Cohen & Massaro's D = a exp(-theta |tau|^c), computed here by hand, for c != 1.
+
+    Every shipped table has c = 1, so a model ignoring c passed every other test.
+    Two targets (values 0 and 1) with different c: the mean is D1 / (D0 + D1).
+    """
+    from festvis.coarticulation.cohen_massaro import dominance_average
+
+    times = np.array([0.05, 0.12, 0.2, 0.31, 0.4])
+    t0 = t1 = np.array([0.1, 0.3])
+    values = np.array([[0.0], [1.0]])
+    a = np.array([[1.0], [0.8]])
+    theta_ant = np.array([[20.0], [30.0]])
+    theta_car = np.array([[10.0], [15.0]])
+    c = np.array([[2.0], [0.7]])
+    cutoff = 30.0  # tails cut far below anything compared here
+    out = dominance_average(times, t0, t1, values, a, theta_ant, theta_car, c, cutoff)[:, 0]
+
+    def dominance(k: int, t: float) -> float:
+        tau = t - t0[k]
+        theta = theta_ant[k, 0] if tau < 0 else theta_car[k, 0]
+        return a[k, 0] * np.exp(-theta * abs(tau) ** c[k, 0])
+
+    expected = [dominance(1, t) / (dominance(0, t) + dominance(1, t)) for t in times]
+    assert out == pytest.approx(expected, abs=1e-9)
+    ones = dominance_average(times, t0, t1, values, a, theta_ant, theta_car, np.ones_like(c),
+                             cutoff)[:, 0]
+    assert np.max(np.abs(ones - out)) > 0.1  # c changes the trajectory, visibly
 
 
 # --------------------------------------------------------------------------- cosi

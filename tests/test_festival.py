@@ -90,8 +90,10 @@ def test_text_argument_and_text_file_exclude_each_other(tmp_path, capsys):
 def test_a_timeout_that_is_not_positive_is_refused_before_festival_runs(tmp_path, capsys,
                                                                         timeout):
     # Regression: --timeout -1 ran Festival and then said it "did not finish within -1 s".
+    # The program named does not exist: the refusal comes before Festival is looked for.
     out = tmp_path / "x.mp4"
-    assert main(["festival", "Hallo.", "--timeout", timeout, "-o", str(out)]) == 2
+    assert main(["festival", "Hallo.", "--timeout", timeout, "-o", str(out),
+                 "--festival", str(tmp_path / "no-festival")]) == 2
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "--timeout: Festival's time limit must be" in err
     assert list(tmp_path.iterdir()) == []

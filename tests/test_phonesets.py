@@ -7,7 +7,7 @@ import re
 import tomllib
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from festvis.errors import UnknownPhoneError, UsageError
@@ -27,7 +27,7 @@ from festvis.phonesets import (
 )
 from festvis.resources import data_dir
 from festvis.segments import Segment, Utterance
-from tests.conftest import REALDATA, require_tool
+from tests.conftest import REALDATA, require_file, require_tool
 
 GERMAN_VOWELS = ["i:", "I", "y:", "Y", "e:", "E", "E:", "2:", "9", "u:", "U", "o:", "O",
                  "a:", "a", "@", "6"]
@@ -141,9 +141,8 @@ def test_festival_radio_phones_all_known():
     require_tool("festival", "the radio phone set is read from Festival's own lib")
     from pathlib import Path
 
-    scm = Path("/usr/share/festival/radio_phones.scm")
-    if not scm.is_file():
-        pytest.skip("Festival's radio_phones.scm is not at /usr/share/festival")
+    scm = require_file(Path("/usr/share/festival/radio_phones.scm"),
+                       "Festival's radio phone set (package festival)")
     body = scm.read_text().split("Phone set members", 1)[1]
     members = re.findall(r"^\s+\((\S+)\s+[+-]\s", body, flags=re.M)
     assert len(members) >= 45
@@ -202,6 +201,23 @@ def test_unknown_phone_is_an_error_by_default():
     err = info.value
     assert err.file == "test.lab" and err.line == 3
     assert "'ʘ'" in str(err) and "--unknown warn" in str(err)
+    assert "known in" not in str(err)  # no shipped set knows a click
+
+
+@pytest.mark.parametrize("label, known_in", [
+    ("AA1", "arpabet"),  # arpabet knows it only after its stress digit is taken off
+    ("aa", "radio"),     # Festival's radio set spells a: as "aa"
+    ("ʃ", "ipa"),
+])
+def test_unknown_phone_error_names_the_sets_that_know_it(label, known_in):
+    """The README promises the hint; it also counts labels a set knows after normalizing."""
+    with pytest.raises(UnknownPhoneError) as info:
+        canonicalize(utt_of(["a:", label]), "sampa_de")
+    hint = re.search(r"\(known in: ([^)]*)\)", str(info.value))
+    assert hint is not None, str(info.value)
+    names = hint.group(1).split(", ")
+    assert known_in in names and "sampa_de" not in names
+    assert all(load_phoneset(n).lookup(label) is not None for n in names)
 
 
 def test_unknown_warn_maps_by_features_and_lists_every_phone():
@@ -279,16 +295,25 @@ LABELS = st.one_of(st.sampled_from(ALL_SYMBOLS), st.text(min_size=0, max_size=4)
        durations=st.lists(st.integers(0, 200), min_size=12, max_size=12),
        phoneset=st.sampled_from([None, *available_phonesets()]))
 def test_canonicalize_keeps_time_and_never_silences(labels, durations, phoneset):
-    t, segs = 0.0, []
-    for k, lab in enumerate(labels):
-        segs.append(Segment(lab, t, t + durations[k] / 1000, line=k + 1))
-        t += durations[k] / 1000
-    utt = Utterance(segments=segs, source="p.lab")
-    try:
-        out = canonicalize(utt, phoneset, unknown="warn")
-    except UnknownPhoneError as exc:
-        assert "cannot be mapped" in str(exc) and exc.line is not None
-        return
+    # A label that resembles no phone is an error that names its line; such labels are
+    # then taken out (the rest keeps its durations), so that every example goes on to
+    # the checks below rather than returning early.
+    kept = list(zip(labels, durations, strict=False))
+    while True:
+        t, segs = 0.0, []
+        for k, (lab, ms) in enumerate(kept):
+            segs.append(Segment(lab, t, t + ms / 1000, line=k + 1))
+            t += ms / 1000
+        try:
+            out = canonicalize(Utterance(segments=segs, source="p.lab"), phoneset,
+                               unknown="warn")
+            break
+        except UnknownPhoneError as exc:
+            assert "cannot be mapped" in str(exc) and exc.line is not None
+            assert repr(kept[exc.line - 1][0]) in str(exc)
+            del kept[exc.line - 1]
+            assume(kept)
+    labels = [lab for lab, _ in kept]
     canon = set(canonical_phones())
     assert all(s.phone in canon for s in out.segments)
     assert len(out.segments) >= len(segs)

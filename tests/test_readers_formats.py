@@ -293,6 +293,17 @@ def test_textgrid_overlap(tmp_path):
     assert info.value.line == 34
 
 
+def test_textgrid_where_praatio_and_praat_disagree_is_read_as_praat_does(tmp_path):
+    # "intervals: size = 2" above three intervals: Praat reads the two it was told of and
+    # stops; praatio reads all three. festvis follows Praat and says so.
+    text = LONG.replace("intervals: size = 3", "intervals: size = 2")
+    utt = read(write(tmp_path, "x.TextGrid", text))
+    assert [(s.label, s.start, s.end) for s in utt.segments] == [("", 0.0, 0.1),
+                                                                  ("j", 0.1, 0.2)]
+    assert any("praatio and festvis's Praat reader disagree" in n for n in utt.notes)
+    assert [s.line for s in utt.segments] == [26, 30]  # the xmin line of each interval
+
+
 def test_textgrid_truncated(tmp_path):
     with pytest.raises(InputError, match="TextGrid") as info:
         read(write(tmp_path, "x.TextGrid", LONG[: LONG.index("intervals [3]")]))

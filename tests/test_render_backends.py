@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 import pytest
 import trimesh
 from _render_helpers import RADIUS, silhouette, sphere_texture, sphere_uv
+from conftest import require_module
 
 from festvis.render import create_renderer, frame_camera
 from festvis.render.scene import Scene
 
-if importlib.util.find_spec("pyrender") is None:  # not importorskip: pyrender must not be
-    pytest.skip("the pyrender backend is the extra festvis[pyrender]",  # imported before EGL
-                allow_module_level=True)                              # is selected
+# not importorskip: pyrender must not be imported before EGL is selected
+require_module("pyrender", "pyrender", module_level=True)
 
 SIZE = (160, 120)
 

@@ -85,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
     from ..render.video import check_fps, output_kind
     from ..resources import available
     from ..tts.festival import (
+        check_timeout,
         collect,
         festival_program,
         numbered_parts,
@@ -104,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     look_from_args(args)
     check_fps(args.fps)
     parse_params(args.param)
+    check_timeout(args.timeout)
     if text is not None:
         festival_program(args.festival)
     if args.phoneset is not None:

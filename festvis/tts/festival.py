@@ -212,6 +212,19 @@ def _tail(text: str, lines: int = 6) -> str:
     return " | ".join(kept[-lines:])
 
 
+def check_timeout(timeout: float | None) -> None:
+    """Refuse a Festival time limit that is not a positive number of seconds.
+
+    Raises
+    ------
+    UsageError
+        For zero, a negative number, NaN or infinity (``None``: no limit, fine).
+    """
+    if timeout is not None and not 0 < timeout < math.inf:
+        raise UsageError(f"--timeout: Festival's time limit must be a positive number of "
+                         f"seconds, not {timeout:g}")
+
+
 def run_festival(
     text: str,
     workdir: str | os.PathLike[str],
@@ -251,9 +264,7 @@ def run_festival(
     ToolError
         If Festival is missing, fails, or saves no utterance.
     """
-    if timeout is not None and not 0 < timeout < math.inf:
-        raise UsageError(f"--timeout: Festival's time limit must be a positive number of "
-                         f"seconds, not {timeout:g}")
+    check_timeout(timeout)
     festival = festival_program(program)
     if not text.strip():
         raise UsageError("no text to synthesize (the text is empty)")
