@@ -434,8 +434,10 @@ def explain_guess(label: str, phoneset: PhoneSet | None = None
 
     Tries, in order: every shipped phone set (the given one first) on the label
     as written; then on the label with diacritics, length and stress marks
-    stripped from its end one by one; then with all of them stripped; then on
-    its first character. The IPA chart set (``lexicon/ipa.toml``) maps its
+    stripped from its end one by one; then with all of them stripped; and
+    nothing else: a label is never mapped to its first character (a word such as
+    ``mItvOx`` is not /m/; :func:`split_sequence` reads a label that is a sequence
+    of phones). The IPA chart set (``lexicon/ipa.toml``) maps its
     symbols by their articulatory features, so an IPA symbol that no specific
     set lists is mapped to the German phone nearest in features.
 
@@ -457,7 +459,6 @@ def explain_guess(label: str, phoneset: PhoneSet | None = None
     stripped = "".join(c for c in label.strip() if c not in _MODIFIERS)
     if stripped:
         candidates.append((stripped, f"read as {stripped!r}"))
-        candidates.append((stripped[0], f"by its first character {stripped[0]!r}"))
     for cand, how in candidates:
         for ps in sets:
             found = ps.lookup(cand)
@@ -468,6 +469,46 @@ def explain_guess(label: str, phoneset: PhoneSet | None = None
                     by = f"as in phone set {ps.name}"
                 return found, f"{how}, {by}" if how else by
     return None
+
+
+def split_sequence(label: str, phoneset: PhoneSet
+                   ) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
+    """Read a label as a sequence of two or more phones written together.
+
+    A canonical transcription (WebMAUS ``KAN``: ``mItvOx``) or a cluster in a phone
+    tier (ARPAbet ``PT`` in "ripped") writes several phones in one label. The label
+    is cut into the fewest pieces that ``phoneset`` knows as written (ties: the
+    longest first piece, so ``aI`` is one diphthong, not ``a`` + ``I``).
+
+    Returns
+    -------
+    (pieces, phones) or None
+        The label's pieces as written and their canonical phones; ``None`` if the
+        label is not such a sequence (fewer than two pieces, or a piece unknown).
+    """
+    s = label.strip()
+    n = len(s)
+    if n < 2:
+        return None
+    best: list[tuple[int, tuple[str, ...]] | None] = [None] * (n + 1)
+    best[n] = (0, ())
+    for i in range(n - 1, -1, -1):
+        for j in range(n, i, -1):          # longest piece first wins ties
+            rest = best[j]
+            if rest is None or s[i:j].isspace():
+                continue
+            found = phoneset.lookup(s[i:j])
+            if found is None or found == (PAUSE,) or s[i:j] != s[i:j].strip():
+                continue
+            if best[i] is None or rest[0] + 1 < best[i][0]:  # type: ignore[index]
+                best[i] = (rest[0] + 1, (s[i:j],) + rest[1])
+    if best[0] is None or best[0][0] < 2:
+        return None
+    pieces = best[0][1]
+    phones: tuple[str, ...] = ()
+    for piece in pieces:
+        phones += phoneset.lookup(piece) or ()
+    return pieces, phones
 
 
 # --------------------------------------------------------------------------- detection
@@ -650,6 +691,9 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
     out: list[Segment] = []
     guessed: dict[str, tuple[tuple[str, ...], str, list[int | None]]] = {}
     noise: dict[str, int] = {}
+    if not utt.transcription:
+        _refuse_word_tier(utt, ps, where)
+    split: dict[str, tuple[str, ...]] = {}
     for seg in utt.segments:
         if seg.phone is not None and seg.phone in canonical:
             out.append(seg)
@@ -657,14 +701,22 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
         phones = ps.lookup(seg.label)
         if phones is not None and ps.is_nonspeech(seg.label):
             noise[seg.label.strip()] = noise.get(seg.label.strip(), 0) + 1
-        if phones is None:
+        sequence = split_sequence(seg.label, ps) if phones is None else None
+        if sequence is not None and (utt.transcription or unknown == "warn"):
+            phones = sequence[1]
+            if not utt.transcription:
+                split.setdefault(seg.label, phones)
+        elif phones is None:
             if unknown == "error":
                 others = [n for n in available_phonesets()
                           if n != name and load_phoneset(n).lookup(seg.label) is not None]
                 hint = f" (known in: {', '.join(others[:4])})" if others else ""
+                how = (f"; it reads as the sequence {' '.join(sequence[0])!r}, which "
+                       f"--unknown warn splits into its phones" if sequence is not None
+                       else "; choose another set with --phoneset or map it by its "
+                            "features with --unknown warn")
                 raise UnknownPhoneError(
-                    f"unknown phone {seg.label!r} in phone set {name}{hint}; choose another "
-                    f"set with --phoneset or map it by its features with --unknown warn",
+                    f"unknown phone {seg.label!r} in phone set {name}{hint}{how}",
                     file=where, line=seg.line)
             guess = explain_guess(seg.label, ps)
             if guess is None:
@@ -675,6 +727,9 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
             phones, how = guess
             guessed.setdefault(seg.label, (phones, how, []))[2].append(seg.line)
         out.extend(_split(seg, phones))
+    for label, phones in split.items():
+        notes.append(f"unknown phone {label!r} read as the sequence {' '.join(phones)!r}, "
+                     f"its time shared evenly")
     for label, (phones, how, lines) in guessed.items():
         numbered = [f"line {ln}" for ln in lines if ln is not None]
         where = ", ".join(numbered[:20]) or f"{len(lines)} segment(s)"
@@ -685,6 +740,43 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
     for label, count in noise.items():
         notes.append(f"non-speech label {label!r} ({count}x) shown as a pause")
     return replace(utt, segments=out, phoneset=name, notes=notes)
+
+
+#: A tier whose distinct unknown labels are at least this share of its distinct
+#: speech labels, all sequences of phones, holds words or transcriptions, not phones.
+WORD_TIER_SHARE = 0.5
+
+
+def _refuse_word_tier(utt: Utterance, ps: PhoneSet, where: str) -> None:
+    """Raise when most labels are sequences of phones: the tier holds words.
+
+    Even ``--unknown warn`` must not read a word tier as phones (each word would
+    become one phone); a tier of transcriptions is read as such only when it is
+    declared one (:attr:`Utterance.transcription`).
+    """
+    distinct = sorted({s.label.strip() for s in utt.segments
+                       if s.label.strip() and not (s.phone is not None)})
+    speech = [lab for lab in distinct if ps.lookup(lab) != (PAUSE,)
+              and not ps.is_nonspeech(lab)]
+    unknown = [lab for lab in speech if ps.lookup(lab) is None]
+    if not speech or len(unknown) < max(2, WORD_TIER_SHARE * len(speech)):
+        return
+    sequences = [lab for lab in unknown if split_sequence(lab, ps) is not None]
+    if len(sequences) < WORD_TIER_SHARE * len(speech):
+        return
+    tier = f"tier {utt.tier!r}" if utt.tier else "the input"
+    example = sequences[0]
+    line = next((s.line for s in utt.segments if s.label.strip() == example), None)
+    if utt.phone_tiers:
+        fix = (f"the aligned phones are in tier {utt.phone_tiers[0]!r}: use --tier "
+               f"{utt.phone_tiers[0]}")
+    else:
+        fix = ("read a tier of phones instead (a tier of canonical transcriptions is split "
+               "into phones when it is named KAN, as WebMAUS names it)")
+    raise UnknownPhoneError(
+        f"{tier} holds words or transcriptions, not phones: {len(sequences)} of "
+        f"{len(speech)} distinct labels are sequences of phones (such as {example!r}); "
+        f"{fix}", file=where, line=line)
 
 
 def _split(seg: Segment, phones: tuple[str, ...]) -> list[Segment]:

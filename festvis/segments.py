@@ -82,6 +82,15 @@ class Utterance:
     notes
         Things the reader or a later step wants the user to know (zero-length phones,
         gaps filled with pauses, phones mapped by their features ...).
+    tier
+        The tier the segments were read from (TextGrids), for messages.
+    transcription
+        ``True`` when each label is a sequence of phones written together (a
+        canonical transcription such as WebMAUS's ``KAN`` tier): the phone set splits
+        each label into its phones and divides the label's time evenly among them.
+    phone_tiers
+        Other tiers of the source that hold phones (TextGrids), named in the error
+        when the labels read turn out to be words.
     """
 
     segments: list[Segment]
@@ -91,6 +100,9 @@ class Utterance:
     words: list[Word] = field(default_factory=list)
     audio: Path | None = None
     notes: list[str] = field(default_factory=list)
+    tier: str | None = None
+    transcription: bool = False
+    phone_tiers: tuple[str, ...] = ()
 
     @property
     def start(self) -> float:

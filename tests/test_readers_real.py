@@ -208,8 +208,11 @@ def test_textgrid_webmaus_mau_tier_and_words(realdata):
 
 
 def test_textgrid_tier_option(realdata):
-    kan = read(realdata / "textgrid/emuwebapp_ichmalemitherrndunnerer.TextGrid", tier="ORT")
-    assert "ich" in kan.labels()
+    kan = read(realdata / "textgrid/emuwebapp_ichmalemitherrndunnerer.TextGrid", tier="KAN")
+    assert "QIC" in kan.labels() and kan.transcription
+    with pytest.raises(InputError, match="tier 'ORT' holds words, not phones; the phones are "
+                                         "in tier 'MAU'"):
+        read(realdata / "textgrid/emuwebapp_ichmalemitherrndunnerer.TextGrid", tier="ORT")
     with pytest.raises(InputError, match="no tier named 'nope'"):
         read(realdata / "textgrid/emuwebapp_K67MR003.TextGrid", tier="nope")
 

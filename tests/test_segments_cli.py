@@ -61,15 +61,15 @@ def test_format_tier_phoneset_options(capsys):
     assert not any("detected" in n for n in data["notes"])
 
 
-def test_unknown_warn_lists_phone(capsys):
+def test_unknown_warn_splits_a_cluster_label(capsys):
+    # "ripped": the ELAN-made phone tier writes the cluster /pt/ as one label "PT"
     path = REALDATA / "textgrid/praatio_bobby_phones_elan.TextGrid"
     assert main(["segments", str(path), "--unknown", "warn", "--output-format", "json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert any(n == "unknown phone 'PT' (line 44) mapped to 'p' (by its first character 'P', "
-               "as in phone set arpabet)"
-               for n in data["notes"])
+    assert "unknown phone 'PT' read as the sequence 'p t', its time shared evenly" in data["notes"]
     pt = [s for s in data["segments"] if s["label"] == "PT"]
-    assert pt and pt[0]["phone"] not in (None, "_")
+    assert [s["phone"] for s in pt] == ["p", "t"]
+    assert pt[0]["end"] == pytest.approx(pt[1]["start"])
 
 
 def test_stdin_sniffed():

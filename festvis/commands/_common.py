@@ -24,9 +24,10 @@ def add_input_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--format", default=None, metavar="FORMAT",
                         help="input format: " + ", ".join(FORMAT_CHOICES)
                         + " (default: decided from the content)")
-    parser.add_argument("--tier", default=None, metavar="NAME",
-                        help="TextGrid tier with the phones (default: MAU, phones, phone, "
-                             "segments, ... by name)")
+    parser.add_argument("--tier", default=None, metavar="NAME|NUMBER",
+                        help="TextGrid tier with the phones, by name or by number from 1 "
+                             "(default: MAU, phones, phone, segments, ... by name; KAN is "
+                             "split into its phones)")
     parser.add_argument("--phoneset", default=None, metavar="NAME",
                         help="phone set of the labels, a file in lexicon/ (default: "
                              "detected from the labels)")

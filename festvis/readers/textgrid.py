@@ -1,11 +1,20 @@
 """Praat TextGrids (long and short text formats, UTF-8 or UTF-16) through praatio.
 
-The phone tier is the one named by ``tier``, or else the first tier whose name is
-a known phone-tier name (WebMAUS ``MAU``, MFA ``phones`` and ``Speaker - phones``,
+The phone tier is the one named by ``tier`` (a name, or a number counted from 1
+as in Praat's object list and ``Get tier name...``), or else the first tier whose
+name is a known phone-tier name (WebMAUS ``MAU``, MFA ``phones`` and ``Speaker - phones``,
 ``phone``, ``segments``, SPPAS ``PhonAlign``, ...). Empty intervals are pauses
 (the phone set maps them to ``_``); WebMAUS's ``<p:>``, ``<nib>``, ``<usb>`` and
 SPPAS's ``#`` are left to the phone set. Word spans come from a word tier
 (``ORT``, ``words``, ``Speaker - words``, ``TokensAlign``).
+
+Transcription tiers (:data:`TRANSCRIPTION_TIERS`: WebMAUS's ``KAN``, the
+canonical pronunciation of each word in SAMPA, written without spaces) hold one
+label per word that is a sequence of phones (``mItvOx``). Chosen with ``--tier``,
+such a tier is read as a transcription: the phone set splits each label into its
+phones and shares the word's time evenly among them (KAN has no phone times; the
+aligned ``MAU`` tier has). A tier of words chosen by ``--tier`` (``ORT``) is
+refused, naming the tier that holds the phones.
 
 praatio does the parsing; festvis's Praat tokenizer
 (:mod:`festvis.readers.praat_text`) supplies line numbers, catches negative
@@ -28,6 +37,11 @@ PHONE_TIERS = ("MAU", "phones", "phone", "phonemes", "phoneme", "segments", "seg
                "PhonAlign", "phon", "phonetic", "sampa", "ipa")
 #: Names of word tiers (compared case-insensitively).
 WORD_TIERS = ("ORT", "words", "word", "TokensAlign", "tokens", "orthography")
+#: Names of transcription tiers: one label per word, the word's phones written together
+#: (compared case-insensitively). WebMAUS writes KAN in SAMPA.
+TRANSCRIPTION_TIERS = ("KAN",)
+#: The phone set a transcription tier is written in, unless ``--phoneset`` says otherwise.
+TRANSCRIPTION_PHONESET = "webmaus_sampa"
 
 
 def _is_named(name: str, wanted: tuple[str, ...]) -> str | None:
@@ -93,19 +107,32 @@ def _read_tiers(text: Text) -> tuple[list[praat_text.Tier], list[str]]:
 
 
 def choose_tier(tiers: list[praat_text.Tier], tier: str | None, src: str) -> praat_text.Tier:
-    """Pick the phone tier (by name, else automatically); InputError if there is none."""
+    """Pick the phone tier (by name or number, else automatically); InputError if none.
+
+    ``tier`` is a tier's name (exact, else ignoring case), or its number counted
+    from 1 as Praat counts tiers (a name made only of digits wins over the number).
+    A tier of words (``ORT``, ``words``) is refused, naming the phone tiers.
+    """
     intervals = [t for t in tiers if t.tier_class == "IntervalTier"]
-    listing = ", ".join(f"{t.name!r} ({len(t.entries)} interval"
-                        f"{'' if len(t.entries) == 1 else 's'})" for t in intervals) or "none"
+    listing = ", ".join(f"{k}: {t.name!r} ({len(t.entries)} interval"
+                        f"{'' if len(t.entries) == 1 else 's'})"
+                        for k, t in enumerate(tiers, 1) if t.tier_class == "IntervalTier"
+                        ) or "none"
     if tier is not None:
-        for match in (lambda t: t.name == tier, lambda t: t.name.casefold() == tier.casefold()):
-            found = [t for t in tiers if match(t)]
-            if found:
-                if found[0].tier_class != "IntervalTier":
-                    raise InputError(f"tier {tier!r} is a point tier, not an interval tier",
-                                     file=src, line=found[0].line or None)
-                return found[0]
-        raise InputError(f"no tier named {tier!r}; interval tiers: {listing}", file=src)
+        found = _find_tier(tiers, tier)
+        if found is None:
+            raise InputError(f"no tier named {tier!r}; interval tiers (number: name): "
+                             f"{listing}", file=src)
+        if found.tier_class != "IntervalTier":
+            raise InputError(f"tier {found.name!r} is a point tier, not an interval tier",
+                             file=src, line=found.line or None)
+        if _is_named(found.name, WORD_TIERS):
+            phones = phone_tiers(tiers, found)
+            hint = (f"the phones are in tier {phones[0]!r}: use --tier {phones[0]}" if phones
+                    else f"interval tiers: {listing}")
+            raise InputError(f"tier {found.name!r} holds words, not phones; {hint}",
+                             file=src, line=found.line or None)
+        return found
     for wanted in PHONE_TIERS:
         for t in intervals:
             if _is_named(t.name, (wanted,)):
@@ -113,7 +140,28 @@ def choose_tier(tiers: list[praat_text.Tier], tier: str | None, src: str) -> pra
     if len(intervals) == 1 and _looks_like_phones(intervals[0]):
         return intervals[0]
     raise InputError(f"no phone tier found (looked for {', '.join(PHONE_TIERS[:8])}...); "
-                     f"interval tiers: {listing}; choose one with --tier", file=src)
+                     f"interval tiers (number: name): {listing}; choose one with --tier "
+                     f"NAME or --tier NUMBER", file=src)
+
+
+def _find_tier(tiers: list[praat_text.Tier], tier: str) -> praat_text.Tier | None:
+    for match in (lambda t: t.name == tier, lambda t: t.name.casefold() == tier.casefold()):
+        found = [t for t in tiers if match(t)]
+        if found:
+            return found[0]
+    if tier.strip().isdigit():
+        k = int(tier)
+        if 1 <= k <= len(tiers):
+            return tiers[k - 1]
+        raise InputError(f"tier number {k} does not exist: the TextGrid has {len(tiers)} "
+                         f"tier{'' if len(tiers) == 1 else 's'} (numbered from 1, as in Praat)")
+    return None
+
+
+def phone_tiers(tiers: list[praat_text.Tier], chosen: praat_text.Tier) -> list[str]:
+    """Names of the interval tiers other than ``chosen`` that are named as phone tiers."""
+    return [t.name for t in tiers if t is not chosen and t.tier_class == "IntervalTier"
+            and _is_named(t.name, PHONE_TIERS)]
 
 
 def _looks_like_phones(t: praat_text.Tier) -> bool:
@@ -129,7 +177,8 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
     text
         The decoded file.
     tier
-        Name of the phone tier; ``None`` chooses it by name.
+        Name or number (from 1) of the phone tier; ``None`` chooses it by name. A
+        transcription tier (``KAN``) gives an utterance marked ``transcription``.
 
     Raises
     ------
@@ -140,10 +189,19 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
     tiers, notes = _read_tiers(text)
     if not tiers:
         raise InputError("the TextGrid has no tiers", file=src)
-    chosen = choose_tier(tiers, tier, src)
+    try:
+        chosen = choose_tier(tiers, tier, src)
+    except InputError as exc:
+        if exc.file is None:
+            raise InputError(exc.message, file=src) from None
+        raise
+    others = phone_tiers(tiers, chosen)
+    transcription = _is_named(chosen.name, TRANSCRIPTION_TIERS) is not None
+    if transcription:
+        notes.append(f"tier {chosen.name!r} is a canonical transcription (one label per word): "
+                     f"each label is split into its phones, sharing the word's time evenly"
+                     + (f"; tier {others[0]!r} has the aligned phone times" if others else ""))
     if tier is None:
-        others = [t.name for t in tiers if t is not chosen and t.tier_class == "IntervalTier"
-                  and _is_named(t.name, PHONE_TIERS)]
         notes.append(f"phone tier: {chosen.name!r}"
                      + (f" (other phone tiers: {', '.join(map(repr, others))})" if others
                         else ""))
@@ -155,4 +213,9 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
             words = [Word(e.text.strip(), e.start, e.end or e.start) for e in t.entries
                      if e.text.strip()]
             break
-    return build_utterance(raw, source=src, fmt=NAME, words=words, notes=notes)
+    utt = build_utterance(raw, source=src, fmt=NAME, words=words, notes=notes,
+                          phoneset=TRANSCRIPTION_PHONESET if transcription else None)
+    utt.tier = chosen.name
+    utt.transcription = transcription
+    utt.phone_tiers = tuple(others)
+    return utt
