@@ -701,12 +701,15 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
         phones = ps.lookup(seg.label)
         if phones is not None and ps.is_nonspeech(seg.label):
             noise[seg.label.strip()] = noise.get(seg.label.strip(), 0) + 1
-        sequence = split_sequence(seg.label, ps) if phones is None else None
-        if sequence is not None and (utt.transcription or unknown == "warn"):
-            phones = sequence[1]
-            if not utt.transcription:
-                split.setdefault(seg.label, phones)
-        elif phones is None:
+        if phones is None and utt.transcription:
+            sequence = split_sequence(seg.label, ps)
+            if sequence is not None:
+                phones = sequence[1]
+        if phones is None:
+            # a label as written in another set, or by its features; failing that, a
+            # sequence of phones (a cluster written as one label); never a first letter
+            guess = explain_guess(seg.label, ps)
+            sequence = split_sequence(seg.label, ps) if guess is None else None
             if unknown == "error":
                 others = [n for n in available_phonesets()
                           if n != name and load_phoneset(n).lookup(seg.label) is not None]
@@ -718,14 +721,18 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
                 raise UnknownPhoneError(
                     f"unknown phone {seg.label!r} in phone set {name}{hint}{how}",
                     file=where, line=seg.line)
-            guess = explain_guess(seg.label, ps)
-            if guess is None:
+            if guess is None and sequence is None:
                 raise UnknownPhoneError(
                     f"unknown phone {seg.label!r} in phone set {name}, and it resembles no "
                     f"known phone, so it cannot be mapped by its features; choose another "
                     f"set with --phoneset", file=where, line=seg.line)
-            phones, how = guess
-            guessed.setdefault(seg.label, (phones, how, []))[2].append(seg.line)
+            if guess is not None:
+                phones, how = guess
+                guessed.setdefault(seg.label, (phones, how, []))[2].append(seg.line)
+            else:
+                assert sequence is not None
+                phones = sequence[1]
+                split.setdefault(seg.label, phones)
         out.extend(_split(seg, phones))
     for label, phones in split.items():
         notes.append(f"unknown phone {label!r} read as the sequence {' '.join(phones)!r}, "
