@@ -34,6 +34,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="port to listen on (default: any free port)")
     parser.add_argument("--host", default="127.0.0.1",
                         help="address to listen on; only 127.0.0.1 (localhost) is accepted")
+    parser.add_argument("--auto", action="store_true",
+                        help="open with the points found automatically (festvis[auto]): the "
+                             "frontal ones from the face-landmark model, the profile ones from "
+                             "the silhouette on a plain background; ignored when LANDMARKS.json "
+                             "exists")
     parser.add_argument("--no-browser", action="store_true",
                         help="do not open a browser; just print the page's address")
 
@@ -57,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{output} was marked on a {initial.side} profile, but --side is "
                          f"{args.side}")
     model = load_model(args.model)
+    if args.auto and initial is None:
+        initial = _auto_initial(model, front, profile, side)
     config = page_config(model, side, initial)
     server = AnnotationServer(front, profile, output, config,
                               make_saver(output, front, profile, side),
@@ -75,3 +82,29 @@ def run(args: argparse.Namespace) -> int:
     if server.save_count == 0:
         print(f"festvis annotate: nothing was saved to {output}", file=sys.stderr)
     return 0
+
+
+def _auto_initial(model, front: Path, profile: Path, side: str):
+    """The automatic points to start from; the profile's only where its outline is plain."""
+    from ..errors import InputError, UsageError
+    from ..individualize.auto import auto_landmarks
+    from ..individualize.facemesh import runtime_available
+    from ..individualize.landmarks import Landmarks, ViewLandmarks
+    from ..individualize.photos import read_photo
+
+    runtime_available(raise_missing=True)
+    if side != "right":
+        raise UsageError("--auto finds the profile points of a right profile only")
+    front_img, profile_img = read_photo(front), read_photo(profile)
+    found = auto_landmarks(model, front_img, None, neutralize=False, source=str(front))
+    h, w = profile_img.shape[:2]
+    prof = ViewLandmarks((w, h), {}, profile.name)
+    try:
+        prof = auto_landmarks(model, front_img, profile_img, neutralize=False,
+                              source=str(front)).landmarks.profile
+        print("festvis annotate: placed the frontal points (face-landmark model) and the "
+              "profile points (silhouette); correct them and save", file=sys.stderr)
+    except InputError as exc:
+        print(f"festvis annotate: placed the frontal points; the profile points are yours to "
+              f"place ({exc.message.split(':')[0]})", file=sys.stderr)
+    return Landmarks(found.landmarks.front, prof, side, None, None)

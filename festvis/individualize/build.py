@@ -60,6 +60,12 @@ class Options:
         Frame margin of the DFFD edge points, as a fraction of the head's size.
     texture_size
         (width, height) of a cylindrical texture, pixels.
+    texture_alpha
+        The base model's parameters (6,) of the expression the photos show (a smile, an
+        open mouth: see :mod:`~festvis.individualize.auto`), or None for the rest
+        position. The head is built at rest; its texture is taken where each vertex lies
+        in that expression (the base model's motion from rest to it added), so that the
+        lips take the colours of the photo's lips, not of its teeth.
     """
 
     texture: str = "frontal"
@@ -69,6 +75,7 @@ class Options:
     y_weight: float = 0.5
     margin: float = 0.25
     texture_size: tuple[int, int] = (1024, 1024)
+    texture_alpha: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         for value, allowed, what in ((self.texture, TEXTURE_MODES, "texture"),
@@ -261,11 +268,17 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
         else np.zeros(len(model.PARAMS))
     new_rest_points = result.reconstruct(rest)
     offsets = new_render - np.einsum("vkc,vk->vc", new_rest_points[b.indices], b.weights)
+    tex_render = new_render
+    if opts.texture_alpha is not None:  # the photo's expression, for the texture only
+        from .projections import rest_alpha
+
+        tex_render = new_render + (model.render_vertices(np.asarray(opts.texture_alpha))
+                                   - model.render_vertices(rest_alpha(model)))
     if opts.texture == "frontal":
-        tex: Texture = frontal_texture(new_render, model.faces, front_photo, scaled,
+        tex: Texture = frontal_texture(tex_render, model.faces, front_photo, scaled,
                                        model.uv, model.texture)
     else:
-        tex = cylindrical_texture(new_render, model.faces, front_photo, profile_photo, scaled,
+        tex = cylindrical_texture(tex_render, model.faces, front_photo, profile_photo, scaled,
                                   model.uv, model.texture, size=opts.texture_size)
     vm = tex.vertex_map
     binding = RenderBinding(indices=b.indices[vm], weights=b.weights[vm], offsets=offsets[vm])
