@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_module
 
 from festvis.model import load_model, measure_alpha
 
@@ -22,13 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _require_runtime() -> None:
-    from festvis.individualize.facemesh import runtime_available
-
-    if not runtime_available():
-        message = "the LiteRT runtime of festvis[auto] is not installed"
-        if os.environ.get("FESTVIS_REQUIRE_TOOLS"):
-            pytest.fail(message + " (FESTVIS_REQUIRE_TOOLS is set)")
-        pytest.skip(message)
+    require_module("ai_edge_litert", "auto")
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +33,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def astronaut():
+    require_module("skimage", "test")
     from skimage import data
 
     return data.astronaut()
