@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -110,18 +111,45 @@ def main(argv: Sequence[str] | None = None) -> int:
         group = getattr(args, "_group_parser", parser)
         group.print_help()
         return 2
+    from .fileio import command_scope
+
+    previous = _terminate_as_interrupt()
     try:
-        return int(run(args) or 0)
+        with command_scope():
+            return int(run(args) or 0)
     except FestvisError as exc:
         if args.debug:
             raise
         print(f"festvis: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("festvis: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("festvis: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: unwinds like Ctrl-C, so every temporary is removed on the way out."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
+def _terminate_as_interrupt():
+    """Make SIGTERM clean up as SIGINT does (main thread only); return the old handler."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -62,3 +62,11 @@ def realdata() -> Path:
     if not REALDATA.is_dir():
         pytest.fail(f"real-data corpus not found at {REALDATA}")
     return REALDATA
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Keep the journals of festvis's temporaries in a folder of this test run."""
+    import tempfile
+
+    if "FESTVIS_STATE_DIR" not in os.environ:
+        os.environ["FESTVIS_STATE_DIR"] = tempfile.mkdtemp(prefix="festvis-test-state-")

@@ -14,7 +14,7 @@ from festvis.batch.config import (
     default_seed,
     resolve_manifest,
 )
-from festvis.batch.layout import check_id, remove_temporaries
+from festvis.batch.layout import check_id
 from festvis.batch.manifest import normalize_column, read_manifest
 from festvis.errors import InputError
 
@@ -236,22 +236,6 @@ def test_default_seed_follows_the_id(tmp_path):
     assert x.seed == default_seed("x") and y.seed == default_seed("y") and x.seed != y.seed
     assert ItemConfig.from_dict(x.to_dict()) == x
     assert ItemConfig.from_dict(x.to_dict()).config_hash == x.config_hash
-
-
-def test_temporaries_of_a_killed_run_are_removed(tmp_path):
-    (tmp_path / "sub").mkdir()
-    stale = [tmp_path / ".a.k2j3.part.wav", tmp_path / "sub" / ".b.x.part.json"]
-    for p in stale:
-        p.write_bytes(b"half")
-    writer_dir = tmp_path / ".a.mp4.ab12_xyz"
-    writer_dir.mkdir()
-    (writer_dir / "video.mp4").write_bytes(b"half")
-    keep = [tmp_path / "a.mp4", tmp_path / ".festvis-batch.lock", tmp_path / ".notes"]
-    for p in keep:
-        p.write_bytes(b"keep")
-    removed = remove_temporaries(tmp_path)
-    assert sorted(removed) == sorted([*stale, writer_dir])
-    assert all(p.exists() for p in keep) and not any(p.exists() for p in stale)
 
 
 def test_a_second_batch_on_the_same_outdir_is_refused(tmp_path):

@@ -30,6 +30,7 @@ from typing import Any
 from ..errors import FestvisError, ToolError, UsageError
 from ..progress import progress
 from .config import ItemConfig
+from .layout import hold_worker_lock
 
 #: ``(config, status, payload)``: status ``"made"`` with an ItemRecord dict, or
 #: ``"failed"`` with the reason.
@@ -87,10 +88,60 @@ def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any
         return "failed", reason
 
 
-def _init_worker() -> None:
-    """Start each worker process with one BLAS thread (the pool provides the parallelism)."""
+def _init_worker(outdir: str | None = None, parent: int | None = None) -> None:
+    """Start each worker process: one BLAS thread (the pool provides the parallelism),
+    tied to the life of the batch process ``parent``, holding ``outdir``'s worker lock."""
     for name in _THREAD_VARIABLES:
         os.environ[name] = "1"
+    if parent is not None:
+        die_with_parent(parent)
+    if outdir is not None:
+        hold_worker_lock(Path(outdir))
+
+
+def _parent_gone(*_: object) -> None:
+    """The batch process died: remove this worker's temporaries and stop at once."""
+    from ..fileio import remove_my_temporaries
+
+    try:
+        remove_my_temporaries()
+    finally:
+        os._exit(1)
+
+
+def die_with_parent(parent: int, poll_s: float = 0.5) -> None:
+    """Make this process stop (cleaning up its temporaries) when process ``parent`` dies.
+
+    On Linux the kernel sends SIGTERM at the parent's death (``prctl(PR_SET_PDEATHSIG)``,
+    through ctypes); everywhere, a daemon thread also checks every ``poll_s`` seconds
+    whether the parent is still this process's parent (an orphan is re-parented), the
+    fallback where prctl is missing or the signal was lost.
+    """
+    import signal
+    import sys
+    import threading
+    import time
+
+    signal.signal(signal.SIGTERM, _parent_gone)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            pr_set_pdeathsig = 1
+            libc.prctl(pr_set_pdeathsig, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the thread remains
+            pass
+    if os.getppid() != parent:  # it died before the signal was armed
+        _parent_gone()
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                _parent_gone()
+
+    threading.Thread(target=watch, name="festvis-parent-watch", daemon=True).start()
 
 
 def _bar(futures: Iterable[Future], total: int, quiet: bool) -> Iterable[Future]:
@@ -108,18 +159,19 @@ def run_serial(configs: list[ItemConfig], outdir: Path, on_result: Callback, *,
         on_result(config, *work(config, str(outdir), debug))
 
 
-def _pool(jobs: int) -> ProcessPoolExecutor:
+def _pool(jobs: int, outdir: Path | None = None) -> ProcessPoolExecutor:
     import multiprocessing
 
     return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_init_worker)
+                               initializer=_init_worker,
+                               initargs=(None if outdir is None else str(outdir), os.getpid()))
 
 
 def run_local(configs: list[ItemConfig], outdir: Path, on_result: Callback, *, jobs: int,
               quiet: bool = False, debug: bool = False) -> None:
     """Make the items on ``jobs`` local worker processes (spawned), with a progress bar."""
     broken: list[ItemConfig] = []
-    pool = _pool(jobs)
+    pool = _pool(jobs, outdir)
     try:
         futures = {pool.submit(work, c, str(outdir), debug): c for c in configs}
         for future in _bar(futures, len(futures), quiet):
@@ -133,7 +185,7 @@ def run_local(configs: list[ItemConfig], outdir: Path, on_result: Callback, *, j
         raise
     pool.shutdown()
     for config in broken:  # one at a time, each in a fresh process: find the one that crashes
-        with _pool(1) as pool:
+        with _pool(1, outdir) as pool:
             try:
                 on_result(config, *pool.submit(work, config, str(outdir), debug).result())
             except BrokenProcessPool:

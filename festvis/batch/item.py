@@ -20,7 +20,6 @@ Conditions
 
 from __future__ import annotations
 
-import tempfile
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -29,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..fileio import private_temporary_directory
 from .audio import read_wav, write_wav
 from .config import ItemConfig, SpeechSource
 from .encoding import encoder_settings
@@ -146,7 +146,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
     record_path(outdir, config.id).unlink(missing_ok=True)
     targets = [video_path(outdir, config.id), wav_path(outdir, config.id)]
     try:
-        with tempfile.TemporaryDirectory(prefix="festvis-batch-") as tmp:
+        with private_temporary_directory("batch") as tmp:
             workdir = Path(tmp)
             utt, own_wav = load_source(config.video, workdir, config.phoneset, config.unknown)
             utt = replace(utt, audio=None)  # the soundtrack is only ever the one made here

@@ -13,12 +13,11 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import UsageError
-from ..fileio import write_bytes_atomic
+from ..errors import OutputError, UsageError
+from ..fileio import remove_stale_temporaries, write_bytes_atomic
 
 #: One path component of an id: starts with a letter or digit; letters, digits, ``. _ -``.
 _COMPONENT = re.compile(r"^[^\W_][\w.\-]*$")
@@ -28,11 +27,9 @@ RESULTS_CSV = "results.csv"
 RESULTS_JSON = "results.json"
 LISTS_DIR = "lists"
 LOCK_FILE = ".festvis-batch.lock"
+#: Held (shared) by every worker process of a batch while it lives.
+WORKER_LOCK_FILE = ".festvis-batch.workers.lock"
 
-#: Temporary files left by :func:`festvis.fileio.atomic_path` when a run is killed.
-_TEMPORARY = re.compile(r"^\..+\.part(\.[A-Za-z0-9]+)?$")
-#: Temporary directories of the video writer (``mkdtemp(prefix=".NAME.mp4.")``).
-_TEMPORARY_DIR = re.compile(r"^\..+\.(mp4|m4v|mov|mkv|gif|wav)\.[A-Za-z0-9_]{8}$")
 
 
 def check_id(item_id: str, outdir: Path) -> str | None:
@@ -103,22 +100,13 @@ def write_text_if_changed(path: Path, text: str) -> bool:
 
 
 def remove_temporaries(outdir: Path) -> list[Path]:
-    """Delete half-written temporaries that a killed run left in ``outdir``; return them.
+    """Delete the temporaries that a killed festvis run left in ``outdir``; return them.
 
-    These are the files of :func:`festvis.fileio.atomic_path` (``.NAME.XXXX.part.EXT``)
-    and the working directories of the video writer (``.NAME.mp4.XXXXXXXX``).
+    Only what a dead festvis process recorded in its journal is touched (see
+    :func:`festvis.fileio.remove_stale_temporaries`): a user's ``.draft.part`` or a
+    running batch's working folders stay.
     """
-    removed: list[Path] = []
-    if not outdir.is_dir():
-        return removed
-    for path in sorted(outdir.rglob(".*")):
-        if path.is_file() and _TEMPORARY.match(path.name):
-            path.unlink(missing_ok=True)
-            removed.append(path)
-        elif path.is_dir() and _TEMPORARY_DIR.match(path.name):
-            shutil.rmtree(path, ignore_errors=True)
-            removed.append(path)
-    return removed
+    return remove_stale_temporaries(outdir)
 
 
 @contextlib.contextmanager
@@ -134,19 +122,69 @@ def batch_lock(outdir: Path) -> Iterator[None]:
     UsageError
         If another batch holds the lock.
     """
-    outdir.mkdir(parents=True, exist_ok=True)
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        handle = open(outdir / LOCK_FILE, "a+b")  # noqa: SIM115 - closed below
+    except OSError as exc:
+        raise OutputError(f"cannot write into the output directory: {exc.strerror}",
+                          file=outdir) from None
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX: no lock
-        yield
+        with handle:
+            yield
         return
-    with open(outdir / LOCK_FILE, "a+b") as handle:
+    with handle:
         try:
             fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise UsageError("another festvis batch is writing into this directory",
                              file=outdir) from None
         try:
+            _wait_for_old_workers(outdir, fcntl)
             yield
         finally:
             fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+def _wait_for_old_workers(outdir: Path, fcntl, timeout_s: float = 10.0) -> None:
+    """Wait until no worker of an earlier batch holds ``outdir``'s worker lock.
+
+    Workers die with their batch (see :func:`festvis.batch.executors.die_with_parent`);
+    this covers the second or so they take to notice.
+
+    Raises
+    ------
+    UsageError
+        If workers of an earlier batch still hold it after ``timeout_s`` seconds.
+    """
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    with open(outdir / WORKER_LOCK_FILE, "a+b") as handle:
+        while True:
+            try:
+                fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                if time.monotonic() > deadline:
+                    raise UsageError("worker processes of an earlier festvis batch are still "
+                                     "writing into this directory", file=outdir) from None
+                time.sleep(0.1)
+                continue
+            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+            return
+
+
+_worker_lock = None
+
+
+def hold_worker_lock(outdir: Path) -> None:
+    """Hold ``outdir``'s worker lock (shared) for the rest of this worker process's life."""
+    global _worker_lock
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return
+    handle = open(outdir / WORKER_LOCK_FILE, "a+b")  # noqa: SIM115 - held until exit
+    fcntl.flock(handle.fileno(), fcntl.LOCK_SH)
+    _worker_lock = handle

@@ -311,7 +311,7 @@ def read_manifest(path: str | Path) -> Manifest:
         other rows can go on.
     """
     path = Path(path)
-    raw = read_input_bytes(path)
+    raw = read_input_bytes(path, "manifest")
     text, notes = _decode(raw, path)
     suffix = path.suffix.lower()
     if suffix in (".jsonl", ".ndjson", ".json") or (

@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "...) as one video")
     parser.add_argument("--keep", metavar="DIR",
                         help="keep Festival's segment and wave files in DIR")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing festival.wav / festival.segs in the --keep "
+                        "DIR (default: refuse)")
     parser.add_argument("--phoneset", metavar="NAME", default=None,
                         help="phone set of the voice's labels, a file in lexicon/ (default: "
                         "the voice's Festival phone set where festvis has it, else detected)")
@@ -63,7 +66,7 @@ def read_text(args: argparse.Namespace) -> str:
                          + ("both" if args.text is not None else "neither"))
     if args.text is not None:
         return args.text
-    data = read_input_bytes(args.text_file)
+    data = read_input_bytes(args.text_file, "text")
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
@@ -75,11 +78,11 @@ def read_text(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import tempfile
     from pathlib import Path
 
     from ..coarticulation import parse_params
     from ..errors import UsageError
+    from ..fileio import check_companion, private_temporary_directory
     from ..model import load_model
     from ..phonesets import canonicalize, load_phoneset
     from ..render.video import check_fps, output_kind
@@ -111,7 +114,10 @@ def run(args: argparse.Namespace) -> int:
     if args.phoneset is not None:
         load_phoneset(args.phoneset)
     model = load_model(args.model)
-    with tempfile.TemporaryDirectory(prefix="festvis-festival-") as tmp:
+    if args.keep:
+        for name in ("festival.wav", "festival.segs"):
+            check_companion(Path(args.keep) / name, args.output, args.force)
+    with private_temporary_directory("festival") as tmp:
         work = Path(args.keep) if args.keep else Path(tmp)
         try:
             work.mkdir(parents=True, exist_ok=True)

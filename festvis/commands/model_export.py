@@ -21,10 +21,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", required=True, metavar="FILE",
                         help="output file: .obj (with .mtl and texture .png beside it), .ply or "
                              ".glb")
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing .mtl or .png beside an .obj (default: refuse)")
 
 
-def export_mesh(model, label: str, output: str, *, points_only: bool = False) -> None:
-    """Write viseme ``label`` of ``model`` to ``output`` (format from the extension)."""
+def export_mesh(model, label: str, output: str, *, points_only: bool = False,
+                force: bool = False) -> None:
+    """Write viseme ``label`` of ``model`` to ``output`` (format from the extension).
+
+    An .obj's companions (``STEM.mtl``, ``STEM.png``) that already exist are replaced
+    only with ``force`` (an OutputError otherwise, before anything is written).
+    """
     from pathlib import Path
 
     import numpy as np
@@ -32,7 +39,7 @@ def export_mesh(model, label: str, output: str, *, points_only: bool = False) ->
     from PIL import Image
 
     from ..errors import UsageError
-    from ..fileio import atomic_path
+    from ..fileio import atomic_path, check_companion
 
     out = Path(output)
     ext = out.suffix.lower()
@@ -54,6 +61,8 @@ def export_mesh(model, label: str, output: str, *, points_only: bool = False) ->
 
         text, files = export_obj(geom, include_texture=True, return_texture=True,
                                  mtl_name=out.stem + ".mtl")
+        for name in files:
+            check_companion(out.with_name(name), out, force)
         for name, data in files.items():
             with atomic_path(out.with_name(name)) as tmp:
                 tmp.write_bytes(data)
@@ -70,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     from ..model import load_model
 
     model = load_model(args.model)
-    export_mesh(model, args.viseme, args.output, points_only=args.points)
+    export_mesh(model, args.viseme, args.output, points_only=args.points, force=args.force)
     if not args.quiet:
         print(f"wrote {args.output} (viseme {args.viseme})")
     return 0

@@ -41,10 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the input, compute the curves, render and encode."""
-    import tempfile
     from pathlib import Path
 
     from ..errors import UsageError
+    from ..fileio import private_temporary_directory
     from ..model import load_model
     from ..render.video import output_kind
     from ._render import curves_from_args, look_from_args, render_and_report
@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         from ..tts import mbrola
 
         # MBROLA runs before the curves so that a missing voice or diphone fails fast.
-        with tempfile.TemporaryDirectory(prefix="festvis-mbrola-") as tmp:
+        with private_temporary_directory("mbrola") as tmp:
             wav = mbrola.synthesize(args.input, args.mbrola, Path(tmp) / "speech.wav",
                                     ignore_missing_diphones=args.mbrola_ignore_missing)
             curves = curves_from_args(utt, model, args)

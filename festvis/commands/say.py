@@ -60,10 +60,9 @@ def _text(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Speak, compute the curves, render and encode."""
-    import tempfile
     from pathlib import Path
 
-    from ..fileio import atomic_path
+    from ..fileio import atomic_path, private_temporary_directory
     from ..model import load_model
     from ..phonesets import canonicalize
     from ..render.video import output_kind
@@ -74,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     look_from_args(args)
     text = _text(args)
     model = load_model(args.model)
-    with tempfile.TemporaryDirectory(prefix="festvis-say-") as tmp:
+    with private_temporary_directory("say") as tmp:
         utt, wav = synthesize(text, args.voice, wav_out=Path(tmp) / "speech.wav",
                               rate_wpm=args.rate, pitch=args.pitch)
         utt = canonicalize(utt, utt.phoneset, unknown=args.unknown)

@@ -12,12 +12,18 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import UsageError
+from ..fileio import (
+    check_not_input,
+    commit,
+    forget_temporary,
+    new_temporary_name,
+    remove_temporary,
+    temporary_beside,
+)
 
 
 def _umask() -> int:
@@ -49,20 +55,19 @@ def atomic_directory(target: str | os.PathLike[str], marker: str) -> Iterator[Pa
     if target.is_dir() and any(target.iterdir()) and not (target / marker).is_file():
         raise UsageError(f"directory is not empty and holds no {marker}: not replacing it; "
                          "name a new or empty directory", file=target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent))
+    check_not_input(target)
+    tmp = temporary_beside(target, directory=True)
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())
         if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old",
-                                        dir=target.parent))
-            os.rmdir(old)
+            old = new_temporary_name(target.parent, target.name + ".old")
             os.replace(target, old)
             os.replace(tmp, target)
-            shutil.rmtree(old, ignore_errors=True)
+            forget_temporary(tmp)
+            remove_temporary(old)
         else:
-            os.replace(tmp, target)
+            commit(tmp, target)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        remove_temporary(tmp)
         raise

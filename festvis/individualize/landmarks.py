@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..fileio import write_text_atomic
+from ..fileio import read_input_bytes, write_text_atomic
 
 FORMAT = "festvis-landmarks"
 VERSION = 1
@@ -199,21 +199,18 @@ def read_landmarks(path: str | os.PathLike[str]) -> Landmarks:
         valid landmark file.
     """
     p = Path(path)
+    raw = read_input_bytes(p, "json")
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise _fail(str(p), "no such landmark file") from None
-    except IsADirectoryError:
-        raise _fail(str(p), "is a directory, not a landmark file") from None
+        text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise _fail(str(p), "a landmark file must be UTF-8 JSON text") from None
-    except OSError as exc:
-        raise _fail(str(p), f"cannot read: {exc.strerror}") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise _fail(str(p), f"not valid JSON: {exc.msg} (column {exc.colno})", exc.lineno) \
             from None
+    except RecursionError:
+        raise _fail(str(p), "not valid JSON: nested too deeply") from None
     return landmarks_from_json(data, str(p))
 
 

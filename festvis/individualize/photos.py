@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
-
-from ..errors import InputError
 
 
 def read_photo(path: str | os.PathLike[str]) -> np.ndarray:
@@ -21,19 +18,11 @@ def read_photo(path: str | os.PathLike[str]) -> np.ndarray:
     InputError
         If the file is missing or not an image.
     """
-    from PIL import Image, ImageOps, UnidentifiedImageError
+    from PIL import ImageOps
 
-    p = Path(path)
-    try:
-        with Image.open(p) as im:
-            im = ImageOps.exif_transpose(im)
-            return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
-    except FileNotFoundError:
-        raise InputError("no such photo", file=p) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a photo", file=p) from None
-    except (UnidentifiedImageError, OSError) as exc:
-        raise InputError(f"not an image festvis can read ({exc})", file=p) from None
+    from ..fileio import read_image
+
+    return read_image(path, "photo", transform=ImageOps.exif_transpose)
 
 
 def photo_size(path: str | os.PathLike[str]) -> tuple[int, int]:

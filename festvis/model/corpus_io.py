@@ -71,7 +71,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, ModelError
-from ..fileio import parse_toml, read_input_text
+from ..fileio import parse_toml, read_image, read_input_text
 from .corpus import DEFAULT_DIRECTIONS, DEFAULT_GUIDES, Corpus
 from .guided_pca import PARAMS
 
@@ -87,7 +87,8 @@ def _line_of(text: str, needle: str) -> int | None:
 
 
 def _read_text(path: Path) -> str:
-    return read_input_text(path, "a corpus file (TOML or CSV)")
+    kind = "toml" if path.suffix.lower() == ".toml" else "csv"
+    return read_input_text(path, "a corpus file (TOML or CSV)", kind=kind)
 
 
 def _csv_rows(path: Path, header: tuple[str, ...], optional: tuple[str, ...] = ()) -> tuple[
@@ -288,15 +289,7 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:
         tex_path = base / str(meta["texture"])
         if not has_uv:
             raise InputError("a texture needs u, v columns in the points file", file=pts_path)
-        try:
-            from PIL import Image
-
-            with Image.open(tex_path) as im:
-                texture = np.asarray(im.convert("RGB"), dtype=np.uint8)
-        except FileNotFoundError:
-            raise InputError("no such texture image", file=tex_path) from None
-        except OSError as exc:
-            raise InputError(f"cannot read the texture image: {exc}", file=tex_path) from None
+        texture = read_image(tex_path, "texture image")
     info: dict[str, Any] = {
         "name": str(meta.get("name", toml_path.parent.name)),
         "source": str(meta.get("source", "")),

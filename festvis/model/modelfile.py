@@ -44,8 +44,8 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from ..errors import ModelError, UsageError
-from ..fileio import atomic_path
+from ..errors import FestvisError, ModelError, UsageError
+from ..fileio import atomic_path, check_input_file, size_limit
 from .articulatory import ArticulatoryModel
 from .guided_pca import PARAMS
 from .render_binding import RenderBinding
@@ -63,6 +63,10 @@ _REQUIRED = (
     "landmark_index", "guides", "faces", "uv", "texture", "bind_indices", "bind_weights",
     "bind_offsets", "variance_explained", "rms_error_mm", "metadata",
 )
+#: Members that must hold numbers (not strings).
+_NUMERIC = ("mean", "basis", "viseme_alpha", "group_offsets", "group_members",
+            "landmark_index", "faces", "uv", "texture", "bind_indices", "bind_weights",
+            "bind_offsets", "variance_explained", "rms_error_mm")
 
 
 def model_to_arrays(model: ArticulatoryModel) -> dict[str, np.ndarray]:
@@ -137,6 +141,12 @@ def save_model(model: ArticulatoryModel, path: str | os.PathLike[str]) -> Path:
         If ``path`` does not end in ``.npz``.
     """
     path = check_model_path(path)
+    arrays = model_to_arrays(model)
+    try:
+        model_from_arrays({k: np.asarray(v) for k, v in arrays.items()}, path)
+    except ModelError as exc:  # the check that loading makes: never write what cannot load
+        raise ModelError(f"not written: the model is invalid ({exc.message})",
+                         file=path) from None
     data = model_bytes(model)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
@@ -161,24 +171,86 @@ def load_model_file(path: str | os.PathLike[str]) -> ArticulatoryModel:
         inconsistent (shapes, indices, non-finite values, weights...).
     """
     path = Path(path)
-    if not path.is_file():
-        raise _fail(path, "no such model file" if not path.exists() else "is not a file")
+    if not path.exists():
+        raise _fail(path, "no such model file")
+    try:
+        check_input_file(path, "model", "model file")
+    except FestvisError as exc:
+        raise _fail(path, exc.message) from None
     if not zipfile.is_zipfile(path):
         # np.load would try such a file as a pickle and speak of allow_pickle.
         raise _fail(path, "not a festvis model file (not an .npz archive)")
+    arrays = read_npz(path, size_limit("model"))
     try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
+        return model_from_arrays(arrays, path)
+    except (TypeError, ValueError, IndexError, KeyError, OverflowError) as exc:
+        raise _fail(path, f"malformed model file ({type(exc).__name__}: {exc})") from None
+
+
+def read_npz(path: Path, limit: int) -> dict[str, np.ndarray]:
+    """Read the ``.npy`` members of an ``.npz`` archive, checking sizes before allocating.
+
+    Every member must be a ``.npy`` array without Python objects; the sizes declared by
+    the zip directory and by each ``.npy`` header (shape x item size) are checked
+    against ``limit`` bytes in all before any array is allocated, so neither a header
+    claiming a (10^12, 3) array nor a deflate bomb is read. (``zipfile`` stops each
+    member at its declared size and checks its CRC.)
+
+    Raises
+    ------
+    ModelError
+        If the archive or a member is malformed or too large.
+    """
+    arrays: dict[str, np.ndarray] = {}
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = zf.infolist()
+            declared = sum(i.file_size for i in infos)
+            if declared > limit:
+                raise _fail(path, f"its members decompress to {declared} bytes, more than the "
+                                  f"{limit} festvis reads from a model file")
+            for info in infos:
+                if not info.filename.endswith(".npy") or info.is_dir():
+                    raise _fail(path, f"member {info.filename!r} is not a .npy array")
+                with zf.open(info) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    if version == (1, 0):
+                        shape, fortran, dtype = np.lib.format.read_array_header_1_0(fh)
+                    elif version == (2, 0):
+                        shape, fortran, dtype = np.lib.format.read_array_header_2_0(fh)
+                    else:
+                        raise ValueError(f"unsupported .npy version {version}")
+                    if dtype.hasobject:
+                        raise _fail(path, f"member {info.filename!r} holds Python objects")
+                    nbytes = int(np.prod(shape, dtype=object)) * dtype.itemsize
+                    if nbytes > info.file_size:
+                        raise _fail(path, f"member {info.filename!r} declares {shape} "
+                                          f"{dtype} ({nbytes} bytes) but holds only "
+                                          f"{info.file_size} bytes")
+                    count = int(np.prod(shape, dtype=object))
+                    data = fh.read(nbytes)
+                    if len(data) != nbytes:
+                        raise ValueError(f"member {info.filename!r} is truncated")
+                    arr = np.frombuffer(data, dtype=dtype, count=count) if count else \
+                        np.zeros(0, dtype=dtype)
+                    arr = arr.reshape(shape, order="F" if fortran else "C")
+                    arrays[info.filename[:-4]] = arr.copy()
+    except ModelError:
+        raise
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, OSError, EOFError,
+            NotImplementedError, TypeError, RuntimeError) as exc:
         raise _fail(path, f"not a festvis model file (cannot read it as .npz: {exc})") from None
-    return model_from_arrays(arrays, path)
+    return arrays
 
 
 def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> ArticulatoryModel:
     """Validate the arrays of a model file and build the model (see :func:`load_model_file`)."""
     if "format" not in arrays or _as_str(arrays["format"]) != FORMAT:
         raise _fail(path, f"not a festvis model file (no '{FORMAT}' format marker)")
-    version = int(arrays.get("format_version", np.array(-1))[()])
+    fv = np.asarray(arrays.get("format_version", np.array(-1)))
+    if fv.shape != () or fv.dtype.kind not in "iu":
+        raise _fail(path, f"format_version must be an integer, got {fv.dtype} {fv.shape}")
+    version = int(fv[()])
     if version != FORMAT_VERSION:
         raise _fail(path, f"model format version {version} is not supported by festvis "
                           f"{__version__} (it reads version {FORMAT_VERSION}); rebuild the model")
@@ -189,6 +261,9 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     params = tuple(str(s) for s in a["params"])
     if params != PARAMS:
         raise _fail(path, f"parameters are {params}, expected {PARAMS}")
+    for key in _NUMERIC:
+        if np.asarray(a[key]).dtype.kind not in "iufb":
+            raise _fail(path, f"{key} must be numbers, got {np.asarray(a[key]).dtype}")
     mean, basis = a["mean"], a["basis"]
     if mean.ndim != 2 or mean.shape[1] != 3 or mean.shape[0] < 1:
         raise _fail(path, f"mean must be (P, 3), got {mean.shape}")
@@ -199,6 +274,8 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     alpha = a["viseme_alpha"]
     if alpha.shape != (len(labels), len(PARAMS)):
         raise _fail(path, f"viseme_alpha must be ({len(labels)}, 6), got {alpha.shape}")
+    if not labels:
+        raise _fail(path, "the model has no visemes")
     if len(set(labels)) != len(labels):
         dup = sorted({x for x in labels if labels.count(x) > 1})
         raise _fail(path, f"duplicate viseme labels: {', '.join(dup)}")
@@ -247,6 +324,8 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
         meta: dict[str, Any] = json.loads(_as_str(a["metadata"]))
     except json.JSONDecodeError as exc:
         raise _fail(path, f"metadata is not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise _fail(path, "metadata is not valid JSON: nested too deeply") from None
     if not isinstance(meta, dict):
         raise _fail(path, "metadata must be a JSON object")
     meta["path"] = str(path)

@@ -32,10 +32,9 @@ the target and renamed into place only when the whole video has been written.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
-import shutil
 import subprocess
-import tempfile
 import warnings
 from dataclasses import dataclass
 from fractions import Fraction
@@ -43,7 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, ToolError, UsageError
+from ..errors import InputError, OutputError, ToolError, UsageError
+from ..fileio import check_input_file, check_not_input, remove_temporary, temporary_beside
+from ..fileio import commit as commit_file
 from ..visemes import n_frames as frame_count
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
@@ -176,9 +177,7 @@ def read_audio(path: str | os.PathLike[str]) -> Audio:
     InputError
         If the file is missing, empty or not audio.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("no such audio file", file=path)
+    path = check_input_file(path, "audio", "audio file")
     if path.suffix.lower() == ".wav":
         from scipy.io import wavfile
 
@@ -356,21 +355,16 @@ class FrameWriter:
             raise UsageError(f"H.264 video (yuv420p) needs an even width and height, "
                              f"got {self.size[0]}x{self.size[1]}")
         self._expected = n_frames
-        self._tmpdir = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.",
-                                             dir=self._parent()))
+        check_not_input(self.target)
+        self._tmpdir = temporary_beside(self.target, directory=True)
         self._writer = None
         self._gif_frames: list[np.ndarray] = []
         self._closed = False
         try:
             self._open()
         except BaseException:
-            shutil.rmtree(self._tmpdir, ignore_errors=True)
+            remove_temporary(self._tmpdir)
             raise
-
-    def _parent(self) -> Path:
-        parent = self.target.resolve().parent
-        parent.mkdir(parents=True, exist_ok=True)
-        return parent
 
     # -- opening ---------------------------------------------------------------------------
 
@@ -432,7 +426,11 @@ class FrameWriter:
         elif self.kind == "png":
             import imageio.v3 as iio
 
-            iio.imwrite(self._tmpdir / "frames" / FRAME_PATTERN.format(self.n_written), frame)
+            try:
+                iio.imwrite(self._tmpdir / "frames" / FRAME_PATTERN.format(self.n_written),
+                            frame)
+            except OSError as exc:
+                raise _write_error(exc, self.target) from None
         else:
             self._gif_frames.append(frame.copy())
         self.n_written += 1
@@ -466,7 +464,7 @@ class FrameWriter:
         self._cleanup()
 
     def _cleanup(self) -> None:
-        shutil.rmtree(self._tmpdir, ignore_errors=True)
+        remove_temporary(self._tmpdir)
 
     def __enter__(self) -> FrameWriter:
         return self
@@ -498,7 +496,7 @@ class FrameWriter:
         elif self._expected is not None and self._audio is not None \
                 and self.n_written != self._expected:
             raise RuntimeError(f"wrote {self.n_written} frames, announced {self._expected}")
-        os.replace(video, self.target)
+        commit_file(video, self.target)
 
     def _finish_gif(self) -> None:
         from PIL import Image
@@ -509,10 +507,13 @@ class FrameWriter:
         delays = [int(d) * 10 for d in np.maximum(np.diff(starts), 1)]
         images = [Image.fromarray(f) for f in self._gif_frames]
         tmp = self._tmpdir / "out.gif"
-        images[0].save(tmp, save_all=True, append_images=images[1:], duration=delays, loop=0,
-                       optimize=False, disposal=1)
+        try:
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=delays,
+                           loop=0, optimize=False, disposal=1)
+        except OSError as exc:
+            raise _write_error(exc, self.target) from None
         self._gif_frames = []
-        os.replace(tmp, self.target)
+        commit_file(tmp, self.target)
 
     def _finish_png(self) -> None:
         frames = self._tmpdir / "frames"
@@ -531,7 +532,15 @@ class FrameWriter:
             os.replace(target, old)
             os.replace(frames, target)
         else:
-            os.replace(frames, target)
+            commit_file(frames, target)
+
+
+def _write_error(exc: OSError, target: Path) -> OutputError:
+    """An OS error while writing ``target`` (disk full, permissions) as one line."""
+    why = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        why = "no space left on the device"
+    return OutputError(f"cannot write: {why}", file=target)
 
 
 def _is_frame_name(name: str) -> bool:

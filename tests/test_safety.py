@@ -1,0 +1,369 @@
+"""Never lose a user's file (issue 18): outputs over inputs, companions, temporaries, signals.
+
+Each test reproduces one finding of the adversarial pass and checks that it now holds.
+"""
+
+from __future__ import annotations
+
+import os
+import pwd
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from festvis import fileio
+from festvis.batch.layout import remove_temporaries
+from festvis.cli import main
+from festvis.errors import ModelError, OutputError
+from festvis.fileio import atomic_path, temporary_beside
+
+DATA = Path(__file__).parent / "data"
+PHO = DATA / "mama.pho"
+
+
+def _one_error_line(err: str) -> str:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("festvis: error:"), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# -- 1. no output over an input of the same command ------------------------------------------
+
+@pytest.fixture
+def textgrid(tmp_path) -> Path:
+    """A TextGrid made by festvis from the .pho (tiers phones, visemes, keyframes)."""
+    tg = tmp_path / "x.TextGrid"
+    assert main(["-q", "curves", str(PHO), "-o", str(tmp_path / "seed.csv"),
+                 "--textgrid", str(tg)]) == 0
+    return tg
+
+
+def test_curves_textgrid_over_its_own_input_is_refused(textgrid, tmp_path, capsys):
+    before = textgrid.read_bytes()
+    capsys.readouterr()
+    assert main(["curves", str(textgrid), "-o", str(tmp_path / "c.csv"),
+                 "--textgrid", str(textgrid)]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "input" in line and str(textgrid) in line
+    assert textgrid.read_bytes() == before
+    assert not (tmp_path / "c.csv").exists()  # nothing half written either
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["seed.csv", "x.TextGrid"]
+
+
+@pytest.mark.parametrize("link", ["symlink", "hardlink", "dotdot"])
+def test_an_input_reached_through_a_link_is_refused(textgrid, tmp_path, capsys, link):
+    before = textgrid.read_bytes()
+    other = tmp_path / "sub"
+    other.mkdir()
+    if link == "symlink":
+        alias = other / "alias.TextGrid"
+        alias.symlink_to(textgrid)
+    elif link == "hardlink":
+        alias = other / "alias.TextGrid"
+        os.link(textgrid, alias)
+    else:
+        alias = other / ".." / textgrid.name
+    assert main(["curves", str(textgrid), "-o", str(tmp_path / "c.csv"),
+                 "--textgrid", str(alias)]) == 2
+    assert "input" in _one_error_line(capsys.readouterr().err)
+    assert textgrid.read_bytes() == before
+
+
+def test_curves_over_a_pho_input_is_refused(tmp_path, capsys):
+    pho = tmp_path / "in.pho"
+    pho.write_bytes(PHO.read_bytes())
+    alias = tmp_path / "in.json"  # the suffix check passes; the file is the input
+    alias.symlink_to(pho)
+    assert main(["curves", str(pho), "-o", str(alias)]) == 2
+    assert "input" in _one_error_line(capsys.readouterr().err)
+    assert pho.read_bytes() == PHO.read_bytes()
+
+
+def test_the_check_is_scoped_to_a_command(tmp_path):
+    """A library user may rewrite a file read earlier; inside a command it is refused."""
+    f = tmp_path / "a.txt"
+    f.write_text("input")
+    fileio.read_input_bytes(f)
+    fileio.write_text_atomic(f, "rewritten")  # no command: allowed
+    with fileio.command_scope():
+        fileio.read_input_bytes(f)
+        with pytest.raises(OutputError, match="input of this command"):
+            fileio.write_text_atomic(f, "lost")
+    assert f.read_text() == "rewritten"
+
+
+def test_an_input_read_after_the_output_was_opened_is_still_protected(tmp_path):
+    f = tmp_path / "a.txt"
+    f.write_text("input")
+    with fileio.command_scope(), pytest.raises(OutputError), atomic_path(f) as tmp:
+        fileio.read_input_bytes(f)  # read while the output is being made
+        tmp.write_text("lost")
+    assert f.read_text() == "input"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+# -- 4. temporaries: festvis's own names, recorded; cleanup touches only those --------------
+
+def _in_child(body, *, kill: bool = True) -> None:
+    """Run ``body()`` in a forked child that then dies by SIGKILL (a killed run)."""
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        try:
+            body()
+        finally:
+            if kill:
+                os.kill(os.getpid(), signal.SIGKILL)
+            os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    if kill:
+        assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
+
+
+def test_cleanup_removes_only_what_a_dead_festvis_run_recorded(tmp_path):
+    out = tmp_path / "out"
+    photos = out / "photos"
+    photos.mkdir(parents=True)
+    # the user's files that look like temporaries of other tools (or of old festvis)
+    users = [out / ".draft.part", photos / ".report.part.txt", out / ".a.k2j3.part.wav"]
+    for p in users:
+        p.write_text("mine")
+    thumbs = photos / ".thumbs.mp4.abcd1234"
+    thumbs.mkdir()
+    (thumbs / "keep.jpg").write_text("mine")
+    open_outputs: list = []
+
+    def killed_writer() -> None:
+        for target in (out / "a.wav", photos / "b.item.json"):
+            open_outputs.append(atomic_path(target))  # kept open: the run is killed in it
+            open_outputs[-1].__enter__().write_text("half")
+        d = temporary_beside(out / "c.mp4", directory=True)
+        (d / "video.mp4").write_text("half")
+
+    _in_child(killed_writer)
+    left = [p for p in out.rglob("*") if p.name.startswith(".festvis-tmp-")]
+    assert len(left) == 3  # two files and the video writer's folder
+    removed = remove_temporaries(out)
+    assert sorted(removed) == sorted(left)
+    assert not any(p.exists() for p in left)
+    assert all(p.read_text() == "mine" for p in users)
+    assert (thumbs / "keep.jpg").read_text() == "mine"
+
+
+def test_a_running_processes_temporaries_are_not_touched(tmp_path):
+    """``--force`` into a parent of a running batch's OUTDIR must not delete its files."""
+    read, write = os.pipe()
+    ready_r, ready_w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child: a festvis run still writing
+        os.close(write)
+        d = temporary_beside(tmp_path / "run" / "x.mp4", directory=True)
+        (d / "video.mp4").write_text("being written")
+        os.write(ready_w, b"1")
+        os.read(read, 1)  # wait until the parent is done
+        os._exit(0 if (d / "video.mp4").exists() else 5)
+    os.close(read)
+    assert os.read(ready_r, 1) == b"1"
+    assert remove_temporaries(tmp_path) == []
+    os.write(write, b"1")
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0  # its working folder survived
+
+
+def test_the_next_run_removes_stale_temporaries_of_a_killed_one(tmp_path, capsys):
+    def killed() -> None:
+        with fileio.private_temporary_directory("mbrola") as tmp:
+            Path(tmp, "speech.wav").write_bytes(b"RIFF")
+            d = temporary_beside(tmp_path / "a.mp4", directory=True)
+            (d / "audio.wav").write_bytes(b"x" * 1000)
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    _in_child(killed)
+    stale = [p for p in Path(os.environ.get("TMPDIR", "/tmp")).glob("festvis-tmp-*-mbrola")]
+    stale += list(tmp_path.glob(".festvis-tmp-*"))
+    assert len(stale) >= 2
+    assert main(["-q", "curves", str(PHO), "-o", str(tmp_path / "c.csv")]) == 0
+    assert not any(p.exists() for p in stale)
+
+
+# -- 8. SIGTERM cleans up as SIGINT does -----------------------------------------------------
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_during_render_leaves_nothing(tmp_path, sig):
+    """SIGTERM or SIGINT while ``render --mbrola`` works: no folder beside the output, no
+    festvis temporary in the temp dir."""
+    from conftest import require_tool
+
+    require_tool("mbrola", "render --mbrola")
+    from festvis.tts.mbrola import find_voice
+
+    try:
+        find_voice("de2")
+    except Exception:
+        if os.environ.get("FESTVIS_REQUIRE_TOOLS"):
+            raise
+        pytest.skip("no MBROLA de2 voice")
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    long_pho = tmp_path / "long.pho"
+    long_pho.write_text("_ 100\n" + "m 80\na 120\n" * 150 + "_ 100\n")
+    env = {**os.environ, "TMPDIR": str(tmpdir)}
+    out = tmp_path / "a.mp4"
+    proc = subprocess.Popen([sys.executable, "-m", "festvis", "render", str(long_pho),
+                             "--mbrola", "de2", "--size", "320x240", "-o", str(out)],
+                            env=env, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not list(tmp_path.glob(".festvis-tmp-*")):
+        time.sleep(0.02)
+    assert list(tmp_path.glob(".festvis-tmp-*")), "render did not start writing"
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.pho", "tmp"]
+    assert list(tmpdir.iterdir()) == []
+
+
+# -- 5. companions follow the main output's rule ---------------------------------------------
+
+def test_model_export_refuses_to_replace_a_neighbours_files(tmp_path, capsys):
+    png, mtl = tmp_path / "head.png", tmp_path / "head.mtl"
+    png.write_bytes(b"my photo")
+    mtl.write_text("my material")
+    assert main(["model", "export", "-o", str(tmp_path / "head.obj")]) == 2
+    line = _one_error_line(capsys.readouterr().err)
+    assert "--force" in line
+    assert png.read_bytes() == b"my photo" and mtl.read_text() == "my material"
+    assert not (tmp_path / "head.obj").exists()
+    assert main(["-q", "model", "export", "--force", "-o", str(tmp_path / "head.obj")]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG" and "head.png" in mtl.read_text()
+
+
+def test_festival_keep_refuses_to_replace_festival_wav(tmp_path, capsys):
+    keep = tmp_path / "keep"
+    keep.mkdir()
+    (keep / "festival.wav").write_bytes(b"my recording")
+    rc = main(["festival", "Hallo", "--keep", str(keep), "-o", str(tmp_path / "x.mp4")])
+    assert rc == 2
+    assert "--force" in _one_error_line(capsys.readouterr().err)
+    assert (keep / "festival.wav").read_bytes() == b"my recording"
+
+
+# -- 6. what is written is what loading accepts ----------------------------------------------
+
+def test_a_model_that_would_not_load_is_not_written(tmp_path):
+    import dataclasses
+
+    from festvis.model import load_model, save_model
+
+    model = load_model(None)
+    bad = dataclasses.replace(model, basis=np.asarray(model.basis) * 1e300 * 1e300)
+    with pytest.raises(ModelError, match="non-finite"):
+        save_model(bad, tmp_path / "bad.npz")
+    assert list(tmp_path.iterdir()) == []
+
+
+# -- 7. environment errors are one line, exit 2, nothing left -----------------------------
+
+def _as_nobody(body) -> str:
+    """Run ``body()`` as user nobody in a forked child; return what it reported."""
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        code = 1
+        try:
+            os.close(read)
+            nobody = pwd.getpwnam("nobody")
+            if os.getuid() == 0:
+                os.setgid(nobody.pw_gid)
+                os.setuid(nobody.pw_uid)
+            os.write(write, body().encode())
+            code = 0
+        except BaseException as exc:
+            os.write(write, f"{type(exc).__name__}: {exc}".encode())
+        finally:
+            os._exit(code)
+    os.close(write)
+    with os.fdopen(read) as pipe:
+        message = pipe.read()
+    os.waitpid(pid, 0)
+    return message
+
+
+@pytest.mark.parametrize("name", ["a.gif", "frames", "a.mp4"])
+def test_render_into_a_read_only_folder_is_an_output_error(name):
+    import shutil
+    import tempfile
+
+    from festvis.render.video import FrameWriter
+
+    top = Path(tempfile.mkdtemp(prefix="festvis-test-ro-"))  # pytest's tmp_path is 0700
+    os.chmod(top, 0o755)
+    ro = top / "ro"
+    ro.mkdir(mode=0o755)
+
+    def body() -> str:
+        try:
+            FrameWriter(ro / name, fps=10, size=(16, 16))
+        except OutputError as exc:
+            return f"OutputError: {exc}"
+        return "no error"
+
+    try:
+        message = _as_nobody(body)
+        assert message.startswith("OutputError:") and str(ro) in message, message
+        assert list(ro.iterdir()) == []
+    finally:
+        shutil.rmtree(top)
+
+
+def test_batch_outdir_under_proc_is_one_line(tmp_path, capsys):
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("id,input\nx,Hallo\n")
+    assert main(["batch", str(manifest), "-o", "/proc/festvis-no-such/out"]) == 2
+    assert "/proc/festvis-no-such/out" in _one_error_line(capsys.readouterr().err)
+
+
+def _enospc_after(limit: int):
+    """An ``open`` for writing whose files raise ENOSPC after ``limit`` bytes (a full disk)."""
+    import builtins
+    import errno
+    import io
+
+    real_open = builtins.open
+
+    class Full(io.FileIO):
+        def write(self, b):
+            if self.tell() + len(b) > limit:
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return super().write(b)
+
+    def fake(file, mode="r", *args, **kwargs):
+        if any(c in mode for c in "wax") and "festvis-tmp" in os.fspath(file):
+            raw = Full(file, mode.replace("t", "").replace("b", "") or "w")
+            if "b" in mode:
+                return io.BufferedWriter(raw)
+            return io.TextIOWrapper(io.BufferedWriter(raw), encoding=kwargs.get("encoding"))
+        return real_open(file, mode, *args, **kwargs)
+
+    return fake
+
+
+@pytest.mark.parametrize("ext", [".csv", ".json"])
+def test_disk_full_while_writing_curves(tmp_path, capsys, monkeypatch, ext):
+    import builtins
+    import io
+
+    monkeypatch.setattr(builtins, "open", _enospc_after(100))
+    monkeypatch.setattr(io, "open", builtins.open)
+    out = tmp_path / f"c{ext}"
+    assert main(["curves", str(PHO), "-o", str(out)]) == 2
+    monkeypatch.undo()
+    line = _one_error_line(capsys.readouterr().err)
+    assert str(out) in line and "space" in line.lower()
+    assert list(tmp_path.iterdir()) == []
