@@ -752,6 +752,8 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
 #: A tier whose distinct unknown labels are at least this share of its distinct
 #: speech labels, all sequences of phones, holds words or transcriptions, not phones.
 WORD_TIER_SHARE = 0.5
+#: ... and at least this many distinct labels (a word tier has many distinct words).
+WORD_TIER_MIN = 3
 
 
 def _refuse_word_tier(utt: Utterance, ps: PhoneSet, where: str) -> None:
@@ -766,10 +768,11 @@ def _refuse_word_tier(utt: Utterance, ps: PhoneSet, where: str) -> None:
     speech = [lab for lab in distinct if ps.lookup(lab) != (PAUSE,)
               and not ps.is_nonspeech(lab)]
     unknown = [lab for lab in speech if ps.lookup(lab) is None]
-    if not speech or len(unknown) < max(2, WORD_TIER_SHARE * len(speech)):
+    if len(unknown) < max(WORD_TIER_MIN, WORD_TIER_SHARE * len(speech)):
         return
-    sequences = [lab for lab in unknown if split_sequence(lab, ps) is not None]
-    if len(sequences) < WORD_TIER_SHARE * len(speech):
+    sequences = [lab for lab in unknown if explain_guess(lab, ps) is None
+                 and split_sequence(lab, ps) is not None]
+    if len(sequences) < max(WORD_TIER_MIN, WORD_TIER_SHARE * len(speech)):
         return
     tier = f"tier {utt.tier!r}" if utt.tier else "the input"
     example = sequences[0]
