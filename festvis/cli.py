@@ -46,6 +46,7 @@ COMMAND_MODULES = (
     "model_info",
     "model_export",
     "export",
+    "player",
     "model_show",
 )
 
