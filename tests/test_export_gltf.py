@@ -193,3 +193,20 @@ def test_bad_requests_are_one_line_errors(tmp_path, capsys):
     assert main(["export", str(DATA / "lampe.pho"), "--models", "no-such-model",
                  "-o", str(tmp_path / "x.glb")]) == 2
     assert list(tmp_path.iterdir()) == []
+
+
+def test_companions_are_not_replaced_without_force(tmp_path, capsys):
+    out = tmp_path / "talk.gltf"
+    (tmp_path / "talk.bin").write_bytes(b"mine")
+    assert main(["export", str(DATA / "lampe.pho"), "-o", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (tmp_path / "talk.bin").read_bytes() == b"mine" and not out.exists()
+    assert main(["-q", "export", str(DATA / "lampe.pho"), "-o", str(out), "--force"]) == 0
+    assert (tmp_path / "talk.bin").stat().st_size > 1000
+    # the recording beside the input, exported beside itself: kept as it is, not refused
+    (tmp_path / "talk.pho").write_bytes((DATA / "lampe.pho").read_bytes())
+    (tmp_path / "talk.wav").write_bytes(b"RIFF" + b"\0" * 40)
+    assert main(["-q", "export", str(tmp_path / "talk.pho"), "-o", str(tmp_path / "talk.glb")]) == 0
+    doc, _ = read_glb(tmp_path / "talk.glb")
+    assert doc["extras"]["festvis"]["audio"]["uri"] == "talk.wav"
+    assert (tmp_path / "talk.wav").read_bytes() == b"RIFF" + b"\0" * 40

@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=float, default=25.0, metavar="N",
                         help="key frames per second (default: %(default)s)")
     add_sound_arguments(parser)
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing sound or .bin beside the output "
+                             "(default: refuse)")
 
 
 def model_names(args: argparse.Namespace) -> list[str]:
@@ -111,20 +114,19 @@ def curves_for(utt, model, args: argparse.Namespace, names: list[str]) -> list:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the curves and write the glTF with its sound."""
-    import tempfile
-
     from ..export.animated import check_output, write_animated_head
+    from ..fileio import private_temporary_directory
     from ..model import load_model
 
     check_output(args.output)
     names = model_names(args)
     model = load_model(args.model)
     utt = load_input(args)
-    with tempfile.TemporaryDirectory(prefix="festvis-export-") as tmp:
+    with private_temporary_directory("export") as tmp:
         audio, source = sound_of(args, utt, tmp)
         curves = curves_for(utt, model, args, names)
         result = write_animated_head(args.output, model, curves, audio=audio,
-                                     audio_source=source)
+                                     audio_source=source, force=args.force)
     if not args.quiet:
         sound = (f"audio: {source} -> {result.companions[0].name}" if audio is not None
                  else f"audio: none ({source})")

@@ -38,12 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute the curves and write the page."""
-    import tempfile
     from pathlib import Path
 
     from ..errors import UsageError
     from ..export.player import player_page
-    from ..fileio import write_text_atomic
+    from ..fileio import private_temporary_directory, write_text_atomic
     from ..model import load_model
     from ..render import parse_color
     from ._render import parse_size
@@ -58,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     names = model_names(args)
     model = load_model(args.model)
     utt = load_input(args)
-    with tempfile.TemporaryDirectory(prefix="festvis-player-") as tmp:
+    with private_temporary_directory("player") as tmp:
         audio, source = sound_of(args, utt, tmp)
         curves = curves_for(utt, model, args, names)
         page = player_page(model, curves, audio=audio, audio_source=source, size=size,

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import UsageError
-from ..fileio import atomic_path, read_input_bytes
+from ..fileio import atomic_path, check_companion, check_input_file
 from .gltf import Track, build_gltf, glb_bytes, head_mesh
 
 FORMATS = (".glb", ".gltf")
@@ -120,7 +121,7 @@ def animated_document(model, curves_list: Sequence, *, audio_name: str | None = 
 
 def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequence, *,
                         audio: str | os.PathLike[str] | None = None,
-                        audio_source: str = "") -> ExportResult:
+                        audio_source: str = "", force: bool = False) -> ExportResult:
     """Write the animated head to ``path`` (``.glb`` or ``.gltf``) and the sound beside it.
 
     Parameters
@@ -136,6 +137,11 @@ def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequen
         extras), or ``None``.
     audio_source
         Where the sound comes from, recorded in the extras.
+    force
+        Replace companions (sound, ``.bin``) that already exist; without it an existing
+        one is an OutputError before anything is written
+        (:func:`festvis.fileio.check_companion`). A sound that already is the companion
+        (``talk.wav`` beside ``talk.TextGrid``, exported to ``talk.glb``) is left as it is.
     """
     out = check_output(path)
     sound = None
@@ -146,15 +152,21 @@ def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequen
                                     audio_name=None if sound is None else sound.name,
                                     audio_source=audio_source)
     companions: list[Path] = []
+    same = False
+    if sound is not None:
+        check_input_file(audio, "audio", "sound file")
+        same = sound.exists() and os.path.samefile(sound, audio)
+        if not same:
+            check_companion(sound, out, force)
+    bin_path = out.with_name(out.stem + ".bin")
+    if out.suffix.lower() == ".gltf":
+        check_companion(bin_path, out, force)
     with contextlib.ExitStack() as stack:
         if sound is not None:
-            data = read_input_bytes(audio)
-            same = sound.exists() and os.path.samefile(sound, audio)
             if not same:
-                stack.enter_context(atomic_path(sound)).write_bytes(data)
+                shutil.copyfile(audio, stack.enter_context(atomic_path(sound)))
             companions.append(sound)
         if out.suffix.lower() == ".gltf":
-            bin_path = out.with_name(out.stem + ".bin")
             doc["buffers"][0]["uri"] = bin_path.name
             stack.enter_context(atomic_path(bin_path)).write_bytes(binary)
             companions.append(bin_path)

@@ -17,12 +17,12 @@ import json
 import os
 from collections.abc import Sequence
 from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import UsageError
+from ..fileio import read_input_bytes
 from .animated import animated_document
 from .gltf import METRES_PER_CM, glb_bytes
 
@@ -81,7 +81,7 @@ def player_page(model, curves_list: Sequence, *, audio: str | os.PathLike[str] |
         raise UsageError(f"unknown view {view!r}; expected one of: {', '.join(VIEWS)}")
     sound_bytes = None
     if audio is not None:
-        sound_bytes = Path(audio).read_bytes()
+        sound_bytes = read_input_bytes(audio, "audio")
         if sound_bytes[:4] != b"RIFF" or sound_bytes[8:12] != b"WAVE":
             raise UsageError(f"{audio}: the player embeds WAV sound; convert it to WAV first")
     doc, binary = animated_document(model, curves_list,
