@@ -89,6 +89,11 @@ def main() -> None:
     print("\nsynthetic person (640x480 photos), RMS error against the known 3D head:")
     hand = individualize(base, person.landmarks, person.front, person.profile)
     print(f"  hand-marked landmarks (1 px noise), both photos: {errs(hand.model)}")
+    import dataclasses
+
+    no_kd = dataclasses.replace(person.landmarks, known_distance=None)
+    hand_nokd = individualize(base, no_kd, person.front, person.profile)
+    print(f"  the same without the known distance:             {errs(hand_nokd.model)}")
     auto2, found2 = individualize_auto(base, person.front, person.profile)
     print(f"  --auto, frontal and profile photo:               {errs(auto2.model)}")
     auto1, _ = individualize_auto(base, person.front, None)

@@ -277,19 +277,21 @@ def _edge_from_mask(rule: dict, mask: np.ndarray, predicted: np.ndarray,
         half = float(band) * px_per_cm
         lo = int(np.clip(math.floor(yc - half), 0, mask.shape[0] - 1))
         hi = int(np.clip(math.ceil(yc + half), lo + 1, mask.shape[0]))
-        best = None
+        xs, ys = [], []
         for r in range(lo, hi):
             e = _row_extent(mask, r + 0.5, cx)
-            if e is None:
-                continue
-            x = e[1] if ext == "+x" else e[0]
-            if best is None or (x > best[0] if ext == "+x" else x < best[0]):
-                best = (x, r + 0.5)
-        if best is None:
+            if e is not None:
+                xs.append(e[1] if ext == "+x" else -e[0])
+                ys.append(r + 0.5)
+        if not xs:
             return None
-        # the outline's extreme over the band, at the band's centre height (a mesh's
-        # extreme vertex is any of its rings in the band; the centre is the unbiased guess)
-        got = np.array([best[0], yc])
+        # the outline's extreme over the band, at the mean height of the rows that reach
+        # it (within a pixel; the band's centre where the outline is vertical there); a
+        # band around a guessed height (a profile point) keeps its centre
+        xa, ya = np.array(xs), np.array(ys)
+        top = xa >= xa.max() - 1.0
+        y = float(ya[top].mean()) if name in pts else yc
+        got = np.array([xa.max() if ext == "+x" else -xa.max(), y])
     else:
         return None
     return got if np.hypot(*(got - predicted)) <= 2.0 * px_per_cm else None
@@ -601,14 +603,20 @@ def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.nda
 
     # a first scale from the base head's height of the nose tip below the head top
     ppc = (tip_r - top) / (bp["head_top"][1] - bp["nose_tip"][1])
-    for _ in range(2):  # refit the scale on the frontal heights, then find the points again
+    for _ in range(2):  # refit scale and height on the frontal heights, find the points again
         pts = outline(ppc)
-        oy = pts["nose_root"][1]
         names = [n for n in pts if n in front_cm and n != "nose_root"]
-        dy = np.array([oy - pts[n][1] for n in names])
+        rows_px = np.array([pts[n][1] for n in names])
         ycm = np.array([front_cm[n][1] for n in names])
-        ppc = float(np.dot(dy, ycm) / np.dot(ycm, ycm))
-    ox, oy = pts["nose_root"]
+        # rows = oy - ppc * y_cm: the nose root's height from all the outline's points
+        # (its own row, at a shallow dip of the outline, is the least certain of them)
+        (oy_fit, neg_ppc), *_ = np.linalg.lstsq(np.stack([np.ones_like(ycm), ycm], 1),
+                                                rows_px, rcond=None)
+        ppc = float(-neg_ppc)
+    oy = float(oy_fit)
+    root_r = int(np.clip(oy, top, bottom))
+    pts["nose_root"] = (float(front[root_r]), oy)
+    ox = pts["nose_root"][0]
 
     def band(centre: float, half_cm: float) -> tuple[float, float]:
         return centre - half_cm * ppc, centre + half_cm * ppc
