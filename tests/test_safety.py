@@ -367,3 +367,13 @@ def test_disk_full_while_writing_curves(tmp_path, capsys, monkeypatch, ext):
     line = _one_error_line(capsys.readouterr().err)
     assert str(out) in line and "space" in line.lower()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_export_gltf_refuses_to_replace_its_bin_neighbour(tmp_path, capsys):
+    out = tmp_path / "head.gltf"
+    (tmp_path / "head.bin").write_bytes(b"someone's data")
+    assert main(["export", str(PHO), "-o", str(out)]) == 2
+    assert "--force" in _one_error_line(capsys.readouterr().err)
+    assert (tmp_path / "head.bin").read_bytes() == b"someone's data" and not out.exists()
+    assert main(["-q", "export", str(PHO), "--force", "-o", str(out)]) == 0
+    assert (tmp_path / "head.bin").read_bytes() != b"someone's data" and out.exists()

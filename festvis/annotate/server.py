@@ -227,8 +227,10 @@ class AnnotationServer:
                 if path != "/api/save":
                     self._send(HTTPStatus.NOT_FOUND, b"not found\n")
                     return
-                if not secrets.compare_digest(self.headers.get("X-Festvis-Token", ""),
-                                              server.token):
+                # as bytes: a header may hold any Latin-1 character (str needs ASCII)
+                given = self.headers.get("X-Festvis-Token", "").encode("utf-8",
+                                                                       "surrogateescape")
+                if not secrets.compare_digest(given, server.token.encode("utf-8")):
                     self._json(HTTPStatus.FORBIDDEN, {"ok": False, "error": "bad session token"})
                     return
                 try:
@@ -243,6 +245,10 @@ class AnnotationServer:
                     message = server._save(doc)
                 except (UnicodeDecodeError, json.JSONDecodeError):
                     self._json(HTTPStatus.BAD_REQUEST, {"ok": False, "error": "not JSON"})
+                    return
+                except RecursionError:
+                    self._json(HTTPStatus.BAD_REQUEST,
+                               {"ok": False, "error": "JSON nested too deeply"})
                     return
                 except FestvisError as exc:
                     self._json(HTTPStatus.BAD_REQUEST, {"ok": False, "error": str(exc)})

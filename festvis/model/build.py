@@ -47,9 +47,16 @@ def corpus_render_mesh(corpus: Corpus, mean: np.ndarray) -> tuple[RenderMesh, st
         faces = np.asarray(corpus.triangles, dtype=np.int32)
         how = "corpus triangulation"
     else:
-        from scipy.spatial import Delaunay
+        from scipy.spatial import Delaunay, QhullError
 
-        tri = Delaunay(mean[:, :2]).simplices.astype(np.int32)
+        try:
+            tri = Delaunay(mean[:, :2]).simplices.astype(np.int32)
+        except (QhullError, ValueError) as exc:
+            from ..errors import ModelError
+
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else "Qhull failed"
+            raise ModelError("cannot triangulate the mean shape's frontal projection "
+                             f"({first}); give the corpus a triangles file") from None
         up = set(corpus.groups.get("lip_upper_inner", np.zeros(0, int)).tolist())
         lo = set(corpus.groups.get("lip_lower_inner", np.zeros(0, int)).tolist())
         keep = [not (set(t) & up and set(t) & lo) for t in tri.tolist()]

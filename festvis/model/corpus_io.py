@@ -105,9 +105,14 @@ def _csv_rows(path: Path, header: tuple[str, ...], optional: tuple[str, ...] = (
             head = [f.lower() for f in fields]
             missing = [h for h in header if h not in head]
             if missing:
+                # quote the line only if it is recognisably a corpus header: a file named
+                # by mistake (a system file) must not have its content printed
+                ours = any(h in head for h in (*header, *optional, "x", "y", "z", "point"))
+                got = (f"got {','.join(fields)}" if ours
+                       else "the first line is not a corpus CSV header")
                 raise InputError(f"header must name the columns {','.join(header)}"
                                  f"{' (optionally ' + ','.join(optional) + ')' if optional else ''}"
-                                 f"; got {','.join(fields)}", file=path, line=lineno)
+                                 f"; {got}", file=path, line=lineno)
             continue
         if len(fields) != len(head):
             raise InputError(f"expected {len(head)} fields ({','.join(head)}), got {len(fields)}",
@@ -116,6 +121,11 @@ def _csv_rows(path: Path, header: tuple[str, ...], optional: tuple[str, ...] = (
     if head is None:
         raise InputError(f"empty file; expected a header {','.join(header)}", file=path)
     return head, rows
+
+
+#: Largest coordinate of a corpus point, in cm (after the unit scale): a head is a few
+#: tens of cm; beyond this the numbers are a mistake (and overflow the triangulation).
+MAX_COORDINATE_CM = 1e4
 
 
 def _float(s: str, path: Path, line: int, what: str) -> float:
@@ -213,7 +223,12 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:
             raise InputError(f"viseme {lab!r} gives point {pt!r} twice (first on line "
                              f"{filled[k][i]})", file=vis_path, line=line)
         filled[k][i] = line
-        blocks[k][i] = [_float(rec[c], vis_path, line, c) * scale for c in ("x", "y", "z")]
+        xyz = [_float(rec[c], vis_path, line, c) * scale for c in ("x", "y", "z")]
+        if not all(abs(v) <= MAX_COORDINATE_CM for v in xyz):
+            raise InputError(f"point {pt!r} lies {max(abs(v) for v in xyz):g} cm from the "
+                             f"origin; a head's coordinates are within {MAX_COORDINATE_CM:g} cm",
+                             file=vis_path, line=line)
+        blocks[k][i] = xyz
     if not labels:
         raise InputError("no visemes", file=vis_path)
     for lab, k in lab_index.items():
