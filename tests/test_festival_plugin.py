@@ -74,7 +74,7 @@ def test_festival_tts_with_festivalrc_saves_every_utterance(festival_env, tmp_pa
     proc = run(["festival", "--tts", str(text)], festival_env)
     assert proc.returncode == 0, proc.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["utt0001.segs", "utt0001.utt", "utt0001.wav",
+    assert names == ["utt.run", "utt0001.segs", "utt0001.utt", "utt0001.wav",
                      "utt0002.segs", "utt0002.utt", "utt0002.wav"]
     words = []
     for i in (1, 2):
@@ -187,8 +187,8 @@ def test_failing_render_is_reported_once_and_festival_goes_on(festival_env, tmp_
     # Festival's own output is complete and unchanged ...
     assert (tmp_path / "spoken.wav").read_bytes() == (tmp_path / "ref.wav").read_bytes()
     # ... the segments and wave of the utterance are kept, and no video was left ...
-    assert sorted(p.name for p in out.iterdir()) == ["utt0001.segs", "utt0001.utt",
-                                                    "utt0001.wav"]
+    assert sorted(p.name for p in out.iterdir()) == ["utt.run", "utt0001.segs",
+                                                    "utt0001.utt", "utt0001.wav"]
     # ... and the failure was printed once: festvis's own error line and one note.
     assert stderr.count("0x0") == 1, stderr
     assert stderr.count("festvis: error:") == 1, stderr
@@ -229,8 +229,8 @@ def test_reloading_and_reinstalling_adds_one_hook(festival_env, tmp_path):
     proc = run(["festival", "-b", str(script)], festival_env)
     assert proc.returncode == 0, proc.stderr
     assert b"hooks=2" in proc.stdout  # kal's rescale and festvis, once
-    assert sorted(p.name for p in out.iterdir()) == ["utt0001.segs", "utt0001.utt",
-                                                    "utt0001.wav"]
+    assert sorted(p.name for p in out.iterdir()) == ["utt.run", "utt0001.segs",
+                                                    "utt0001.utt", "utt0001.wav"]
 
 
 def test_numbering_continues_and_never_overwrites(festival_env, tmp_path):
@@ -280,8 +280,9 @@ def test_festival_tts_renders_a_video_per_utterance(festival_env, tmp_path):
     text.write_text("Bob paid me a map.\n")
     proc = run(["festival", "--tts", str(text)], festival_env)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["utt0001.mp4", "utt0001.segs",
-                                                    "utt0001.utt", "utt0001.wav"]
+    assert sorted(p.name for p in out.iterdir()) == ["utt.run", "utt0001.mp4",
+                                                    "utt0001.segs", "utt0001.utt",
+                                                    "utt0001.wav"]
     assert_video_matches_wave(out / "utt0001.mp4", out / "utt0001.wav")
 
 
@@ -319,8 +320,8 @@ def test_snippet_paths_with_quotes_backslashes_and_spaces(festival_env, tmp_path
     proc = run(["festival", "-b", str(cfg), '(utt.synth (Utterance Text "Bob."))'],
                festival_env)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(p.name for p in out.iterdir()) == ["utt0001.segs", "utt0001.utt",
-                                                    "utt0001.wav"]
+    assert sorted(p.name for p in out.iterdir()) == ["utt.run", "utt0001.segs",
+                                                    "utt0001.utt", "utt0001.wav"]
 
 
 def test_festival_plugin_command_checks_its_options(capsys):
@@ -355,3 +356,44 @@ def test_festival_tts_session_joined_into_one_video_with_from_dir(festival_env, 
     bad = run([*PROGRAM, "festival", "Hi.", "--from-dir", str(out), "-o", str(video)],
               festival_env)
     assert bad.returncode == 2 and b"give no text" in bad.stderr
+
+
+def test_from_dir_takes_only_the_latest_sessions_utterances(festival_env, tmp_path):
+    # Two Festival sessions write into the same folder; --from-dir joins the second's
+    # one utterance, not the first's two, and says what it left out.
+    out = tmp_path / "session"
+    rc = Path(festival_env["HOME"]) / ".festivalrc"
+    rc.write_text(SILENT_AUDIO + snippet(out, program=PROGRAM))
+    first, second = tmp_path / "one.txt", tmp_path / "two.txt"
+    first.write_text("Bob paid. Mama made a map.\n")
+    second.write_text("Papa.\n")
+    for text in (first, second):
+        assert run(["festival", "--tts", str(text)], festival_env).returncode == 0
+    assert len(list(out.glob("utt*.wav"))) == 3
+    assert (out / "utt.run").read_text().splitlines() == [
+        "voice kal_diphone", "phoneset radio", "utt0003"]
+    keep = tmp_path / "joined"
+    proc = run([*PROGRAM, "festival", "--from-dir", str(out), "-o", str(tmp_path / "v.gif"),
+                "--size", "96x72", "--keep", str(keep)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert wave_data(keep / "festival.wav") == wave_data(out / "utt0003.wav")
+    err = proc.stderr.decode()
+    assert "the latest Festival run's 1 utterance(s) (utt0003..utt0003); 2 from earlier " \
+           "runs left out" in err
+    # the voice and phone set are reported, as say reports espeak-ng's voice
+    assert "Festival voice 'kal_diphone' (Festival phone set radio, labels read as phone " \
+           "set radio): " in err
+    # a folder without a run file (hand-made) is joined whole, and says so
+    (out / "utt.run").unlink()
+    proc = run([*PROGRAM, "festival", "--from-dir", str(out), "-o", str(tmp_path / "w.gif"),
+                "--size", "96x72"], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert b"no utt.run" in proc.stderr and b"all 3 numbered utterance(s) joined" in proc.stderr
+
+
+def test_festival_reports_voice_and_phone_set(festival_env, tmp_path):
+    proc = run([*PROGRAM, "festival", "Bob paid.", "-o", str(tmp_path / "v.gif"),
+                "--size", "96x72"], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert b"Festival voice 'kal_diphone' (Festival phone set radio, labels read as phone " \
+           b"set radio): " in proc.stderr

@@ -55,6 +55,12 @@
 ;;;                         strings, e.g. ("--view" "profile" "--fps" "30")
 ;;;   festvis_video_suffix  the video file suffix, default ".mp4"
 ;;;   festvis_verbose       t: one line per utterance on standard error
+;;;
+;;; The run file DIR/PREFIX.run names this session's utterances: festvis.install
+;;; starts a new run, and the first utterance it saves rewrites the file as
+;;;   voice NAME / phoneset NAME / then one base name per utterance (uttNNNN)
+;;; so `festvis festival --from-dir DIR' takes this run's utterances only, not
+;;; those that earlier sessions left in DIR.
 
 (if (and (symbol-bound? 'festvis.uninstall) festvis._installed)
     (festvis.uninstall))  ; loading the file again must not leave the old hook in
@@ -74,7 +80,8 @@
 (set! festvis._last_utt nil)       ; the utterance handled last (hooks may run twice)
 (set! festvis._stream_offset 0.0)  ; seconds of wave streamed so far
 (set! festvis._stream_started nil)
-(set! festvis.version "1")
+(set! festvis._run_started nil)    ; has this session written its run file yet?
+(set! festvis.version "2")
 
 ;;; ------------------------------------------------------------------ hooks
 
@@ -124,6 +131,7 @@ after_synth_hooks are kept.  Returns DIR."
   (set! festvis_output_dir dir)
   (if dir (festvis._mkdir dir))
   (set! festvis._installed t)
+  (set! festvis._run_started nil)
   (set! before_synth_hooks (festvis._with_hook before_synth_hooks festvis._guard))
   (set! after_synth_hooks (festvis._with_hook after_synth_hooks festvis.save_utt))
   dir)
@@ -181,7 +189,8 @@ raised."
           (if (member 'pho festvis_save)
               (festvis._write (string-append base ".pho") 'pho utt))
           (if (member 'wave festvis_save)
-              (festvis._write (string-append base ".wav") 'wave utt))))
+              (festvis._write (string-append base ".wav") 'wave utt))
+          (festvis._record_run base)))
     (if festvis_stream
         (unwind-protect
          (festvis._stream_utt utt)
@@ -201,6 +210,19 @@ raised."
    ((eq? kind 'utt) (utt.save utt path))
    ((eq? kind 'pho) (require 'mbrola) (save_segments_mbrola utt path))
    ((eq? kind 'wave) (utt.save.wave utt path 'riff))))
+
+(define (festvis._record_run base)
+  ;; Add BASE's file name to DIR/PREFIX.run; the session's first one starts the file anew.
+  (let ((fd (fopen (path-append festvis_output_dir
+                                (string-append festvis_prefix ".run"))
+                   (if festvis._run_started "a" "w"))))
+    (if (not festvis._run_started)
+        (begin
+          (format fd "voice %s\n" current-voice)
+          (format fd "phoneset %s\n" (cadr (car (PhoneSet.description '(name)))))))
+    (set! festvis._run_started t)
+    (format fd "%s\n" (basename base))
+    (fclose fd)))
 
 (define (festvis._save_failed)
   ;; After an error: remove this utterance's partial files, say so once, go on.

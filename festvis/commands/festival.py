@@ -7,7 +7,10 @@ time axis and renders the head with that audio, through the same functions as
 utterance, plus the joined ``festival.segs`` and ``festival.wav``) for reuse:
 ``festvis render DIR/festival.segs --audio DIR/festival.wav -o other.mp4``.
 ``--from-dir DIR`` skips Festival and joins what the plugin wrote into DIR in
-your own Festival sessions (``festival --tts``, ``-b`` scripts).
+your latest own Festival session (``festival --tts``, ``-b`` scripts): the
+plugin's run file ``DIR/utt.run`` names that session's utterances, so files that
+earlier sessions left in DIR are not joined. Like ``say``, the command reports
+the voice and the phone set it read the labels in.
 """
 
 from __future__ import annotations
@@ -36,8 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the Festival executable (default: festival on PATH)")
     parser.add_argument("--from-dir", metavar="DIR",
                         help="do not run Festival: render the numbered files festvis.scm "
-                        "wrote into DIR (uttNNNN.segs/.wav from festival --tts, a -b script "
-                        "...) as one video")
+                        "wrote into DIR in its latest session (uttNNNN.segs/.wav from "
+                        "festival --tts, a -b script ...; DIR/utt.run names them) as one "
+                        "video")
     parser.add_argument("--keep", metavar="DIR",
                         help="keep Festival's segment and wave files in DIR")
     parser.add_argument("--force", action="store_true",
@@ -91,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         check_timeout,
         collect,
         festival_program,
-        numbered_parts,
+        latest_run,
         run_festival,
         write_segs,
     )
@@ -125,21 +129,47 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--keep {args.keep}: cannot make the directory "
                              f"({exc.strerror})") from None
         if text is None:
-            joined, notes = collect(numbered_parts(args.from_dir), work / "festival.wav")
+            run = latest_run(args.from_dir)
+            joined, notes = collect(run.parts, work / "festival.wav")
             joined.notes.extend(notes)
-            festival_phoneset = None
+            festival_phoneset, voice = run.phoneset, run.voice or "unknown"
+            if run.from_run_file and run.left_out:
+                joined.notes.append(f"{args.from_dir}: the latest Festival run's "
+                                    f"{len(run.parts)} utterance(s) ({run.parts[0].name}"
+                                    f"..{run.parts[-1].name}); {run.left_out} from earlier "
+                                    f"runs left out")
+            elif not run.from_run_file:
+                joined.notes.append(f"{args.from_dir}: no utt.run (festvis.scm before "
+                                    f"version 2, or files made by hand): all "
+                                    f"{len(run.parts)} numbered utterance(s) joined")
         else:
             result = run_festival(text, work, voice=args.voice, program=args.festival,
                                   timeout=args.timeout)
             joined, festival_phoneset = result.utterance, result.phoneset
+            voice = result.voice
         if args.keep:
             write_segs(joined, work / "festival.segs")
         phoneset = args.phoneset
         if phoneset is None and festival_phoneset in available("lexicon"):
             phoneset = festival_phoneset
         utt = canonicalize(joined, phoneset, unknown=args.unknown)
+        utt.notes.insert(0, voice_note(voice, festival_phoneset, utt, joined.audio))
         curves = curves_from_args(utt, model, args)
         source = ("the parts' recordings, joined" if text is None
-                  else f"Festival's speech (voice {result.voice})")
+                  else f"Festival's speech (voice {voice})")
         return render_and_report(curves, model, args.output, args, audio=joined.audio,
                                  audio_source=source, notes=list(utt.notes))
+
+
+def voice_note(voice: str, festival_phoneset: str | None, utt, wave) -> str:
+    """``Festival voice 'kal_diphone' (Festival phone set radio, read as radio): ...``.
+
+    The counterpart of ``say``'s ``espeak-ng voice 'de': ...`` note, naming the
+    phone set festvis read the labels in (``utt.phoneset``).
+    """
+    from ..tts.festival import wave_seconds
+
+    fest = f"Festival phone set {festival_phoneset}, " if festival_phoneset else ""
+    seconds = wave_seconds(wave) if wave is not None else utt.end
+    return (f"Festival voice {voice!r} ({fest}labels read as phone set {utt.phoneset}): "
+            f"{len(utt.segments)} segments, {seconds:.3f} s of speech")

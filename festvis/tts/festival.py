@@ -371,6 +371,70 @@ def numbered_parts(directory: str | os.PathLike[str], prefix: str = PREFIX) -> t
     return tuple(base for _, base in sorted(found))
 
 
+@dataclass(frozen=True)
+class RunParts:
+    """The utterances one Festival session saved into a directory (its run file).
+
+    Attributes
+    ----------
+    parts
+        Base paths (``DIR/utt0003``) of this run's utterances, in order.
+    voice, phoneset
+        The voice and Festival phone set the session used (``""`` where unknown).
+    left_out
+        How many numbered utterances in the directory belong to other runs.
+    from_run_file
+        ``False`` where the directory has no run file (a plugin before version 2, or
+        hand-made files): then ``parts`` are all the numbered files.
+    """
+
+    parts: tuple[Path, ...]
+    voice: str
+    phoneset: str
+    left_out: int
+    from_run_file: bool
+
+
+def latest_run(directory: str | os.PathLike[str], prefix: str = PREFIX) -> RunParts:
+    """The numbered files of the latest Festival session that wrote into ``directory``.
+
+    festvis.scm rewrites ``DIR/PREFIX.run`` at the first utterance of each session
+    (``voice NAME``, ``phoneset NAME``, then one base name per utterance), so earlier
+    sessions' files in the same directory are not joined into this video.
+
+    Raises
+    ------
+    InputError
+        If ``directory`` holds no numbered files, or the run file names one that
+        is missing.
+    """
+    everything = numbered_parts(directory, prefix)
+    run_file = Path(directory) / f"{prefix}.run"
+    if not run_file.is_file():
+        return RunParts(everything, "", "", 0, False)
+    fields: dict[str, str] = {}
+    names: list[str] = []
+    for k, line in enumerate(run_file.read_text(encoding="latin-1").splitlines(), 1):
+        words = line.split()
+        if len(words) == 2 and words[0] in ("voice", "phoneset") and not names:
+            fields[words[0]] = words[1]
+        elif len(words) == 1:
+            names.append(words[0])
+        elif words:
+            raise InputError(f"not a festvis.scm run file line: {line[:60]!r}",
+                             file=run_file, line=k)
+    by_name = {p.name: p for p in everything}
+    missing = [n for n in names if n not in by_name]
+    if missing:
+        raise InputError(f"the latest run's utterance {missing[0]!r} is missing from the "
+                         f"directory (its .wav with a .segs or .utt)", file=run_file)
+    if not names:
+        raise InputError("the latest run saved no utterance", file=run_file)
+    parts = tuple(by_name[n] for n in names)
+    return RunParts(parts, fields.get("voice", ""), fields.get("phoneset", ""),
+                    len(everything) - len(parts), True)
+
+
 def wave_seconds(path: str | os.PathLike[str]) -> float:
     """Return the duration of a PCM wave file in seconds.
 
