@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
 from dataclasses import asdict, dataclass, field
 from functools import cached_property
@@ -70,7 +71,11 @@ class SpeechSource:
     text
         The text to synthesize (``kind == "text"``; read from the file for ``.txt``).
     tts
-        ``"espeak"``, ``"festival"`` or ``"festival:VOICE"`` for text.
+        ``"espeak"``, ``"festival"`` or ``"festival:VOICE"`` for text; ``"mbrola:VOICE"``
+        for an MBROLA ``.pho`` file voiced by MBROLA (as ``festvis render --mbrola``).
+    voice_path, voice_sha256
+        The MBROLA voice file of ``mbrola:VOICE`` and its content hash (part of the
+        configuration hash: another voice makes other audio).
     path, written, sha256
         The input file: absolute path, as written in the manifest, content hash.
     audio_path, audio_written, audio_sha256
@@ -89,6 +94,8 @@ class SpeechSource:
     audio_path: str | None = None
     audio_written: str | None = None
     audio_sha256: str | None = None
+    voice_path: str | None = None
+    voice_sha256: str | None = None
 
     def params(self) -> dict[str, Any]:
         """The fields that determine the output (no absolute paths)."""
@@ -105,6 +112,9 @@ class SpeechSource:
             out["audio_beside"] = Path(self.audio_path).name
         if self.audio_sha256 is not None:
             out["audio_sha256"] = self.audio_sha256
+        if self.voice_sha256 is not None:  # a .pho voiced by MBROLA
+            out["tts"] = self.tts
+            out["voice_sha256"] = self.voice_sha256
         return out
 
     @property
@@ -114,7 +124,7 @@ class SpeechSource:
         A segmentation file may still name its own recording; that is found when the
         item is made.
         """
-        return self.kind == "text" or self.audio_path is not None
+        return self.kind == "text" or self.audio_path is not None or self.voice_path is not None
 
 
 @dataclass(frozen=True)
@@ -439,11 +449,40 @@ class _Resolver:
         text = str(value).strip()
         engine, _, voice = text.partition(":")
         engine = engine.lower()
+        if engine == "mbrola":
+            if not voice.strip():
+                raise CellError(f"column 'tts': {value!r}: name the MBROLA voice, e.g. "
+                                "mbrola:de1, or the path of a voice file")
+            return f"mbrola:{voice.strip()}"
         if engine not in TTS_ENGINES or (voice and engine != "festival") or (
             voice and not re.fullmatch(r"[A-Za-z0-9_\-]+", voice)
         ):
-            raise CellError(f"column 'tts': {value!r} is not espeak, festival or festival:VOICE")
+            raise CellError(f"column 'tts': {value!r} is not espeak, festival, festival:VOICE "
+                            "or mbrola:VOICE")
         return engine if not voice else f"festival:{voice}"
+
+    def mbrola_voice(self, tts: str) -> tuple[str, str]:
+        """The voice file of ``mbrola:VOICE`` and its hash, checked before any work.
+
+        VOICE is an installed voice's name (``de1``) or the path of a voice file or folder
+        (relative to the manifest's folder). A missing MBROLA program or voice is the
+        error :mod:`festvis.tts.mbrola` gives ``festvis render --mbrola``.
+        """
+        from ..errors import ToolError
+        from ..tts import mbrola
+
+        voice = tts.partition(":")[2]
+        looks_like_path = "/" in voice or os.sep in voice or (self.base / voice).exists()
+        if looks_like_path and not Path(voice).expanduser().is_absolute():
+            voice = str(self.base / voice)
+        try:
+            mbrola.mbrola_program()
+            database = mbrola.find_voice(voice)
+            mbrola.check_voice_database(database)
+        except ToolError as exc:
+            raise CellError(f"column 'tts': {exc}") from None
+        database = database.resolve()
+        return str(database), self.digest(database)
 
     def source(self, values: dict[str, Any]) -> SpeechSource:
         raw = str(values["input"]).strip() if "input" in values else ""
@@ -457,7 +496,11 @@ class _Resolver:
         looks_like_file = (Path(raw).suffix.lower() in INPUT_FILE_SUFFIXES
                            or ("/" in raw and not re.search(r"\s", raw)))
         audio = values.get("audio")
+        by_mbrola = tts.startswith("mbrola:")
         if forced == "text" or (forced is None and not looks_like_file):
+            if by_mbrola:
+                raise CellError(f"column 'tts': {tts} voices an MBROLA .pho input; a text "
+                                "input uses espeak or festival")
             if audio is not None:
                 raise CellError("column 'audio' is only for segmentation-file inputs; "
                                 "a text input gets its audio from the TTS")
@@ -465,6 +508,16 @@ class _Resolver:
                 raise CellError("column 'input': the text is empty")
             return SpeechSource(kind="text", text=raw, tts=tts)
         path, digest = self.file("input", raw)
+        if by_mbrola:
+            if path.suffix.lower() != ".pho":
+                raise CellError(f"column 'tts': {tts} voices an MBROLA .pho input, not "
+                                f"{raw!r}")
+            if audio is not None:
+                raise CellError(f"column 'audio': the row's audio comes from {tts}; give "
+                                "one or the other")
+            voice_path, voice_digest = self.mbrola_voice(tts)
+            return SpeechSource(kind="file", path=str(path), written=raw, sha256=digest,
+                                tts=tts, voice_path=voice_path, voice_sha256=voice_digest)
         if path.suffix.lower() == ".txt":
             if audio is not None:
                 raise CellError("column 'audio' is only for segmentation-file inputs; "

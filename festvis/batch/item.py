@@ -70,6 +70,16 @@ def load_source(source: SpeechSource, workdir: Path, phoneset: str | None = None
     if source.kind == "text":
         utt, wav = _synthesize(source, workdir)
         phoneset, unknown = None, "error"
+    elif source.voice_path is not None:
+        from ..readers import read
+        from ..tts import mbrola
+
+        utt = read(source.path)
+        if utt.format != "pho":
+            raise InputError(f"{source.tts} synthesizes MBROLA .pho input; it was read as "
+                             f"{utt.format}", file=source.path)
+        number = len(list(workdir.iterdir()))
+        wav = mbrola.synthesize(source.path, source.voice_path, workdir / f"mbrola-{number}.wav")
     else:
         from ..readers import read
 

@@ -52,7 +52,9 @@ COLUMNS: dict[str, str] = {
     "audio_from": "Id of another row whose (clean) audio goes on this row's video: "
                   "incongruent pairs. Condition av only.",
     "seed": "Integer seed for the noise (default: derived from the id).",
-    "tts": "espeak (built-in, default) or festival, or festival:VOICE, for text inputs.",
+    "tts": "espeak (built-in, default) or festival, or festival:VOICE, for text inputs; "
+           "mbrola:VOICE (a voice name such as de1, or a voice file's path) voices a .pho "
+           "input with MBROLA, as render --mbrola does.",
 }
 
 #: Other spellings of column names (after normalisation).
