@@ -128,10 +128,23 @@ def test_json_lines_errors_name_the_line(tmp_path):
     assert isinstance(configs[1], RowFailure) and "JSON object" in configs[1].reason
 
 
-@pytest.mark.parametrize("bad", ["../escape", "/etc/passwd", "a/../../b", "a/./b", ".hidden",
-                                 "a\\b", "C:stuff", "", "a//b", "ok/", "x y"])
-def test_ids_that_leave_outdir_are_refused(tmp_path, bad):
-    assert check_id(bad, tmp_path) is not None
+@pytest.mark.parametrize("bad, why", [
+    ("../escape", "would write outside the output directory"),
+    ("/etc/passwd", "is an absolute path"),
+    ("a/../../b", "contains '..' or '.'"),
+    ("a/./b", "contains '..' or '.'"),
+    (".hidden", "each part must start with a letter or digit"),
+    ("a\\b", "contains a backslash; use '/' for sub-folders"),
+    ("C:stuff", "is an absolute path"),  # a Windows drive
+    ("", "the id is empty"),
+    ("a//b", "each part must start with a letter or digit"),
+    ("ok/", "each part must start with a letter or digit"),
+    ("x y", "contain only letters, digits"),
+])
+def test_ids_that_leave_outdir_are_refused(tmp_path, bad, why):
+    reason = check_id(bad, tmp_path)
+    assert reason is not None and why in reason
+    assert bad == "" or repr(bad) in reason  # the id is named as written
 
 
 @pytest.mark.parametrize("good", ["s01", "list1/s01", "Bär_2.v", "a-b"])
@@ -143,7 +156,8 @@ def test_id_through_a_symlink_out_of_outdir_is_refused(tmp_path):
     outdir = tmp_path / "out"
     outdir.mkdir()
     (outdir / "link").symlink_to(tmp_path)
-    assert "link" in check_id("link/x", outdir)
+    reason = check_id("link/x", outdir)
+    assert reason is not None and "link" in reason and "outside" in reason
 
 
 def test_row_failures_keep_the_others(tmp_path):

@@ -13,7 +13,7 @@ from conftest import require_tool
 
 from festvis.cli import main
 from festvis.errors import ToolError, UsageError
-from festvis.phonesets import canonicalize, load_phoneset
+from festvis.phonesets import canonical_phones, canonicalize, load_phoneset
 from festvis.readers import read
 from festvis.segments import Segment, Utterance
 from festvis.tts.festival import (
@@ -206,7 +206,9 @@ def test_every_radio_phone_maps_to_a_corpus_viseme(festival):
         utt = Utterance([Segment(lab, float(a), float(b))
                          for lab, a, b in zip(labels, t[:-1], t[1:], strict=True)])
         canon = canonicalize(utt, "radio")
-        assert canon.segments[2].phone is not None, p
+        # the radio set's own mapping, as the first phone of the (possibly split) segment
+        assert canon.segments[2].phone == radio.lookup(p)[0], p
+        assert canon.segments[2].phone in canonical_phones(), p
         targets = select_targets(canon, vmap, 25.0)
         mine = [tg for tg in targets if tg.segment == 2]
         assert mine or canon.segments[2].is_pause, p
@@ -214,6 +216,7 @@ def test_every_radio_phone_maps_to_a_corpus_viseme(festival):
             assert tg.viseme in model.viseme_labels, (p, tg.viseme)
             model.alpha_of(tg.viseme)
     assert radio.name == "radio"
+    assert radio.lookup("aa") == ("a:",) and radio.lookup("pau") == ("_",)
 
 
 def test_bilabials_close_the_lips(festival, tmp_path):

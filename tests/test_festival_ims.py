@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from festvis.phonesets import canonicalize, detect_phoneset, load_phoneset
+from festvis.phonesets import canonical_phones, canonicalize, detect_phoneset, load_phoneset
 from festvis.readers import read
 
 # "Guten Tag, wie geht es Ihnen?" as IMS German gives it to MBROLA de2 (German SAMPA):
@@ -74,7 +74,8 @@ def test_ims_german_covers_every_phone_of_the_mbrola_german_voices(realdata, tmp
     path = write_segs(tmp_path / "all.segs", [(lab, 80, []) for lab in labels])
     utt = canonicalize(read(path), "ims_german")
     assert len(utt.segments) == len(labels)
-    assert all(s.phone is not None for s in utt.segments)
+    assert set(utt.phones()) <= set(canonical_phones())
+    assert utt.phones() == [ps.lookup(lab)[0] for lab in labels]  # no label left unmapped
     # German SAMPA maps onto itself
     same = [seg.phone for seg, lab in zip(utt.segments, labels, strict=True)
             if lab in ("_", "p", "b", "m", "f", "v", "a:", "i:", "u:", "aI", "pf", "ts", "tS")]

@@ -13,12 +13,13 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import require_tool
 
 from festvis.cli import main
 from festvis.errors import InputError, ToolError
-from festvis.phonesets import canonicalize
+from festvis.phonesets import canonical_phones, canonicalize, load_phoneset
 from festvis.readers import read
 from festvis.tts import mbrola
 
@@ -104,9 +105,15 @@ def _pho_total_ms(path: Path) -> float:
                                   "mbrolav_de7_hallo.pho", "mbrolav_de8_traum.pho"])
 def test_pho_of_mbrola_german_voices_reads_with_their_durations(realdata, name):
     path = realdata / "pho" / name
-    utt = canonicalize(read(path), "mbrola_de")
+    raw = read(path)
+    utt = canonicalize(raw, "mbrola_de")
     assert utt.format == "pho"
-    assert all(s.phone is not None for s in utt.segments)
+    # German SAMPA onto itself: every label is its own canonical phone (or a sequence)
+    ps = load_phoneset("mbrola_de")
+    assert utt.phones() == [p for s in raw.segments for p in ps.lookup(s.label)]
+    assert set(utt.phones()) <= set(canonical_phones())
+    same = [(s.label, s.phone) for s in utt.segments if s.label in canonical_phones()]
+    assert same and all(label == phone for label, phone in same)
     assert utt.end * 1000 == pytest.approx(_pho_total_ms(path), abs=1.0)
 
 
@@ -212,6 +219,16 @@ def test_ignore_missing_diphones_replaces_them_by_silence(mbrola_exe, realdata, 
     pho = realdata / "pho" / "mbrolav_de1_w7.pho"
     out = mbrola.synthesize(pho, "de2", tmp_path / "speech.wav", ignore_missing_diphones=True)
     _check_wave_follows_pho(out, pho)
+    # de2 has no diphones _-at and at-_: the breath 'at' (line 19) and the pause after it
+    # come out as digital silence, where de1, which has them, breathes audibly
+    rate, wave = _wave(out)
+    breath = next(s for s in read(pho).segments if s.label == "at")
+    start, end = int(breath.start * rate), int(breath.end * rate)
+    assert end - start >= 0.19 * rate
+    assert np.abs(wave[start:]).max() == 0.0
+    assert np.abs(wave[:start]).max() > 0.1  # the speech before it is there
+    _, de1 = _wave(mbrola.synthesize(pho, "de1", tmp_path / "de1.wav"))
+    assert np.abs(de1[start:end]).max() > 0.01
 
 
 def test_mbrola_errors_are_one_line_naming_the_pho(mbrola_exe, tmp_path, monkeypatch):
