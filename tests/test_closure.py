@@ -7,8 +7,8 @@ whatever the frame rate and for every built-in coarticulation model. The default
 viseme map holds the bilabial targets from onset to release; these tests check
 the result on real segmentations: the test phone files, espeak-ng's running
 speech and Festival's kal voice (English). The labiodentals (f, v) hold the
-lower-lip-to-teeth contact the same way (within 2 mm: the corpus targets
-themselves lie between 0.56 and 1.11 mm).
+lower-lip-to-teeth contact the same way (within 1.5 mm, the README's figure: the
+corpus targets themselves lie between 0.56 and 1.11 mm).
 
 ``python scripts/report_closure.py`` prints the figures behind these tests.
 """
@@ -35,7 +35,10 @@ FPS = [25.0, 30.0, 100.0]
 BILABIALS = ("p", "b", "m")
 LABIODENTALS = ("f", "v")
 CLOSED_MM = 1.0
-CONTACT_MM = 2.0
+CONTACT_MM = 1.5  # the README's figure for every f, v frame
+#: the f of pf, over its last 30 ms, while the lower lip is still moving from the p
+#: closure to the teeth (cohen-massaro: 1.61 mm at 100 fps); the README claims no figure
+PF_CONTACT_MM = 2.0
 #: phone files and how many p, b, m each has
 PHO = {"mama.pho": 2, "oma.pho": 1, "abend.pho": 1, "lampe.pho": 2}
 #: espeak-ng sentences and how many p, b, m espeak-ng gives each (at least)
@@ -146,7 +149,7 @@ def test_the_p_of_pf_closes_the_lips_in_the_first_half(model, coarticulation):
     first = k[c.times[k] < mid - 1e-6]
     assert len(first) and meas["lip_aperture_mm"][first].max() <= CLOSED_MM
     last = k[c.times[k] >= seg.end - 0.03 - 1e-6]
-    assert len(last) == 3 and meas["lowerlip_teeth_mm"][last].max() <= CONTACT_MM
+    assert len(last) == 3 and meas["lowerlip_teeth_mm"][last].max() <= PF_CONTACT_MM
 
 
 @pytest.mark.parametrize("coarticulation", MODELS)
@@ -157,10 +160,12 @@ def test_the_mouth_still_opens_on_the_vowels_between_bilabials(model, coarticula
         utt = canonicalize(read(DATA / name))
         c = compute_curves(utt, model, coarticulation=coarticulation, fps=fps)
         ap = c.measures()["lip_aperture_mm"]
-        for seg in utt.segments:
-            if seg.phone == "a":
-                # the vowel target /a/ is 15 mm; its neighbours hold the lips shut
-                assert ap[frames_inside(c.times, seg)].max() > 8.0, (name, seg)
+        vowels = [seg for seg in utt.segments if seg.phone == "a"]
+        assert len(vowels) == {"mama.pho": 2, "lampe.pho": 1}[name]
+        for seg in vowels:
+            # the vowel target /a/ is 15 mm; its neighbours hold the lips shut
+            k = frames_inside(c.times, seg)
+            assert len(k) and ap[k].max() > 8.0, (name, seg)
 
 
 def test_the_default_map_holds_bilabials_and_labiodentals_over_the_segment():

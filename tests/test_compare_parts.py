@@ -118,6 +118,32 @@ def test_range_excess_and_smoothness():
     assert metrics.smoothness("x", np.arange(10.0), 25).rms_jerk == 0.0
 
 
+def test_rms_jerk_of_known_motions():
+    """Jerk against calculus, not against the code's own difference formula."""
+    fps = 100.0
+    t = np.arange(0, 1, 1 / fps)
+    # x = k t^3 has the constant jerk 6k (third differences of a cubic are exact)
+    assert metrics.smoothness("x", 2.5 * t**3, fps).rms_jerk == pytest.approx(15.0, rel=1e-9)
+    # x = A sin(w t): jerk -A w^3 cos(w t), RMS A w^3 / sqrt(2) over whole periods
+    amp, w = 3.0, 2 * np.pi * 4
+    rms = metrics.smoothness("x", amp * np.sin(w * t), fps).rms_jerk
+    assert rms == pytest.approx(amp * w**3 / np.sqrt(2), rel=0.03)  # sampling: 4 Hz at 100 Hz
+    # a slower motion of the same path has (1/2)^3 of the jerk
+    slow = metrics.smoothness("x", amp * np.sin(w / 2 * np.arange(0, 2, 1 / fps)), fps)
+    assert slow.rms_jerk == pytest.approx(rms / 8, rel=0.02)
+
+
+def test_range_excess_of_a_known_overshoot():
+    # a half-sine bump to 1.3 over a range [0, 1]: 0.3 beyond, outside where sin > 1/1.3
+    t = np.linspace(0, 1, 2001)
+    x = 1.3 * np.sin(np.pi * t)
+    e = metrics.range_excess("x", x, 0.0, 1.0)
+    assert e.max_excess == pytest.approx(0.3, abs=1e-6)
+    share = 1 - 2 * np.arcsin(1 / 1.3) / np.pi
+    assert e.share_outside == pytest.approx(share, abs=1e-3)
+    assert metrics.range_excess("x", -x, -1.3, 0.0).max_excess == 0.0
+
+
 # ----------------------------------------------------------------- reference
 
 

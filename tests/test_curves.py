@@ -127,10 +127,11 @@ def test_lips_are_open_on_the_open_vowels(model):
     # the closure test would pass for a mouth that never opens: check that it opens
     utt = load("mama.pho")
     t, _, meas = dense(utt, model, "cohen-massaro")
-    for seg in utt.segments:
-        if seg.phone == "a":
-            inside = (t >= seg.start) & (t <= seg.end)
-            assert meas["lip_aperture_mm"][inside].max() > 5.0
+    vowels = [seg for seg in utt.segments if seg.phone == "a"]
+    assert len(vowels) == 2  # Ma-ma
+    for seg in vowels:
+        inside = (t >= seg.start) & (t <= seg.end)
+        assert inside.any() and meas["lip_aperture_mm"][inside].max() > 5.0
 
 
 # --------------------------------------------------------------------------- overshoot
