@@ -37,9 +37,11 @@ from festvis.individualize.synthetic import (
 )
 from festvis.model import load_model, measure_alpha
 
-#: Stated accuracy of the recovered 3D points (RMS over all points), mm.
-NEUTRAL_RMS_MM = 2.0
-VISEMES_RMS_MM = 2.0
+#: Accuracy of the recovered 3D points (RMS over all points), mm: the README states 1.26
+#: (neutral) and 1.23 (all visemes) and that the tests check < 1.4 mm; a new base head
+#: (or method) updates the README's figures and these bounds together.
+NEUTRAL_RMS_MM = 1.4
+VISEMES_RMS_MM = 1.4
 
 
 @pytest.fixture(scope="module")

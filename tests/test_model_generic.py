@@ -116,13 +116,22 @@ def test_consonants_inherit_the_rounding_of_their_context(measured):
                 > measured["lip_protrusion_mm"]["i" + c + "i"]), c
 
 
+#: The README's figures for the bundled head ("98.8 % of the corpus variance", "within
+#: 0.49 mm RMS", "r = 1.00", "r = -0.97", "r = 0.49"), each with the margin of its last
+#: printed digit. A new head updates the README and these together.
+README_VARIANCE = 0.988
+README_RMS_MM = 0.49
+README_R = {("jaw1", "jaw_opening_mm"): 1.00, ("lips1", "lip_width_mm"): -0.97,
+            ("lar1", "larynx_height_mm"): 0.49}
+
+
 def test_six_parameters_explain_the_corpus(model, corpus):
-    assert model.variance_explained.sum() >= 0.90
+    assert model.variance_explained.sum() == pytest.approx(README_VARIANCE, abs=0.0005)
     assert np.all(model.variance_explained > 0)
     labels, data = corpus
     err = np.linalg.norm(model.points(model.viseme_alpha) - data, axis=2) * 10.0
     rms = np.sqrt((err**2).mean(axis=1))
-    assert rms.max() <= 1.0, labels[int(np.argmax(rms))]
+    assert rms.max() <= README_RMS_MM + 0.005, labels[int(np.argmax(rms))]
     np.testing.assert_allclose(rms, model.rms_error_mm, atol=1e-9)
 
 
@@ -133,8 +142,8 @@ def test_jaw1_means_jaw_opening_and_all_correlations_are_reported(model):
         assert all(np.isfinite(r) for r in corr[p].values()), p
         assert {"lip_aperture_mm", "lip_width_mm", "lip_protrusion_mm", "jaw_opening_mm",
                 "lowerlip_teeth_mm"} <= set(corr[p])
-    assert abs(corr["jaw1"]["jaw_opening_mm"]) > 0.9
-    assert abs(corr["lips1"]["lip_width_mm"]) > 0.8  # rounding/spreading
+    for (param, quantity), r in README_R.items():  # the README's figures, to their digit
+        assert corr[param][quantity] == pytest.approx(r, abs=0.005), (param, quantity)
     gestures = model.metadata["generator_gesture_correlations"]
     assert gestures["jaw1"]["jaw_deg"] > 0.9
     assert gestures["jaw2"]["jaw_advance_mm"] > 0.5

@@ -48,7 +48,8 @@ def test_pixel_shading_reproduces_pyrender(frames, view):
     """moderngl's per-pixel shading is pyrender's shading model: the same frames."""
     a = frames[view, "pixel", "moderngl"].astype(int)
     b = frames[view, "pixel", "pyrender"].astype(int)
-    assert np.abs(a - b).max() <= 2
+    # the same frames, but for rounding: 1 level, on few pixels
+    assert np.abs(a - b).max() <= 1 and np.mean(a != b) < 1e-2
 
 
 @pytest.mark.parametrize("view", ["front", "three-quarter"])
