@@ -315,3 +315,60 @@ def test_annotate_token_with_a_non_ascii_character_and_a_deep_body(tmp_path):
         assert conn.getresponse().status == 200
         conn.close()
     assert not out.exists()
+
+
+# -- 9. smaller ----------------------------------------------------------------------------
+
+def test_a_jsonl_cell_holding_a_list_or_object_is_refused(tmp_path):
+    from festvis.batch.manifest import read_manifest
+
+    path = tmp_path / "m.jsonl"
+    path.write_text('{"id": "a", "input": ["a"]}\n{"id": "b", "input": {"x": 1}}\n'
+                    '{"id": "c", "input": "Hallo"}\n')
+    rows = read_manifest(path).rows
+    assert "JSON list" in rows[0].error and "JSON object" in rows[1].error
+    assert rows[2].error is None and rows[2].values["input"] == "Hallo"
+
+
+def test_one_bad_byte_in_a_utf8_textgrid_stops_with_its_position(tmp_path, capsys):
+    from festvis.readers import read
+
+    tg = tmp_path / "x.TextGrid"
+    good = main(["-q", "curves", str(DATA / "mama.pho"), "-o", str(tmp_path / "c.csv"),
+                 "--textgrid", str(tg)])
+    assert good == 0
+    lines = tg.read_bytes().split(b"\n")
+    k = next(i for i, ln in enumerate(lines) if b'text = "' in ln)
+    lines[k] = lines[k].replace(b'text = "', 'text = "Grüße '.encode() + b"\xff")
+    tg.write_bytes(b"\n".join(lines))
+    with pytest.raises(InputError) as info:
+        read(tg)
+    assert info.value.line == k + 1 and "0xff" in str(info.value)
+    # a file wholly in Latin-1 (as Festival's German voices write) is still read
+    pho = tmp_path / "latin.pho"
+    pho.write_bytes("; Grüße\n_ 100\na 100\n_ 100\n".encode("latin-1"))
+    assert read(pho).notes[0] == "decoded as iso-8859-1"
+
+
+def test_festival_crash_names_the_signal_and_the_text(tmp_path):
+    from festvis.errors import ToolError
+    from festvis.tts.festival import run_festival
+
+    fake = tmp_path / "festival"
+    fake.write_text("#!/bin/sh\nkill -SEGV $$\n")
+    fake.chmod(0o755)
+    with pytest.raises(ToolError) as info:
+        (tmp_path / "work").mkdir()
+        run_festival("Guten Tag", tmp_path / "work", program=str(fake))
+    message = str(info.value)
+    assert "crashed (SIGSEGV)" in message and "'Guten Tag'" in message
+    assert not message.rstrip().endswith(":")
+
+
+def test_jsonl_nested_thousands_deep_is_one_line(tmp_path):
+    from festvis.batch.manifest import read_manifest
+
+    path = tmp_path / "m.jsonl"
+    path.write_text('{"id": "a", "input": ' + "[" * 100_000 + "]" * 100_000 + "}\n")
+    with pytest.raises(InputError, match="nested too deeply"):
+        read_manifest(path)

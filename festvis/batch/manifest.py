@@ -266,6 +266,8 @@ def _read_jsonl(text: str, path: Path) -> tuple[list[ManifestRow], list[str], li
         except json.JSONDecodeError as exc:
             raise InputError(f"invalid JSON: {exc.msg} (column {exc.colno})",
                              file=path, line=number) from None
+        except RecursionError:
+            raise InputError("invalid JSON: nested too deeply", file=path, line=number) from None
         row = ManifestRow(line=number)
         if not isinstance(obj, dict):
             row.error = f"expected a JSON object per line, got {type(obj).__name__}"
@@ -273,6 +275,13 @@ def _read_jsonl(text: str, path: Path) -> tuple[list[ManifestRow], list[str], li
             continue
         mapped, _ = _check_columns(list(obj), path, number, required=())
         for key, (header, value) in zip(mapped, obj.items(), strict=True):
+            if isinstance(value, (list, dict)) and not (key == "size" and isinstance(value, list)):
+                # only size takes a list ([W, H]); any other list or object would
+                # be used as its Python text ("['a']")
+                row.error = (f"column {header.strip()!r} holds a JSON "
+                             f"{'list' if isinstance(value, list) else 'object'}; a cell must "
+                             "be a string, a number, true/false or null")
+                break
             if key is None:
                 row.extra[header.strip()] = "" if value is None else str(value)
                 if header.strip() not in extra_columns:

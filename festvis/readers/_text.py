@@ -8,6 +8,7 @@ MBROLA and xlabel files) and refuses data that is not text.
 from __future__ import annotations
 
 import codecs
+import re
 from dataclasses import dataclass
 
 from ..errors import InputError
@@ -81,7 +82,8 @@ def decode(data: bytes, source: str) -> Text:
     else:
         try:
             text, encoding = data.decode("utf-8"), "utf-8"
-        except UnicodeDecodeError:
+        except UnicodeDecodeError as exc:
+            _refuse_mixed_utf8(data, exc, source)
             text, encoding = data.decode("latin-1"), "iso-8859-1"
     if text.startswith(PRAAT_BINARY_MAGIC.decode()):
         raise InputError("this is a Praat binary file; open it in Praat and save it as a "
@@ -91,6 +93,27 @@ def decode(data: bytes, source: str) -> Text:
     if not text.strip():
         raise InputError("the file is empty", file=source)
     return Text(text=text, encoding=encoding, source=source)
+
+
+#: A well-formed UTF-8 sequence of a character beyond ASCII.
+_UTF8_MULTIBYTE = re.compile(rb"[\xc2-\xdf][\x80-\xbf]|[\xe0-\xef][\x80-\xbf]{2}"
+                             rb"|[\xf0-\xf4][\x80-\xbf]{3}")
+
+
+def _refuse_mixed_utf8(data: bytes, exc: UnicodeDecodeError, source: str) -> None:
+    """Stop at a bad byte in a file that is otherwise UTF-8 (Latin-1 would garble it all).
+
+    A file without any UTF-8 sequence beyond ASCII is Latin-1 (Festival's German
+    voices write it) and is read as such; one that has them is UTF-8 with a damaged
+    byte, reported with its line and column.
+    """
+    if not _UTF8_MULTIBYTE.search(data):
+        return
+    line = data.count(b"\n", 0, exc.start) + 1
+    column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+    raise InputError(f"not valid UTF-8: byte 0x{data[exc.start]:02x} at column {column} "
+                     f"(byte {exc.start} of the file), in a file that is otherwise UTF-8; "
+                     "fix that byte or save the file as UTF-8", file=source, line=line)
 
 
 _ALLOWED_CONTROL = {"\t", "\n", "\r", "\f", "\v", "\x1a"}

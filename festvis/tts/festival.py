@@ -225,6 +225,24 @@ def check_timeout(timeout: float | None) -> None:
                          f"seconds, not {timeout:g}")
 
 
+def _excerpt(text: str, limit: int = 60) -> str:
+    """The text quoted for a message, shortened to ``limit`` characters."""
+    one = " ".join(text.split())
+    return repr(one if len(one) <= limit else one[:limit - 3] + "...")
+
+
+def crash_message(returncode: int, text: str, stderr_tail: str) -> str:
+    """What to say when Festival was killed by a signal (``returncode`` is minus it)."""
+    import signal
+
+    try:
+        name = signal.Signals(-returncode).name
+    except ValueError:
+        name = f"signal {-returncode}"
+    said = f": {stderr_tail}" if stderr_tail else " (it wrote nothing on standard error)"
+    return f"Festival crashed ({name}) on the text {_excerpt(text)}{said}"
+
+
 def run_festival(
     text: str,
     workdir: str | os.PathLike[str],
@@ -306,8 +324,12 @@ def run_festival(
     stderr = proc.stderr.decode("latin-1")
     if proc.returncode == 3 and "unknown voice" in stderr:
         raise UsageError(_tail(stderr, 1).replace("festvis-run: ", ""))
+    if proc.returncode < 0:
+        raise ToolError(crash_message(proc.returncode, text, _tail(stderr)))
     if proc.returncode != 0:
-        raise ToolError(f"Festival failed (exit status {proc.returncode}): {_tail(stderr)}")
+        said = _tail(stderr) or "(it wrote nothing on standard error)"
+        raise ToolError(f"Festival failed (exit status {proc.returncode}) on the text "
+                        f"{_excerpt(text)}: {said}")
 
     if "festvis.scm: could not save" in stderr or "festvis.scm: cannot create" in stderr:
         # An utterance whose files could not be written would be missing from the video.
