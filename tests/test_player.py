@@ -35,8 +35,9 @@ from festvis.phonesets import canonicalize
 from festvis.readers import read
 
 SIZE = (640, 480)
-#: /a:/ from 0.45 s to 1.15 s, so t = 1.0 s is an open mouth; /m/ at 1.15-1.27 s closes it
-PHO = "_ 300\nm 150\na: 700\nm 120\na 250\n_ 200\n"
+#: /a:/ from 0.45 s to 1.15 s, so t = 1.0 s is an open mouth; /m/ at 1.15-1.27 s closes it;
+#: the long pause at the end keeps the page playing while a loaded machine answers slowly
+PHO = "_ 300\nm 150\na: 700\nm 120\na 250\n_ 3000\n"
 MODELS = ("spline", "cohen-massaro")
 
 
@@ -160,8 +161,9 @@ def test_page_plays_offline_and_matches_the_video(tmp_path, chromium):
     t_playing = cdp.js("festvisPlayer.time()")
     assert cdp.js("festvisPlayer.state.playing") and t_playing > 0.2
     assert cdp.js("festvisPlayer.state.frames") > drawn
-    cdp.js("document.getElementById('play').click()")
+    cdp.js("festvisPlayer.pause()")
     t_paused = cdp.js("festvisPlayer.time()")
+    assert not cdp.js("festvisPlayer.state.playing") and t_paused >= t_playing
     time.sleep(0.3)
     assert cdp.js("festvisPlayer.time()") == t_paused
 
@@ -199,7 +201,7 @@ def test_page_plays_offline_and_matches_the_video(tmp_path, chromium):
         w.setnchannels(1)
         w.setsampwidth(2)
         w.setframerate(16000)
-        t = np.arange(int(16000 * 1.72)) / 16000
+        t = np.arange(int(16000 * 4.52)) / 16000
         w.writeframes((8000 * np.sin(2 * np.pi * 220 * t)).astype("<i2").tobytes())
     loud = tmp_path / "loud.html"
     assert main(["-q", "player", str(pho), "-o", str(loud), "--audio",
