@@ -28,6 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the default)")
     parser.add_argument("--textgrid", default=None, metavar="FILE",
                         help="also write the chosen visemes as a TextGrid")
+    parser.add_argument("--arkit", action="store_true",
+                        help="write the 52 ARKit blendshape weights per frame instead (fitted "
+                             "to the head's motion, 0..1, with the fitting error in mm)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,6 +56,13 @@ def run(args: argparse.Namespace) -> int:
     utt = load_input(args)
     curves = compute_curves(utt, model, viseme_map=vmap, coarticulation=args.coarticulation,
                             fps=args.fps, params=params)
+    arkit = None
+    if args.arkit:
+        from ..export.arkit import arkit_csv, arkit_json, fit_arkit
+
+        fitted = fit_arkit(model, curves.alpha, curves.times)
+        arkit = (arkit_json(fitted, curves.fps) if args.output.lower().endswith(".json")
+                 else arkit_csv(fitted))
     with contextlib.ExitStack() as stack:
         # Both files go to temporary names first; the TextGrid is renamed into place
         # before the curves, and a failure in either leaves neither file.
@@ -61,7 +71,12 @@ def run(args: argparse.Namespace) -> int:
             tmp = stack.enter_context(atomic_path(args.textgrid))
             viseme_textgrid(curves).save(str(tmp), format="long_textgrid",
                                          includeBlankSpaces=True)
-        if out is None:
+        if arkit is not None:
+            if out is None:
+                sys.stdout.write(arkit)
+            else:
+                out.write_text(arkit, encoding="utf-8")
+        elif out is None:
             sys.stdout.write(curves_csv(curves))
         else:
             write_curves(curves, out)
@@ -71,6 +86,13 @@ def run(args: argparse.Namespace) -> int:
         for note in [*utt.notes, f"audio: none (curves come from the segment times{beside})"]:
             print(f"festvis: note: {note}", file=sys.stderr)
         if args.output != "-":
+            what = " as ARKit weights" if args.arkit else ""
             print(f"festvis: {curves.n_frames} frames ({curves.coarticulation}, map "
-                  f"{curves.viseme_map}, {curves.fps:g} fps) -> {args.output}", file=sys.stderr)
+                  f"{curves.viseme_map}, {curves.fps:g} fps){what} -> {args.output}",
+                  file=sys.stderr)
+        if args.arkit:
+            print(f"festvis: note: ARKit fit: RMS error {fitted.rms_mm.mean():.2f} mm on "
+                  f"average, at most {fitted.rms_mm.max():.2f} mm (largest point "
+                  f"{fitted.max_mm.max():.1f} mm); shapes from {fitted.source}",
+                  file=sys.stderr)
     return 0
