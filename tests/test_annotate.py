@@ -376,3 +376,39 @@ def test_an_existing_file_is_loaded_to_be_corrected(model):
     assert cfg["side"] == "left"
     profile_names = [s["name"] for s in cfg["steps"] if s["view"] == "profile"]
     assert "eye_outer_left" in profile_names and "eye_outer_right" not in profile_names
+
+
+@pytest.mark.parametrize("width", [900, 1280])
+def test_instruction_and_counter_fit_a_narrow_window(model, photos, tmp_path, chromium, width):
+    # At 900 px the whole instruction and the "0/32 placed" counter are on screen: not cut,
+    # not hidden behind the buttons. FESTVIS_SCREENSHOTS=DIR keeps the pictures to look at.
+    import base64
+
+    cdp = chromium
+    with _server(model, photos, tmp_path / "lm.json") as srv:
+        cdp.call("Emulation.setDeviceMetricsOverride", width=width, height=700,
+                 deviceScaleFactor=1, mobile=False)
+        cdp.call("Page.enable")
+        cdp.call("Page.navigate", url=srv.url)
+        cdp.wait_for("window.festvisAnnotate && window.festvisAnnotate.ready")
+        n = len(page_config(model, "right")["steps"])
+        geometry = cdp.js("""(() => {
+            const box = e => { const r = e.getBoundingClientRect();
+                               return [r.left, r.top, r.right, r.bottom]; };
+            const p = document.getElementById('prompt'), c = document.getElementById('count');
+            const buttons = [...document.querySelectorAll('header button')].map(box);
+            return {prompt: box(p), count: box(c), text: c.textContent,
+                    cut: p.scrollWidth > p.clientWidth + 1 || p.scrollHeight > p.clientHeight + 1,
+                    buttons, width: innerWidth};
+        })()""")
+        shots = os.environ.get("FESTVIS_SCREENSHOTS")
+        if shots:
+            png = cdp.call("Page.captureScreenshot", format="png")["data"]
+            Path(shots, f"annotate-{width}.png").write_bytes(base64.b64decode(png))
+    assert geometry["text"] == f"0/{n} placed"
+    assert not geometry["cut"]
+    for name in ("prompt", "count"):
+        left, top, right, bottom = geometry[name]
+        assert 0 <= left and right <= width and bottom > top
+        for b in geometry["buttons"]:      # nothing overlaps a button
+            assert right <= b[0] or left >= b[2] or bottom <= b[1] or top >= b[3]

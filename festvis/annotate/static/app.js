@@ -89,9 +89,9 @@
     text.append(`Point ${state.step + 1} of ${state.cfg.steps.length}: `);
     const b = document.createElement("b");
     b.textContent = info.label;
-    text.append(b, ` in the ${st.view} photo — click where it lies, drag to correct. `,
-      `(${nDone}/${state.cfg.steps.length} placed)`);
+    text.append(b, ` in the ${st.view} photo — click where it lies, drag to correct.`);
     $("prompt").append(text);
+    $("count").textContent = `${nDone}/${state.cfg.steps.length} placed`;
     $("help").textContent = info.help || "";
     $("diagram-caption").textContent = `${info.label} on the model (${st.view} view)`;
     for (const v of ["front", "profile"]) $("tab-" + v).classList.toggle("active", v === state.view);
