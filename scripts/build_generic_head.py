@@ -27,16 +27,19 @@ from festvis.model.modelfile import model_bytes  # noqa: E402
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("-o", "--output", default=str(REPO / "festvis" / "assets"
-                                                      / "generic_head.npz"))
-    parser.add_argument("--corpus-out", help="also write the synthetic corpus in the text "
-                        "import format to this directory")
+    parser.add_argument("-o", "--output", default=None,
+                        help="the model file to write (default: the packaged "
+                        "festvis/assets/generic_head.npz, except with --corpus-out alone)")
+    parser.add_argument("--corpus-out", help="write the synthetic corpus in the text import "
+                        "format to this directory; alone, it leaves the packaged model as it "
+                        "is (add -o to write a model too)")
     parser.add_argument("--check", action="store_true",
                         help="do not write; exit 1 if the output file differs from a fresh build")
     args = parser.parse_args(argv)
     model, result, parts = build_generic_head()
     data = model_bytes(model)
-    out = Path(args.output)
+    out = Path(args.output or REPO / "festvis" / "assets" / "generic_head.npz")
+    write_model = args.output is not None or not args.corpus_out
     digest = hashlib.sha256(data).hexdigest()
     if args.check:
         same = out.is_file() and out.read_bytes() == data
@@ -44,13 +47,18 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if same else 1
     from festvis.fileio import write_bytes_atomic
 
-    write_bytes_atomic(out, data)
+    if write_model:
+        write_bytes_atomic(out, data)
     if args.corpus_out:
         from festvis.model.corpus_io import write_corpus
 
         write_corpus(parts["corpus"], args.corpus_out)
+        print(f"wrote the corpus to {args.corpus_out}")
+        if not write_model:
+            print(f"{out} left as it is (give -o to write the model as well)")
     ve = result.variance_explained
-    print(f"wrote {out} ({len(data)} bytes, sha256 {digest[:16]})")
+    if write_model:
+        print(f"wrote {out} ({len(data)} bytes, sha256 {digest[:16]})")
     print(f"points {model.n_points}, visemes {len(model.viseme_labels)}, render vertices "
           f"{model.n_vertices}, faces {len(model.faces)}")
     print("variance explained: " + ", ".join(f"{n} {v:.1%}" for n, v in

@@ -251,3 +251,16 @@ def test_model_bytes_do_not_depend_on_when_they_are_written(model):
     first = model_bytes(model)
     time.sleep(1.1)  # no clock time goes into the archive
     assert model_bytes(model) == first
+
+
+def test_the_readme_corpus_command_leaves_the_packaged_head_alone(tmp_path):
+    # README: `python scripts/build_generic_head.py --corpus-out DIR` writes the corpus only
+    shipped = REPO / "festvis" / "assets" / "generic_head.npz"
+    before = (shipped.stat().st_mtime_ns, shipped.read_bytes())
+    script = str(REPO / "scripts" / "build_generic_head.py")
+    proc = subprocess.run([sys.executable, script, "--corpus-out", str(tmp_path / "corpus")],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (shipped.stat().st_mtime_ns, shipped.read_bytes()) == before
+    assert "left as it is" in proc.stdout
+    assert any((tmp_path / "corpus").iterdir())
