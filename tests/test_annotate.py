@@ -409,6 +409,6 @@ def test_instruction_and_counter_fit_a_narrow_window(model, photos, tmp_path, ch
     assert not geometry["cut"]
     for name in ("prompt", "count"):
         left, top, right, bottom = geometry[name]
-        assert 0 <= left and right <= width and bottom > top
+        assert left >= 0 and right <= width and bottom > top
         for b in geometry["buttons"]:      # nothing overlaps a button
             assert right <= b[0] or left >= b[2] or bottom <= b[1] or top >= b[3]
