@@ -32,7 +32,7 @@ from .analysis import PLOT_MEASURES
 from .comparison import Comparison
 from .html import Figure, Page, render_page
 from .outdir import atomic_directory
-from .plots import KeyFrame, Series, Span, plot_series
+from .plots import KeyFrame, Series, Span, Wave, plot_series
 from .reference import PARAMS
 from .table import (
     agreement_csv,
@@ -105,7 +105,7 @@ def report_json(comp: Comparison, files: list[str]) -> str:
     return json.dumps(_jsonable(doc), indent=1, ensure_ascii=False, allow_nan=False) + "\n"
 
 
-def _plots(comp: Comparison, plot_dir: Path) -> list[Figure]:
+def _plots(comp: Comparison, plot_dir: Path, sound=None) -> list[Figure]:
     from ..model.measures import measure_alpha
 
     utt = comp.utterance
@@ -124,14 +124,20 @@ def _plots(comp: Comparison, plot_dir: Path) -> list[Figure]:
                 for r in comp.runs]
     m_series = [Series(r.label, r.curves.times, r.measures) for r in comp.runs]
     title = Path(str(utt.source or "utterance")).name
+    wave = None
+    if sound is not None:
+        from ..batch.audio import read_wav
+
+        wave = Wave(*read_wav(sound))
     plot_series(plot_dir / "parameters", PARAMS, p_series, spans, keyframes=keyframes_p,
-                reference=ref_series, title=f"{title}: articulatory parameters")
+                reference=ref_series, title=f"{title}: articulatory parameters", wave=wave)
     plot_series(plot_dir / "measures", PLOT_MEASURES, m_series, spans, keyframes=keyframes_m,
                 reference=ref_series, units={m: "mm" for m in PLOT_MEASURES},
-                title=f"{title}: geometric measures")
+                title=f"{title}: geometric measures", wave=wave)
     return [
         Figure("plots/parameters.svg", "The six articulatory parameters of every model, with "
-               "the key frames (circles) and the phone segmentation.",
+               "the key frames (circles) and the phone segmentation"
+               + (", under the waveform of the recording." if sound is not None else "."),
                [("PNG", "plots/parameters.png"), ("SVG", "plots/parameters.svg")]),
         Figure("plots/measures.svg", "Lip aperture, lip width, lip protrusion, jaw opening "
                "and lower-lip to upper-teeth distance (mm) of every model, with the targets' "
@@ -182,7 +188,7 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
 
         for r in comp.runs:
             put(f"curves/{safe_name(r.label)}.csv", curves_csv(r.curves, comp.head))
-        figures = _plots(comp, tmp / "plots")
+        figures = _plots(comp, tmp / "plots", sound)
         files += ["plots/parameters.png", "plots/parameters.svg", "plots/measures.png",
                   "plots/measures.svg"]
         notes = list(comp.notes)
