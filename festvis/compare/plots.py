@@ -7,8 +7,8 @@ with the phone segmentation and the key frames; with a recording, its waveform
 above the panels (as Praat's editors show a sound over its TextGrid). The figure
 widens with the utterance (:func:`figure_width`: Praat-like, a fixed time scale
 rather than a fixed page), so a 15 s sentence keeps readable phone labels; a label
-wider than its segment is left out rather than drawn over its neighbours. Written as PNG and SVG with
-matplotlib's Agg canvas (no display, no pyplot state); the files are
+wider than its segment is left out rather than drawn over its neighbours. Written
+as PNG and SVG with matplotlib's Agg canvas (no display, no pyplot state); the files are
 deterministic (fixed SVG hash salt, no date metadata).
 """
 
