@@ -76,5 +76,8 @@ def test_other_points_are_refused(model):
     from dataclasses import replace
 
     other = replace(model, point_names=tuple(f"p{i}" for i in range(model.n_points)))
-    with pytest.raises(ModelError, match="generic head's points"):
+    with pytest.raises(ModelError, match="other points"):
         shapes_for(other)
+    moved = replace(model, mean=model.mean * 1.05)  # as an individualized head's would be
+    with pytest.raises(ModelError, match="individualized"):
+        shapes_for(moved)

@@ -34,8 +34,9 @@ other 39 names (eyes, brows, cheeks, nose, tongue, jaw and mouth sideways, smile
 dimple, press, shrug, upper roll) are regions or movements this head does not make: their
 curves are 0. The larynx moves in festvis and has no ARKit shape: it is part of the error.
 
-Only a model whose points are the bundled head's (same names) can be fitted so; another
-model is refused with an error that says why.
+Only the bundled generic head itself can be fitted so (the shapes and the neutral face are
+its generator's); another model, individualized or built from a corpus, is refused with an
+error that says why.
 """
 
 from __future__ import annotations
@@ -179,15 +180,21 @@ def shapes_for(model) -> ArkitShapes:
     ModelError
         If the model's points are not the bundled generic head's.
     """
-    shapes = generator_shapes()
+    from ..model import load_model
     from ..model.generic.points import make_points
 
-    names = make_points().names
-    if tuple(model.point_names) != tuple(names):
-        raise ModelError("ARKit curves need the bundled generic head's points (the ARKit "
-                         "shapes are made by its articulatory generator); this model has "
-                         f"{model.n_points} other points")
-    return shapes
+    why = None
+    if tuple(model.point_names) != tuple(make_points().names):
+        why = f"this model has {model.n_points} other points"
+    else:
+        generic = load_model()
+        if not (np.allclose(model.mean, generic.mean, atol=1e-6)
+                and np.allclose(model.basis, generic.basis, atol=1e-6)):
+            why = "this model's points differ from it (an individualized or rebuilt head)"
+    if why is not None:
+        raise ModelError("ARKit curves are fitted on the bundled generic head (its ARKit "
+                         f"shapes are made by its own articulatory generator); {why}")
+    return generator_shapes()
 
 
 def fit_arkit(model, alpha: np.ndarray, times: np.ndarray,
