@@ -142,6 +142,19 @@ def pictures(docs: Path, base) -> None:
     out = docs / "individualize_auto_astronaut.png"
     grid.save(out, optimize=True)
     print(f"\nwrote {out}")
+    # the mouth at rest and at /ama/, neutralized (default) and not (--no-neutralize)
+    kept, _ = individualize_auto(base, photo, None, neutralize=False)
+    opts = RenderOptions(view="front", size=(240, 160), fov_y=12.0, framing="mouth")
+    mouth = Image.new("RGB", (240 * 2, (160 + label_h) * 2), "white")
+    d = ImageDraw.Draw(mouth)
+    for r, (label, m) in enumerate((("neutralized", model), ("--no-neutralize", kept.model))):
+        for c, v in enumerate(("_", "ama")):
+            x, y = 240 * c, r * (160 + label_h)
+            mouth.paste(Image.fromarray(render_still(m, m.alpha_of(v), opts)), (x, y + label_h))
+            d.text((x + 4, y + 2), f"{'rest' if v == '_' else '/ama/'}, {label}", fill=(0, 0, 0))
+    out = docs / "individualize_auto_neutralize.png"
+    mouth.save(out, optimize=True)
+    print(f"wrote {out}")
     for note in found.notes:
         print(f"  note: {note}")
 
