@@ -15,6 +15,14 @@ from pathlib import Path
 PAUSE = "_"
 
 
+#: Number of an utterance's first segment wherever festvis prints or writes one
+#: (``segments``, ``keyframes``' ``segment`` column, ``compare``'s events): 1, as Praat
+#: numbers the intervals of a tier, so "segment 5" is Praat's interval 5. Video frames
+#: are counted from 0 instead (frame k shows time k/fps, as ffmpeg numbers frames and
+#: as ``frame_00000.png`` is named); ``keyframes --first-frame 1`` gives the paper's.
+FIRST_SEGMENT = 1
+
+
 @dataclass(frozen=True)
 class Segment:
     """One phone with its time span.

@@ -114,7 +114,7 @@ def test_numbers_agree_with_festvis_curves(report, curves_of, video_curves_of):
         for e in events:
             if e["model"] != model:
                 continue
-            t0, t1 = float(e["start_s"]), float(e["end_s"])
+            t0, t1 = float(e["start"]), float(e["end"])
             track = {"bilabial": "lip_aperture_mm",
                      "labiodental": "lowerlip_teeth_mm"}.get(e["kind"])
             if track is None:

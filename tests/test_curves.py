@@ -261,11 +261,20 @@ def test_keyframes_command_prints_the_papers_table(capsys):
     assert all(len(ln.split()) == 4 + 6 for ln in lines[1:])  # six alpha columns
 
 
-def test_keyframes_command_writes_csv_and_json(tmp_path):
+def test_keyframes_command_writes_csv_and_json(tmp_path, capsys):
     out = tmp_path / "k.csv"
     assert main(["keyframes", str(DATA / "oma.pho"), "-o", str(out)]) == 0
     rows = list(csv.DictReader(io.StringIO(out.read_text())))
     assert [r["viseme"] for r in rows] == ["_", "o:", "/ama/", "a", "_"]
+    # segments numbered from 1, as `festvis segments` numbers them (o: is its segment 3)
+    assert [r["segment"] for r in rows] == ["1", "3", "4", "5", "6"]
+    # -o confirms on stderr, as curves -o does; stdout stays empty
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.strip().splitlines()[-1] == (
+        f"festvis: 5 key frames (map default, 25 fps, first frame 0, segments from 1) -> {out}")
+    assert main(["-q", "keyframes", str(DATA / "oma.pho"), "-o", str(out)]) == 0
+    assert capsys.readouterr().err == ""
     out = tmp_path / "k.json"
     assert main(["keyframes", str(DATA / "oma.pho"), "--fps", "100", "-o", str(out)]) == 0
     assert json.loads(out.read_text())["fps"] == 100.0

@@ -35,8 +35,9 @@ def test_tsv(capsys):
     assert main(["segments", str(UTF16), "--output-format", "tsv"]) == 0
     captured = capsys.readouterr()
     lines = captured.out.splitlines()
-    assert lines[0].split("\t") == ["index", "start_s", "end_s", "duration_s", "label",
+    assert lines[0].split("\t") == ["segment", "start", "end", "duration", "label",
                                     "phone", "line", "pitch"]
+    assert lines[1].split("\t")[0] == "1"
     assert [ln.split("\t")[5] for ln in lines[1:]] == ["_", "g", "u:", "t", "@", "n", "t",
                                                        "a:", "k", "_"]
     assert "note: phone set detected: mfa_de_ipa" in captured.err

@@ -13,6 +13,7 @@ import json
 import sys
 
 from ..parameters import PARAMS
+from ..segments import FIRST_SEGMENT
 from ._common import add_input_arguments, load_input
 
 NAME = ("keyframes",)
@@ -50,7 +51,7 @@ def rows(targets, fps: float, first: int = 0):
             f0, f1 = round(t.time * fps), round(t.end * fps)
         out.append({"frame": f0 + first, "last_frame": f1 + first, "time": t.time,
                     "end": t.end, "phone": t.phone, "viseme": t.label, "role": t.role,
-                    "segment": t.segment, "alpha": [float(a) for a in t.alpha]})
+                    "segment": t.segment + FIRST_SEGMENT, "alpha": [float(a) for a in t.alpha]})
     return out
 
 
@@ -114,6 +115,13 @@ def run(args: argparse.Namespace) -> int:
         text = format_table(table, notes)
     if args.output:
         write_text_atomic(args.output, text)
+        if not args.quiet:
+            # as curves -o: the notes, then one line saying what went where
+            for note in utt.notes:
+                print(f"festvis: note: {note}", file=sys.stderr)
+            print(f"festvis: {len(table)} key frames (map {vmap.name}, {args.fps:g} fps, "
+                  f"first frame {args.first_frame}, segments from {FIRST_SEGMENT}) -> "
+                  f"{args.output}", file=sys.stderr)
     else:
         sys.stdout.write(text)
     return 0

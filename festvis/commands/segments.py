@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 
+from ..segments import FIRST_SEGMENT
 from ._common import add_input_arguments, load_input
 
 NAME = ("segments",)
@@ -29,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _rows(utt):
-    for k, s in enumerate(utt.segments, start=1):
+    for k, s in enumerate(utt.segments, start=FIRST_SEGMENT):
         pitch = " ".join(f"({p:g},{f:g})" for p, f in s.pitch)
         yield k, s, pitch
 
@@ -56,8 +57,12 @@ def format_table(utt) -> str:
 
 
 def format_tsv(utt) -> str:
-    """One segment a line: index, start_s, end_s, duration_s, label, phone, line, pitch."""
-    out = ["index\tstart_s\tend_s\tduration_s\tlabel\tphone\tline\tpitch"]
+    """One segment a line: segment, start, end, duration, label, phone, line, pitch.
+
+    Times in seconds, named as in the JSON (``start``/``end``); segments numbered
+    from 1, as everywhere in festvis (:data:`festvis.segments.FIRST_SEGMENT`).
+    """
+    out = ["segment\tstart\tend\tduration\tlabel\tphone\tline\tpitch"]
     for k, s, pitch in _rows(utt):
         label = s.label.replace("\t", " ").replace("\n", " ")
         out.append(f"{k}\t{s.start:.6f}\t{s.end:.6f}\t{s.duration:.6f}\t{label}\t"

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..segments import FIRST_SEGMENT
 from .analysis import ModelMeasures
 from .metrics import EventResult
 
@@ -219,7 +220,7 @@ def event_tables(models: Sequence[ModelMeasures]) -> list[Table]:
         per = [m.of_kind(kind) for m in models]
         rows = []
         for j, r in enumerate(first):
-            rows.append([str(r.index), r.phone, f"{r.start:.3f}–{r.end:.3f}",
+            rows.append([str(r.index + FIRST_SEGMENT), r.phone, f"{r.start:.3f}–{r.end:.3f}",
                          *(_cell(p[j]) for p in per)])
         tables.append(Table(title, ["segment", "phone", "span (s)",
                                     *(m.model for m in models)], rows, note=note,
@@ -258,7 +259,9 @@ def summary_csv(metrics: Sequence[SummaryMetric], models: Sequence[str]) -> str:
     return buf.getvalue()
 
 
-EVENT_COLUMNS = ("model", "kind", "measure", "segment", "phone", "start_s", "end_s", "value",
+#: Columns of events.csv: times in s named ``start``/``end`` as in every festvis table,
+#: ``segment`` numbered from 1 (:data:`festvis.segments.FIRST_SEGMENT`).
+EVENT_COLUMNS = ("model", "kind", "measure", "segment", "phone", "start", "end", "value",
                  "unit", "reached", "onset_ms", "extremum_ms", "share", "visible")
 
 
@@ -269,7 +272,8 @@ def events_csv(models: Sequence[ModelMeasures]) -> str:
     w.writerow(EVENT_COLUMNS)
     for m in models:
         for r in m.events:
-            w.writerow([m.model, r.kind, r.measure, r.index, r.phone, num(r.start), num(r.end),
+            w.writerow([m.model, r.kind, r.measure, r.index + FIRST_SEGMENT, r.phone,
+                        num(r.start), num(r.end),
                         num(r.value), r.unit, num(r.reached), num(r.onset_ms),
                         num(r.extremum_ms), num(r.share),
                         "" if r.visible is None else num(r.visible)])
