@@ -397,3 +397,69 @@ def test_festival_reports_voice_and_phone_set(festival_env, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert b"Festival voice 'kal_diphone' (Festival phone set radio, labels read as phone " \
            b"set radio): " in proc.stderr
+
+
+def test_render_arg_options_reach_festvis_render(festival_env, tmp_path):
+    # the snippet printed by `festvis festival-plugin --render --render-arg=...`, as the
+    # README shows it, installed in ~/.festivalrc: the video gets those options
+    out = tmp_path / "videos"
+    printed = subprocess.run([*PROGRAM, "festival-plugin", "--dir", str(out), "--render",
+                              "--render-arg=--size", "--render-arg=64x48",
+                              "--render-arg=--view", "--render-arg=profile"],
+                             capture_output=True, text=True, check=True).stdout
+    assert '"--size" "64x48" "--view" "profile"' in printed
+    rc = Path(festival_env["HOME"]) / ".festivalrc"
+    rc.write_text(SILENT_AUDIO + printed)
+    text = tmp_path / "in.txt"
+    text.write_text("Bob paid.\n")
+    proc = run(["festival", "--tts", str(text)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    from festvis.render.probe import probe, read_frames
+
+    info = probe(out / "utt0001.mp4")
+    assert (info.width, info.height) == (64, 48)
+    assert subprocess.run([*PROGRAM, "-q", "render", str(out / "utt0001.segs"), "-o",
+                           str(tmp_path / "front.mp4"), "--size", "64x48"],
+                          env=festival_env).returncode == 0
+    assert (read_frames(out / "utt0001.mp4")[0] != read_frames(tmp_path / "front.mp4")[0]
+            ).mean() > 0.05  # profile, not the default front view
+
+
+def test_prefix_and_uninstall(festival_env, tmp_path):
+    out = tmp_path / "o"
+    script = tmp_path / "s.scm"
+    script.write_text(
+        f"(load {scheme_string(str(plugin_path()))})\n"
+        "(set! festvis_prefix \"take\")\n"
+        f"(festvis.install {scheme_string(str(out))})\n"
+        "(utt.synth (Utterance Text \"Bob.\"))\n"
+        "(format t \"before=%l\\n\" (festvis.installed))\n"
+        "(festvis.uninstall)\n"
+        "(format t \"after=%l\\n\" (festvis.installed))\n"
+        "(utt.synth (Utterance Text \"Mama.\"))\n"
+    )
+    proc = run(["festival", "-b", str(script)], festival_env)
+    assert proc.returncode == 0, proc.stderr
+    assert b"before=t" in proc.stdout and b"after=nil" in proc.stdout
+    # one utterance saved, under the prefix; the one after uninstall is not
+    assert sorted(p.name for p in out.iterdir() if p.suffix != ".run") == [
+        "take0001.segs", "take0001.utt", "take0001.wav"]
+    assert read(out / "take0001.segs").labels()[:3] == ["pau", "b", "aa"]
+
+
+def test_typographic_quotes_and_dashes_are_read_as_punctuation(tmp_path, monkeypatch):
+    require_tool("festival")
+    from festvis.tts.festival import run_festival
+
+    home = tmp_path / "home"
+    home.mkdir()
+    monkeypatch.setenv("HOME", str(home))
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "fancy").mkdir()
+    plain = run_festival('"Bob" said \'no\' - twice...', tmp_path / "plain")
+    fancy = run_festival("\u201cBob\u201d said \u2018no\u2019 \u2013 twice\u2026",
+                         tmp_path / "fancy")
+    words = [w.text.lower() for w in fancy.utterance.words]
+    assert words == ["bob", "said", "no", "twice"]
+    # the same phones as the ASCII spelling: nothing spelled out or read as a word
+    assert fancy.utterance.labels() == plain.utterance.labels()
