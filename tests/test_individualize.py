@@ -371,3 +371,32 @@ def test_a_triangle_behind_another_is_hidden():
     faces = np.array([[0, 1, 2], [3, 4, 5], [6, 7, 8]])
     np.testing.assert_array_equal(outer_faces(coords, depth, faces, (20, 10)),
                                   [True, False, True])
+
+
+def test_transfer_displacement_keeps_the_base_articulation(model, person, individualized,
+                                                           tmp_path):
+    """``--transfer displacement``: each viseme is the base's plus the neutral displacement.
+
+    So the articulation (viseme minus neutral) is the base head's own, to the precision
+    of the models' reconstructions, where ``field`` (the default) carries it through the
+    deformation and changes it with the person's shape.
+    """
+    _, paths = person
+    out = tmp_path / "displaced.npz"
+    assert main(["-q", "individualize", "--front", str(paths["front"]), "--profile",
+                 str(paths["profile"]), "--landmarks", str(paths["landmarks"]),
+                 "--transfer", "displacement", "-o", str(out)]) == 0
+    displaced = load_model(out)
+    assert displaced.metadata["individualized"]["transfer"] == "displacement"
+    assert individualized.metadata["individualized"]["transfer"] == "field"
+
+    def articulation(m):
+        return m.points(m.viseme_alpha) - m.points(m.alpha_of("_"))[None]
+
+    base = articulation(model)
+    kept = _rms_mm(articulation(displaced), base)
+    carried = _rms_mm(articulation(individualized), base)
+    assert kept < 0.5 and carried > 2 * kept, (kept, carried)
+    # the neutral head is the same person in both: only the visemes are made differently
+    assert _rms_mm(displaced.points(displaced.alpha_of("_")),
+                   individualized.points(individualized.alpha_of("_"))) < 0.3
