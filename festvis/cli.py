@@ -18,6 +18,7 @@ them as one line and exits with status 2.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import signal
 import sys
@@ -131,9 +132,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:
+        # the environment, not festvis: a full disk, a read-only or forbidden place
+        if args.debug or exc.errno not in _ENVIRONMENT_ERRNOS:
+            raise
+        from .fileio import user_name
+
+        where = f"{user_name(exc.filename)}: " if isinstance(exc.filename, str) else ""
+        print(f"festvis: error: {where}cannot write or read: {exc.strerror}", file=sys.stderr)
+        return 2
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+#: OS errors that are the machine's state, reported as one line like a FestvisError.
+_ENVIRONMENT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES,
+                                 errno.EPERM, errno.EFBIG})
 
 
 class Terminated(KeyboardInterrupt):

@@ -377,3 +377,38 @@ def test_export_gltf_refuses_to_replace_its_bin_neighbour(tmp_path, capsys):
     assert (tmp_path / "head.bin").read_bytes() == b"someone's data" and not out.exists()
     assert main(["-q", "export", str(PHO), "--force", "-o", str(out)]) == 0
     assert (tmp_path / "head.bin").read_bytes() != b"someone's data" and out.exists()
+
+
+@pytest.mark.parametrize("name", ["a.gif", "frames"])
+def test_disk_full_while_rendering_gif_or_png_frames(tmp_path, monkeypatch, name):
+    import builtins
+    import io
+
+    from festvis.render.video import FrameWriter
+
+    fake = _enospc_after(200)
+    monkeypatch.setattr(builtins, "open", fake)
+    monkeypatch.setattr(io, "open", fake)
+    frame = np.random.default_rng(0).integers(0, 255, (32, 32, 3), dtype=np.uint8)
+    with pytest.raises(OutputError, match="space") as info:
+        with FrameWriter(tmp_path / name, fps=10, size=(32, 32)) as writer:
+            for _ in range(3):
+                writer.append(frame)
+    monkeypatch.undo()
+    assert str(tmp_path / name) in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unexpected_disk_full_in_any_command_is_one_line(tmp_path, capsys, monkeypatch):
+    """The CLI's last net: an OSError of the machine's state (ENOSPC, EROFS, EACCES) that a
+    command did not turn into a FestvisError is still one line and status 2."""
+    import errno
+
+    from festvis.commands import segments
+
+    def full(args):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "x"))
+
+    monkeypatch.setattr(segments, "run", full)
+    assert main(["segments", str(PHO)]) == 2
+    assert "No space left" in _one_error_line(capsys.readouterr().err)
