@@ -338,8 +338,13 @@ def _enospc_after(limit: int):
     real_open = builtins.open
 
     class Full(io.FileIO):
+        failed = False
+
         def write(self, b):
+            if self.failed:  # a flush while the file is closed after the error: drop it
+                return len(b)
             if self.tell() + len(b) > limit:
+                self.failed = True
                 raise OSError(errno.ENOSPC, "No space left on device")
             return super().write(b)
 
@@ -390,10 +395,10 @@ def test_disk_full_while_rendering_gif_or_png_frames(tmp_path, monkeypatch, name
     monkeypatch.setattr(builtins, "open", fake)
     monkeypatch.setattr(io, "open", fake)
     frame = np.random.default_rng(0).integers(0, 255, (32, 32, 3), dtype=np.uint8)
-    with pytest.raises(OutputError, match="space") as info:
-        with FrameWriter(tmp_path / name, fps=10, size=(32, 32)) as writer:
-            for _ in range(3):
-                writer.append(frame)
+    with pytest.raises(OutputError, match="space") as info, \
+            FrameWriter(tmp_path / name, fps=10, size=(32, 32)) as writer:
+        for _ in range(3):
+            writer.append(frame)
     monkeypatch.undo()
     assert str(tmp_path / name) in str(info.value)
     assert list(tmp_path.iterdir()) == []
