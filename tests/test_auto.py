@@ -264,3 +264,43 @@ def test_annotate_opens_with_the_automatic_points(model, astronaut, person, tmp_
     Image.fromarray(astronaut).save(front)
     cfg = page_config(model, "right", _auto_initial(model, front, busy, "right"))
     assert len(cfg["initial"]["front"]) == 20 and cfg["initial"]["profile"] == {}
+
+
+def test_lip_height_decides_whether_the_lip_texture_can_be_taken(astronaut):
+    _require_runtime()
+    import dataclasses
+
+    from festvis.individualize.auto import LIP_MIDLINE, MIN_LIP_PX, lip_height_px
+    from festvis.individualize.facemesh import find_face_mesh
+
+    mesh = find_face_mesh(astronaut)
+    assert lip_height_px(mesh) > 2 * MIN_LIP_PX  # her lips show well
+    pts = mesh.points.copy()
+    uo, ui, li, lo = LIP_MIDLINE
+    pts[uo], pts[lo] = pts[ui], pts[li]  # lips rolled in: no red shows
+    assert lip_height_px(dataclasses.replace(mesh, points=pts)) < MIN_LIP_PX
+
+
+def test_front_and_profile_photo_from_the_command_line(model, person, tmp_path):
+    """Both photos, plain background: the profile from its silhouette, cylindrical texture."""
+    _require_runtime()
+    from PIL import Image
+
+    from festvis.cli import main
+
+    front, profile = tmp_path / "front.png", tmp_path / "profile.png"
+    Image.fromarray(person.front).save(front)
+    Image.fromarray(person.profile).save(profile)
+    out = tmp_path / "p.npz"
+    assert main(["individualize", str(front), str(profile), "--auto", "--texture",
+                 "cylindrical", "--texture-size", "256x256", "-o", str(out)]) == 0
+    new = load_model(out)
+    meta = new.metadata["individualized"]
+    assert meta["texture"] == "cylindrical"
+    assert any("silhouette" in n for n in meta["auto_notes"])
+    assert not any("no profile photo" in n for n in meta["auto_notes"])
+    rest = new.points(new.alpha_of("_"))
+    err = float(np.sqrt(np.mean(np.sum((rest - person.neutral) ** 2, -1))) * 10)
+    base = float(np.sqrt(np.mean(np.sum((model.points(model.alpha_of("_"))
+                                         - person.neutral) ** 2, -1))) * 10)
+    assert err < 0.85 * base, (err, base)

@@ -101,7 +101,7 @@ def _auto_initial(model, front: Path, profile: Path, side: str):
     prof = ViewLandmarks((w, h), {}, profile.name)
     try:
         prof = auto_landmarks(model, front_img, profile_img, neutralize=False,
-                              source=str(front)).landmarks.profile
+                              source=str(front), profile_source=str(profile)).landmarks.profile
         print("festvis annotate: placed the frontal points (face-landmark model) and the "
               "profile points (silhouette); correct them and save", file=sys.stderr)
     except InputError as exc:

@@ -146,7 +146,9 @@ def _run_auto(args: argparse.Namespace, front_path: str, profile_path: str | Non
     model = load_model(args.model)
     result, found = individualize_auto(model, front, profile, options,
                                        neutralize=not args.no_neutralize,
-                                       source=str(front_path))
+                                       source=str(front_path),
+                                       profile_source=None if profile_path is None
+                                       else str(profile_path))
     if args.landmarks is not None:
         lm = found.landmarks
         if profile_path is not None:

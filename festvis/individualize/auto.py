@@ -316,6 +316,19 @@ def _edge_from_oval(name: str, oval: np.ndarray, predicted: np.ndarray) -> np.nd
 
 
 # ------------------------------------------------------------------ expression
+#: Outer and inner lip midpoints of the mesh (upper outer, upper inner, lower inner,
+#: lower outer).
+LIP_MIDLINE = (0, 13, 14, 17)
+#: Below this much red lip (upper plus lower, px) the lips' texture cannot be taken.
+MIN_LIP_PX = 3.0
+
+
+def lip_height_px(mesh: FaceMesh) -> float:
+    """How much red lip the photo shows on the midline: upper plus lower lip height, px."""
+    uo, ui, li, lo = (mesh.points[k, :2] for k in LIP_MIDLINE)
+    return float(np.hypot(*(ui - uo)) + np.hypot(*(lo - li)))
+
+
 def _mouth_measures(front_cm: dict[str, np.ndarray]) -> tuple[float, float, float]:
     """(gap, width, corner lift) in cm from upper/lower inner lips and the corners."""
     ui, li = front_cm["lip_upper_inner_mid"], front_cm["lip_lower_inner_mid"]
@@ -444,7 +457,8 @@ def _to_cm(points: dict[str, np.ndarray], cm_per_px: float) -> dict[str, np.ndar
 
 def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | None = None,
                    *, known_distance: KnownDistance | None = None,
-                   neutralize: bool = True, source: str | None = None) -> AutoLandmarks:
+                   neutralize: bool = True, source: str | None = None,
+                   profile_source: str | None = None) -> AutoLandmarks:
     """Find the reference points of a frontal photo (and a profile photo) automatically.
 
     Parameters
@@ -459,8 +473,8 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
         An optional frontal scale (e.g. a measured outer eye-corner distance).
     neutralize
         Take a smile or an open mouth off the mouth's points (see :func:`neutralize`).
-    source
-        The frontal photo's file name, for messages.
+    source, profile_source
+        The photos' file names, for messages.
 
     Raises
     ------
@@ -505,12 +519,17 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
                     pts[n] = np.clip(pts[n] - np.array([d[0], -d[1]]), 0, [w, h])
                     moved.append(n)
             front_cm = _to_cm(pts, cm_per_px)
+            red = lip_height_px(mesh)
+            lips = ("the lip texture is taken from the photo's lips through that pose"
+                    if red >= MIN_LIP_PX else
+                    f"the photo shows too little of the lips ({red:.1f} px of red lip above "
+                    "and below the mouth) to take their texture from: the lips may show skin "
+                    "or teeth colours")
             notes.append(f"the mouth is {what} (inner-lip gap {state.gap_cm * 10:.1f} mm, "
                          f"width {state.width_ratio:.2f} x rest, corners "
                          f"{state.lift_cm * 10:+.1f} mm): the base model was posed to it and "
                          f"its motion taken off {len(moved)} mouth points, so the head is "
-                         "built at rest; the lip texture is taken from the photo's lips "
-                         "through that pose")
+                         f"built at rest; {lips}")
         else:
             notes.append(f"the mouth is {what}; not neutralized (--no-neutralize)")
     front_view = ViewLandmarks((int(w), int(h)), {n: (float(x), float(y))
@@ -526,7 +545,8 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
         lm = Landmarks(front_view, prof_view, "right", known_distance, source)
         return AutoLandmarks(lm, mesh, state, alpha, blank, False, sources, notes)
     prof = np.asarray(profile_photo)
-    prof_view = profile_from_silhouette(model, prof, front_cm, cm_per_px, source=None)
+    prof_view = profile_from_silhouette(model, prof, front_cm, cm_per_px,
+                                        source=profile_source)
     for n in prof_view.points:
         sources["profile:" + n] = "profile silhouette"
     notes.append("profile points from the profile photo's silhouette")
@@ -715,7 +735,8 @@ def tinted_texture(model, skin: np.ndarray) -> np.ndarray:
 
 def individualize_auto(model, front_photo: np.ndarray, profile_photo: np.ndarray | None = None,
                        options=None, *, known_distance: KnownDistance | None = None,
-                       neutralize: bool = True, source: str | None = None):
+                       neutralize: bool = True, source: str | None = None,
+                       profile_source: str | None = None):
     """Individualize ``model`` from photos with automatic landmarks.
 
     Returns ``(Individualized, AutoLandmarks)``; the notes of the latter are also in the
@@ -728,7 +749,8 @@ def individualize_auto(model, front_photo: np.ndarray, profile_photo: np.ndarray
     from .build import Options, individualize
 
     found = auto_landmarks(model, front_photo, profile_photo, known_distance=known_distance,
-                           neutralize=neutralize, source=source)
+                           neutralize=neutralize, source=source,
+                           profile_source=profile_source)
     opts = options or Options()
     if not found.has_profile and opts.texture != "frontal":
         found.notes.append("no profile photo: the texture is frontal")
