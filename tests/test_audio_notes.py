@@ -96,7 +96,8 @@ def test_render_silent_and_without_audio(pho_with_wav, tmp_path, capsys):
     shutil.copy(DATA, lone)
     assert main(["render", str(lone), "-o", str(tmp_path / "w.mp4"), *TINY]) == 0
     assert audio_notes(capsys.readouterr().err) == [
-        "audio: none (no --audio WAV given and none beside the input: the video is silent)"]
+        "audio: none (no --audio WAV given and none beside the input; --mbrola VOICE (de1, "
+        "de2 ...) would speak this .pho: the video is silent)"]
 
 
 def test_render_gif_says_it_has_no_sound(pho_with_wav, tmp_path, capsys):

@@ -65,8 +65,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="leave out the side-by-side video (the slow part)")
     parser.add_argument("--size", type=_size, default=(320, 240), metavar="WxH",
                         help="size of each head in the video (default: 320x240)")
-    parser.add_argument("--audio", metavar="WAV",
-                        help="sound for the video (default: the input's own recording, if any)")
+    sound = parser.add_mutually_exclusive_group()
+    sound.add_argument("--audio", metavar="WAV",
+                       help="sound for the video and the plots' waveform (default: the input's "
+                            "own recording, if any)")
+    sound.add_argument("--mbrola", default=None, metavar="VOICE",
+                       help="make the sound from the .pho input with MBROLA and this voice "
+                            "(de1, de2, ... or a voice file), as render --mbrola does")
+    parser.add_argument("--mbrola-ignore-missing", action="store_true",
+                        help="with --mbrola: let MBROLA skip diphones the voice lacks (mbrola -e)")
     parser.add_argument("--view", choices=("front", "profile", "three-quarter"),
                         default="front", help="camera direction of the video (default: front)")
     parser.add_argument("--framing", choices=("head", "mouth"), default="head",
@@ -90,22 +97,50 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..compare.comparison import compare
-    from ..compare.metrics import Thresholds
+    from pathlib import Path
+
     from ..compare.models import parse_models
     from ..compare.reference import read_reference
-    from ..compare.report import write_report
+    from ..errors import UsageError
+    from ..fileio import private_temporary_directory
     from ..model import load_model
 
+    if args.mbrola_ignore_missing and args.mbrola is None:
+        raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
     specs = parse_models(args.models)
     head = load_model(args.head)
     reference = read_reference(args.reference) if args.reference else None
-    utt = load_input(args)
+    with private_temporary_directory("compare") as tmp:
+        audio = args.audio
+        if args.mbrola is not None:
+            from ..tts import mbrola
+
+            with mbrola.pho_file(args.input, tmp) as pho:
+                utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
+                if args.input == "-":
+                    utt.source = "-"
+                if utt.format != "pho":
+                    raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} "
+                                     f"was read as {utt.format}")
+                audio = mbrola.synthesize(pho, args.mbrola, Path(tmp) / "speech.wav",
+                                          ignore_missing_diphones=args.mbrola_ignore_missing)
+                utt.notes.append(f"audio: MBROLA voice {args.mbrola} speaking "
+                                 f"{'standard input' if args.input == '-' else args.input}")
+        else:
+            utt = load_input(args)
+        return _compare(args, utt, head, specs, reference, audio)
+
+
+def _compare(args, utt, head, specs, reference, audio) -> int:
+    from ..compare.comparison import compare
+    from ..compare.metrics import Thresholds
+    from ..compare.report import write_report
+
     thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
                             target_mm=args.target_mm, rest_mm=args.rest_mm)
     comp = compare(utt, head, specs, viseme_map=args.map, fps=args.fps,
                    analysis_fps=args.analysis_fps, reference=reference, thresholds=thresholds)
-    out = write_report(comp, args.output, video=args.video, cell=args.size, audio=args.audio,
+    out = write_report(comp, args.output, video=args.video, cell=args.size, audio=audio,
                        backend=args.backend, view=args.view, framing=args.framing,
                        quiet=args.quiet)
     if not args.quiet:

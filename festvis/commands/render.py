@@ -51,28 +51,34 @@ def run(args: argparse.Namespace) -> int:
 
     output_kind(args.output)  # a wrong output name fails before any work
     look_from_args(args)
-    if args.mbrola is not None and args.input == "-":
-        raise UsageError("--mbrola needs the .pho input as a file, not standard input")
-    model = load_model(args.model)
-    utt = load_input(args)
-    notes = list(utt.notes)
-    if args.mbrola is not None and utt.format != "pho":
-        raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was read as "
-                         f"{utt.format}")
     if args.mbrola_ignore_missing and args.mbrola is None:
         raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
-    beside = "" if utt.audio is None else f"; {Path(utt.audio).name} beside the input not used"
+    model = load_model(args.model)
     if args.mbrola is not None:
         from ..tts import mbrola
 
-        # MBROLA runs before the curves so that a missing voice or diphone fails fast.
-        with private_temporary_directory("mbrola") as tmp:
-            wav = mbrola.synthesize(args.input, args.mbrola, Path(tmp) / "speech.wav",
+        # MBROLA runs before the curves so that a missing voice or diphone fails fast; a
+        # .pho on standard input is saved to a file for it (MBROLA opens its input by name)
+        with private_temporary_directory("mbrola") as tmp, \
+                mbrola.pho_file(args.input, tmp) as pho:
+            utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
+            if args.input == "-":
+                utt.source = "-"
+            if utt.format != "pho":
+                raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was "
+                                 f"read as {utt.format}")
+            beside = ("" if utt.audio is None
+                      else f"; {Path(utt.audio).name} beside the input not used")
+            speaking = "standard input" if args.input == "-" else args.input
+            wav = mbrola.synthesize(pho, args.mbrola, Path(tmp) / "speech.wav",
                                     ignore_missing_diphones=args.mbrola_ignore_missing)
             curves = curves_from_args(utt, model, args)
             return render_and_report(
-                curves, model, args.output, args, audio=wav, notes=notes,
-                audio_source=f"MBROLA voice {args.mbrola} speaking {args.input}{beside}")
+                curves, model, args.output, args, audio=wav, notes=list(utt.notes),
+                audio_source=f"MBROLA voice {args.mbrola} speaking {speaking}{beside}")
+    utt = load_input(args)
+    notes = list(utt.notes)
+    beside = "" if utt.audio is None else f"; {Path(utt.audio).name} beside the input not used"
     curves = curves_from_args(utt, model, args)
     if args.silent:
         return render_and_report(curves, model, args.output, args, audio=None, notes=notes,
@@ -82,8 +88,16 @@ def run(args: argparse.Namespace) -> int:
     elif utt.audio is not None:
         audio, source = utt.audio, f"{Path(utt.audio).name} (found beside the input)"
     else:
-        audio, source = None, "no --audio WAV given and none beside the input"
+        audio, source = None, no_audio_reason(utt)
         if output_kind(args.output) == "video":
             source += ": the video is silent"
     return render_and_report(curves, model, args.output, args, audio=audio, notes=notes,
                              audio_source=source)
+
+
+def no_audio_reason(utt) -> str:
+    """Why a render has no sound, and how to give it one (a .pho can be spoken by MBROLA)."""
+    if utt.format == "pho":
+        return ("no --audio WAV given and none beside the input; --mbrola VOICE (de1, de2 ...) "
+                "would speak this .pho")
+    return "no --audio WAV given and none beside the input"

@@ -24,12 +24,13 @@ the line of the ``.pho`` where it occurs; ``ignore_missing_diphones=True``
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shlex
 import signal
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from ..errors import FestvisError, InputError, ToolError
@@ -308,3 +309,34 @@ def _run(exe: str, database: Path, pho: Path, target: Path, voice: str,
     if not target.is_file() or target.stat().st_size <= 44:  # a RIFF header, no samples
         raise InputError(f"MBROLA made no sound with voice {database} (no phones with a "
                          "duration in the file?)", file=pho)
+
+
+#: The name standard input goes by in messages about a ``.pho`` read from it.
+STDIN_NAME = "<stdin>"
+
+
+@contextlib.contextmanager
+def pho_file(path: str, tmpdir: str | os.PathLike[str]) -> Iterator[Path]:
+    """A ``.pho`` that MBROLA can open: ``path`` itself, or standard input saved to a file.
+
+    MBROLA reads its input file by name, so a ``.pho`` piped in (``espeak-ng -v mb-de1
+    --pho ... | festvis render - --mbrola de1``) is saved into ``tmpdir`` first; errors
+    raised inside the block that name that file name standard input instead, as the
+    reader's own messages do.
+    """
+    if path != "-":
+        yield Path(path)
+        return
+    from ..fileio import read_input_bytes
+
+    saved = Path(tmpdir) / "stdin.pho"
+    saved.write_bytes(read_input_bytes("-"))
+    try:
+        yield saved
+    except FestvisError as exc:
+        if exc.file is not None and Path(exc.file) == saved:
+            exc.file = STDIN_NAME
+        message = getattr(exc, "message", None)
+        if isinstance(message, str) and str(saved) in message:
+            exc.message = message.replace(str(saved), STDIN_NAME)
+        raise
