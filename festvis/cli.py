@@ -142,6 +142,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"festvis: error: {where}cannot write or read: {exc.strerror}", file=sys.stderr)
         return 2
     finally:
+        # whatever a signal cut short between making a temporary and the code that
+        # would remove it: every temporary is recorded before it is made
+        from .fileio import remove_my_temporaries
+
+        remove_my_temporaries()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

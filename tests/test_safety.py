@@ -193,10 +193,11 @@ def test_the_next_run_removes_stale_temporaries_of_a_killed_one(tmp_path, capsys
 
 # -- 8. SIGTERM cleans up as SIGINT does -----------------------------------------------------
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_a_signal_during_render_leaves_nothing(tmp_path, sig):
     """SIGTERM or SIGINT while ``render --mbrola`` works: no folder beside the output, no
-    festvis temporary in the temp dir."""
+    festvis temporary in the temp dir. After SIGKILL (nothing can clean up), the next run
+    into the same place removes them."""
     from conftest import require_tool
 
     require_tool("mbrola", "render --mbrola")
@@ -223,8 +224,16 @@ def test_a_signal_during_render_leaves_nothing(tmp_path, sig):
     assert list(tmp_path.glob(".festvis-tmp-*")), "render did not start writing"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
-    assert "Traceback" not in err
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL
+        assert list(tmp_path.glob(".festvis-tmp-*"))  # left behind, as by any killed run
+        rc = subprocess.run([sys.executable, "-m", "festvis", "-q", "curves", str(long_pho),
+                             "-o", str(tmp_path / "c.csv")], env=env).returncode
+        assert rc == 0
+        (tmp_path / "c.csv").unlink()
+    else:
+        assert proc.returncode == (143 if sig == signal.SIGTERM else 130), err
+        assert "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.pho", "tmp"]
     assert list(tmpdir.iterdir()) == []
 

@@ -519,7 +519,7 @@ class FrameWriter:
         frames = self._tmpdir / "frames"
         mask = os.umask(0)
         os.umask(mask)
-        os.chmod(frames, 0o777 & ~mask)  # mkdtemp made it private
+        os.chmod(frames, 0o777 & ~mask)  # as a plain mkdir would have made it
         target = self.target
         if target.exists():
             if not target.is_dir():

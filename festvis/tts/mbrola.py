@@ -34,7 +34,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from ..errors import FestvisError, InputError, ToolError
-from ..fileio import atomic_path
+from ..fileio import atomic_path, check_input_file
 from . import find_program
 
 #: Directories searched for voices by name, after ``$MBROLA_VOICES``
@@ -273,8 +273,7 @@ def synthesize(
     pho = Path(pho_path)
     if str(pho_path) == "-":
         raise InputError("MBROLA needs the .pho as a file, not standard input", file="-")
-    if not pho.is_file():
-        raise InputError("no such file", file=pho)
+    check_input_file(pho, "segmentation")  # a regular file, noted as this command's input
     exe = mbrola_program(program)
     database = find_voice(voice)
     check_voice_database(database)
