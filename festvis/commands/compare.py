@@ -63,8 +63,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "interpolated linearly")
     parser.add_argument("--no-video", dest="video", action="store_false",
                         help="leave out the side-by-side video (the slow part)")
-    parser.add_argument("--size", type=_size, default=(320, 240), metavar="WxH",
-                        help="size of each head in the video (default: 320x240)")
+    parser.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+                        help="size of each head in the video (default: 640x480, as render's "
+                             "frame)")
     sound = parser.add_mutually_exclusive_group()
     sound.add_argument("--audio", metavar="WAV",
                        help="sound for the video and the plots' waveform (default: the input's "

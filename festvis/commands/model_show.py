@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="corpus viseme(s) to show (default: the rest position _); "
                             "several give a labelled sheet of just those")
     which.add_argument("--all", action="store_true",
-                       help="a contact sheet of every corpus viseme, labelled")
+                       help="a contact sheet of every corpus viseme, labelled (each tile frames "
+                            "the mouth at 240x180 unless --frame or --size say otherwise)")
     parser.add_argument("--alpha", action="append", default=[], metavar="NAME=VALUE",
                         help="set an articulatory parameter (jaw1, lips1, lips2, lips3, jaw2, "
                              "lar1) to VALUE; repeatable")
@@ -33,7 +34,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="contact sheet columns (default: about square)")
     parser.add_argument("-o", "--output", required=True, metavar="PNG",
                         help="image to write (.png or .jpg)")
-    add_look_arguments(parser, size="480x480", antialias="msaa")
+    # the same look defaults as render (fxaa, the head framed) except the size of a still;
+    # a sheet of several visemes frames the mouth unless --frame says otherwise
+    add_look_arguments(parser, size="480x480")
+    parser.set_defaults(frame=None)
+
+
+#: Size of a single viseme's image (the --size default).
+SINGLE_SIZE = "480x480"
+#: A sheet compares mouths: each tile frames the mouth at this size unless --frame or
+#: --size say otherwise (44 visemes of the bundled head: about 2400x2100 px, not 4800x5280
+#: of whole heads).
+SHEET_FRAME = "mouth"
+SHEET_TILE = "240x180"
 
 
 def parse_alpha(items: list[str], base) -> object:
@@ -110,9 +123,14 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.output}: model show writes a .png or .jpg image")
     if args.columns is not None and args.columns < 1:
         raise UsageError("--columns must be at least 1")
+    sheet = args.all or (args.viseme is not None and len(args.viseme) > 1)
+    if args.frame is None:
+        args.frame = SHEET_FRAME if sheet else "head"
+    if sheet and args.size == SINGLE_SIZE:
+        args.size = SHEET_TILE
     options = look_from_args(args)
     model = load_model(args.model)
-    if args.all or (args.viseme is not None and len(args.viseme) > 1):
+    if sheet:
         labels = list(model.viseme_labels) if args.all else list(args.viseme)
         alphas = np.array([parse_alpha(args.alpha, model.alpha_of(lab)) for lab in labels])
         tiles = list(progress(iter_frames(model, alphas, options), total=len(labels),

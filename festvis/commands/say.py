@@ -36,9 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--segments", default=None, metavar="FILE",
                         help="also write the timed phones as a Festival label file "
                              "(espeak-ng names: read it back with --phoneset espeak_de)")
-    parser.add_argument("--unknown", choices=("error", "warn"), default="warn",
-                        help="a phone espeak-ng makes that festvis does not know: map it by "
-                             "its features and list it (warn, default) or stop (error)")
+    parser.add_argument("--unknown", choices=("error", "warn"), default="error",
+                        help="a phone espeak-ng makes that festvis does not know: stop with "
+                             "an error (default, as in every command) or map it by its "
+                             "features and list it (warn)")
     add_curve_arguments(parser)
     add_look_arguments(parser)
     add_video_arguments(parser)

@@ -147,7 +147,7 @@ def _plots(comp: Comparison, plot_dir: Path, sound=None) -> list[Figure]:
 
 
 def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bool = True,
-                 cell: tuple[int, int] = (320, 240), audio: str | os.PathLike[str] | None = None,
+                 cell: tuple[int, int] = (640, 480), audio: str | os.PathLike[str] | None = None,
                  backend: str = "moderngl", view: str = "front", framing: str = "head",
                  quiet: bool = False) -> Path:
     """Write the report directory (see the module docstring); return its path.

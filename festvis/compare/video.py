@@ -62,7 +62,7 @@ def phone_at(segments: Sequence[Segment], t: float) -> str:
 
 def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[str],
                        alphas: Sequence[np.ndarray], segments: Sequence[Segment], *,
-                       fps: float, cell: tuple[int, int] = (320, 240),
+                       fps: float, cell: tuple[int, int] = (640, 480),
                        audio: str | os.PathLike[str] | None = None, view: str = "front",
                        framing: str = "head", backend: str = "moderngl",
                        quiet: bool = False) -> tuple[Path, list[str]]:
