@@ -136,8 +136,8 @@ def test_morph_weights_reproduce_render_vertices(exports):
                       for c in range(key_weights.shape[1])])
         gltf_mm = (base + np.tensordot(w, targets, axes=(0, 0))) * 1000.0
         festvis_mm = model.render_vertices(curves.alpha[k]) * 10.0
-        worst = max(worst, float(np.abs(gltf_mm - festvis_mm).max()))
-    assert worst <= 0.1, worst
+        worst = max(worst, float(np.linalg.norm(gltf_mm - festvis_mm, axis=1).max()))
+    assert worst <= 0.1, worst  # the largest vertex distance, mm
     # and the frames do move: a wrong weight would be seen (the jaw opens by millimetres)
     spread = np.ptp(model.render_vertices(curves.alpha[frames]) * 10.0, axis=0).max()
     assert spread > 5.0
@@ -210,3 +210,38 @@ def test_companions_are_not_replaced_without_force(tmp_path, capsys):
     doc, _ = read_glb(tmp_path / "talk.glb")
     assert doc["extras"]["festvis"]["audio"]["uri"] == "talk.wav"
     assert (tmp_path / "talk.wav").read_bytes() == b"RIFF" + b"\0" * 40
+
+
+def test_fewer_keys_within_the_stated_bound(tmp_path):
+    """--max-error 0.5: fewer keys, and every video frame within 0.5 mm of render_vertices."""
+    model = load_model()
+    name = "guten_tag_wie_geht_es_ihnen.pho"
+    out = tmp_path / "sparse.glb"
+    assert main(["-q", "export", str(DATA / name), "--coarticulation", "spline",
+                 "--max-error", "0.5", "-o", str(out)]) == 0
+    doc, binary = read_glb(out)
+    sampler = doc["animations"][0]["samplers"][0]
+    key_times = accessor(doc, binary, sampler["input"]).astype(np.float64)
+    key_weights = accessor(doc, binary, sampler["output"]).reshape(len(key_times), -1)
+    curves = compute_curves(canonicalize(read(str(DATA / name))), model, coarticulation="spline")
+    assert 2 <= len(key_times) < curves.n_frames
+    prim = doc["meshes"][0]["primitives"][0]
+    base = accessor(doc, binary, prim["attributes"]["POSITION"]).astype(np.float64)
+    targets = np.stack([accessor(doc, binary, t["POSITION"]) for t in prim["targets"]])
+    worst = 0.0
+    for k in range(curves.n_frames):  # every frame, not only the kept ones
+        w = np.array([np.interp(k / curves.fps, key_times, key_weights[:, c])
+                      for c in range(key_weights.shape[1])])
+        mm = (base + np.tensordot(w, targets, axes=(0, 0))) * 1000.0
+        worst = max(worst, float(np.abs(mm - model.render_vertices(curves.alpha[k]) * 10).max()))
+    assert worst <= 0.5 + 1e-3, worst
+    info = doc["extras"]["festvis"]["animations"][0]
+    assert info["keys"] == len(key_times) and info["max_error_mm"] <= 0.5
+    assert worst <= info["max_error_mm"] + 1e-3  # the file states a distance; this is per axis
+    # a tighter bound needs more keys
+    tight = tmp_path / "tight.glb"
+    assert main(["-q", "export", str(DATA / name), "--coarticulation", "spline",
+                 "--max-error", "0.1", "-o", str(tight)]) == 0
+    assert read_glb(tight)[0]["extras"]["festvis"]["animations"][0]["keys"] > len(key_times)
+    assert main(["export", str(DATA / name), "--max-error", "0",
+                 "-o", str(tmp_path / "z.glb")]) == 2

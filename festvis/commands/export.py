@@ -45,7 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_curve_arguments(parser)
     add_models_argument(parser)
     parser.add_argument("--fps", type=float, default=25.0, metavar="N",
-                        help="key frames per second (default: %(default)s)")
+                        help="video frames per second (default: %(default)s)")
+    parser.add_argument("--max-error", type=float, default=None, metavar="MM",
+                        help="key only the frames needed for every video frame to stay within "
+                             "MM millimetres of festvis's head (default: key every frame)")
     add_sound_arguments(parser)
     parser.add_argument("--force", action="store_true",
                         help="replace an existing sound or .bin beside the output "
@@ -126,13 +129,16 @@ def run(args: argparse.Namespace) -> int:
         audio, source = sound_of(args, utt, tmp)
         curves = curves_for(utt, model, args, names)
         result = write_animated_head(args.output, model, curves, audio=audio,
-                                     audio_source=source, force=args.force)
+                                     audio_source=source, force=args.force,
+                                     max_error_mm=args.max_error)
     if not args.quiet:
         sound = (f"audio: {source} -> {result.companions[0].name}" if audio is not None
                  else f"audio: none ({source})")
         for note in [*utt.notes, sound]:
             print(f"festvis: note: {note}", file=sys.stderr)
-        print(f"festvis: {result.n_frames} frames at {curves[0].fps:g} fps, "
+        keyed = ("" if args.max_error is None else
+                 f" ({'/'.join(map(str, result.keys))} keys within {args.max_error:g} mm)")
+        print(f"festvis: {result.n_frames} frames at {curves[0].fps:g} fps{keyed}, "
               f"{len(model.PARAMS)} morph targets, animations {', '.join(result.animations)} "
               f"-> {args.output}", file=sys.stderr)
     return 0

@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import UsageError
 from ..fileio import atomic_path, check_companion, check_input_file
 from .gltf import Track, build_gltf, glb_bytes, head_mesh
+from .keys import interpolation_error_mm, reduce_keys
 
 FORMATS = (".glb", ".gltf")
 
@@ -43,7 +44,9 @@ class ExportResult:
     companions
         Files written beside it (the ``.bin`` of a ``.gltf``, the sound).
     n_frames
-        Keys per animation.
+        Video frames per animation.
+    keys
+        Keys of each animation (fewer than ``n_frames`` with an error bound).
     animations
         Their names (the coarticulation models).
     """
@@ -52,6 +55,7 @@ class ExportResult:
     companions: tuple[Path, ...]
     n_frames: int
     animations: tuple[str, ...]
+    keys: tuple[int, ...] = ()
 
 
 def check_output(path: str | os.PathLike[str]) -> Path:
@@ -63,7 +67,8 @@ def check_output(path: str | os.PathLike[str]) -> Path:
 
 
 def timing_extras(curves_list: Sequence, audio_name: str | None,
-                  audio_source: str = "") -> dict[str, Any]:
+                  audio_source: str = "", keys: Sequence[dict[str, Any]] | None = None
+                  ) -> dict[str, Any]:
     """The ``extras["festvis"]`` of the file: timing, audio, segments, models."""
     first = curves_list[0]
     utt = first.utterance
@@ -80,8 +85,9 @@ def timing_extras(curves_list: Sequence, audio_name: str | None,
                                                   "source": audio_source},
         "source": str(utt.source) if utt.source is not None else None,
         "animations": [{"name": c.coarticulation, "coarticulation": c.coarticulation,
-                        "viseme_map": c.viseme_map, "params": _plain(c.params)}
-                       for c in curves_list],
+                        "viseme_map": c.viseme_map, "params": _plain(c.params),
+                        **(keys[i] if keys else {})}
+                       for i, c in enumerate(curves_list)],
         "segments": [{"label": s.label, "phone": s.phone, "start": float(s.start),
                       "end": float(s.end)} for s in utt.segments],
     }
@@ -101,8 +107,15 @@ def _plain(value: Any) -> Any:
 
 
 def animated_document(model, curves_list: Sequence, *, audio_name: str | None = None,
-                      audio_source: str = "") -> tuple[dict[str, Any], bytes]:
-    """The glTF document and buffer of ``curves_list`` (one animation each) on ``model``."""
+                      audio_source: str = "", max_error_mm: float | None = None
+                      ) -> tuple[dict[str, Any], bytes]:
+    """The glTF document and buffer of ``curves_list`` (one animation each) on ``model``.
+
+    ``max_error_mm``: key only the frames needed for every video frame to be within this
+    many mm of festvis's vertices (:func:`festvis.export.keys.reduce_keys`); ``None`` keys
+    every frame. Each animation's ``extras`` entry says how many keys it has and the
+    largest error measured at the frames.
+    """
     if not curves_list:
         raise UsageError("nothing to export: no curves")
     fps = {float(c.fps) for c in curves_list}
@@ -112,16 +125,33 @@ def animated_document(model, curves_list: Sequence, *, audio_name: str | None = 
     names = [c.coarticulation for c in curves_list]
     if len(set(names)) != len(names):
         raise UsageError(f"coarticulation models named twice: {', '.join(names)}")
+    if max_error_mm is not None and not 0 < max_error_mm <= 10:
+        raise UsageError(f"--max-error {max_error_mm:g}: expected more than 0 and at most 10 mm")
     mesh = head_mesh(model)
-    tracks = [Track(c.coarticulation, np.asarray(c.times, dtype=float),
-                    np.asarray(c.alpha, dtype=float)[:, :len(mesh.channels)])
-              for c in curves_list]
-    return build_gltf(mesh, tracks, extras=timing_extras(curves_list, audio_name, audio_source))
+    tracks, keys = [], []
+    for c in curves_list:
+        times = np.asarray(c.times, dtype=float)
+        alpha = np.asarray(c.alpha, dtype=float)[:, :len(mesh.channels)]
+        if max_error_mm is None:
+            tracks.append(Track(c.coarticulation, times, alpha))
+            keys.append({"keys": len(times), "keyed": "every video frame",
+                         "max_error_mm": 0.0})
+            continue
+        keep = reduce_keys(times, alpha, mesh.targets, max_error_mm)
+        err = interpolation_error_mm(times, alpha, keep, mesh.targets)
+        tracks.append(Track(c.coarticulation, times[keep], alpha[keep]))
+        keys.append({"keys": len(keep),
+                     "keyed": f"frames needed for {max_error_mm:g} mm at every video frame",
+                     "max_error_bound_mm": float(max_error_mm),
+                     "max_error_mm": round(float(err.max()), 6)})
+    return build_gltf(mesh, tracks, extras=timing_extras(curves_list, audio_name, audio_source,
+                                                         keys))
 
 
 def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequence, *,
                         audio: str | os.PathLike[str] | None = None,
-                        audio_source: str = "", force: bool = False) -> ExportResult:
+                        audio_source: str = "", force: bool = False,
+                        max_error_mm: float | None = None) -> ExportResult:
     """Write the animated head to ``path`` (``.glb`` or ``.gltf``) and the sound beside it.
 
     Parameters
@@ -142,6 +172,8 @@ def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequen
         one is an OutputError before anything is written
         (:func:`festvis.fileio.check_companion`). A sound that already is the companion
         (``talk.wav`` beside ``talk.TextGrid``, exported to ``talk.glb``) is left as it is.
+    max_error_mm
+        Key fewer frames, within this bound (see :func:`animated_document`).
     """
     out = check_output(path)
     sound = None
@@ -150,7 +182,7 @@ def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequen
         sound = out.with_name(out.stem + (audio.suffix.lower() or ".wav"))
     doc, binary = animated_document(model, curves_list,
                                     audio_name=None if sound is None else sound.name,
-                                    audio_source=audio_source)
+                                    audio_source=audio_source, max_error_mm=max_error_mm)
     companions: list[Path] = []
     same = False
     if sound is not None:
@@ -175,4 +207,5 @@ def write_animated_head(path: str | os.PathLike[str], model, curves_list: Sequen
         else:
             stack.enter_context(atomic_path(out)).write_bytes(glb_bytes(doc, binary))
     return ExportResult(out, tuple(companions), int(curves_list[0].n_frames),
-                        tuple(c.coarticulation for c in curves_list))
+                        tuple(c.coarticulation for c in curves_list),
+                        tuple(a["keys"] for a in doc["extras"]["festvis"]["animations"]))
