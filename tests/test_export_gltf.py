@@ -245,3 +245,21 @@ def test_fewer_keys_within_the_stated_bound(tmp_path):
     assert read_glb(tight)[0]["extras"]["festvis"]["animations"][0]["keys"] > len(key_times)
     assert main(["export", str(DATA / name), "--max-error", "0",
                  "-o", str(tmp_path / "z.glb")]) == 2
+
+
+def test_piped_pho_spoken_by_mbrola(tmp_path):
+    import sys
+
+    from conftest import require_tool
+
+    from festvis.tts import mbrola
+
+    require_tool("mbrola", "export --mbrola runs MBROLA")
+    out = tmp_path / "piped.glb"
+    done = subprocess.run([sys.executable, "-m", "festvis", "-q", "export", "-", "--mbrola",
+                           "de1", "-o", str(out)], input=(DATA / "lampe.pho").read_bytes(),
+                          capture_output=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    expect = mbrola.synthesize(DATA / "lampe.pho", "de1", tmp_path / "expect.wav")
+    assert (tmp_path / "piped.wav").read_bytes() == expect.read_bytes()
+    assert read_glb(out)[0]["extras"]["festvis"]["audio"]["uri"] == "piped.wav"

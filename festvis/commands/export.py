@@ -69,33 +69,47 @@ def model_names(args: argparse.Namespace) -> list[str]:
     return names
 
 
-def sound_of(args: argparse.Namespace, utt, workdir) -> tuple[object, str]:
-    """The sound file to use and where it comes from (or ``None`` and why not)."""
+def input_and_sound(args: argparse.Namespace, workdir) -> tuple[object, object, str]:
+    """Read the input; return it, the sound file to use and where that comes from.
+
+    Without sound, the file is ``None`` and the text says why. With ``--mbrola`` a ``.pho``
+    on standard input is saved into ``workdir`` for MBROLA first
+    (:func:`festvis.tts.mbrola.pho_file`), as ``festvis render - --mbrola`` does.
+    """
     from pathlib import Path
 
     from ..errors import UsageError
 
-    beside = "" if utt.audio is None else f"; {Path(utt.audio).name} beside the input not used"
     if args.mbrola_ignore_missing and args.mbrola is None:
         raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
     if args.mbrola is not None:
         from ..tts import mbrola
 
-        if args.input == "-":
-            raise UsageError("--mbrola needs the .pho input as a file, not standard input")
-        if utt.format != "pho":
-            raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was read "
-                             f"as {utt.format}")
-        wav = mbrola.synthesize(args.input, args.mbrola, Path(workdir) / "speech.wav",
-                                ignore_missing_diphones=args.mbrola_ignore_missing)
-        return wav, f"MBROLA voice {args.mbrola} speaking {args.input}{beside}"
+        with mbrola.pho_file(args.input, workdir) as pho:
+            utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
+            if args.input == "-":
+                utt.source = "-"
+            if utt.format != "pho":
+                raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was "
+                                 f"read as {utt.format}")
+            beside = ("" if utt.audio is None
+                      else f"; {Path(utt.audio).name} beside the input not used")
+            wav = mbrola.synthesize(pho, args.mbrola, Path(workdir) / "speech.wav",
+                                    ignore_missing_diphones=args.mbrola_ignore_missing)
+        speaking = "standard input" if args.input == "-" else args.input
+        return utt, wav, f"MBROLA voice {args.mbrola} speaking {speaking}{beside}"
+    utt = load_input(args)
+    beside = "" if utt.audio is None else f"; {Path(utt.audio).name} beside the input not used"
     if args.silent:
-        return None, f"--silent{beside}"
+        return utt, None, f"--silent{beside}"
     if args.audio is not None:
-        return args.audio, f"{args.audio} (--audio{beside})"
+        return utt, args.audio, f"{args.audio} (--audio{beside})"
     if utt.audio is not None:
-        return utt.audio, f"{Path(utt.audio).name} (found beside the input)"
-    return None, "no --audio WAV given and none beside the input"
+        return utt, utt.audio, f"{Path(utt.audio).name} (found beside the input)"
+    why = "no --audio WAV given and none beside the input"
+    if utt.format == "pho":
+        why += "; --mbrola VOICE (de1, de2 ...) would speak this .pho"
+    return utt, None, why
 
 
 def curves_for(utt, model, args: argparse.Namespace, names: list[str]) -> list:
@@ -124,9 +138,8 @@ def run(args: argparse.Namespace) -> int:
     check_output(args.output)
     names = model_names(args)
     model = load_model(args.model)
-    utt = load_input(args)
     with private_temporary_directory("export") as tmp:
-        audio, source = sound_of(args, utt, tmp)
+        utt, audio, source = input_and_sound(args, tmp)
         curves = curves_for(utt, model, args, names)
         result = write_animated_head(args.output, model, curves, audio=audio,
                                      audio_source=source, force=args.force,

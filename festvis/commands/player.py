@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, load_input
+from ._common import add_curve_arguments, add_input_arguments
 from .export import add_models_argument, add_sound_arguments
 
 NAME = ("player",)
@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from ..model import load_model
     from ..render import parse_color
     from ._render import parse_size
-    from .export import curves_for, model_names, sound_of
+    from .export import curves_for, input_and_sound, model_names
 
     if Path(args.output).suffix.lower() not in (".html", ".htm"):
         raise UsageError(f"{args.output}: the player is written as an .html page")
@@ -56,9 +56,8 @@ def run(args: argparse.Namespace) -> int:
     background = parse_color(args.background)
     names = model_names(args)
     model = load_model(args.model)
-    utt = load_input(args)
     with private_temporary_directory("player") as tmp:
-        audio, source = sound_of(args, utt, tmp)
+        utt, audio, source = input_and_sound(args, tmp)
         curves = curves_for(utt, model, args, names)
         page = player_page(model, curves, audio=audio, audio_source=source, size=size,
                            view=args.view, background=background,
