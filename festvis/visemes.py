@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from fractions import Fraction
 from functools import cache
 from itertools import pairwise
 from pathlib import Path
@@ -523,6 +524,63 @@ def check_fps(fps: float, option: str | None = None) -> float:
         raise UsageError(f"{where}frame rate must be more than 0 and at most {MAX_FPS:g} "
                          f"frames/s, not {shown}")
     return float(fps)
+
+
+#: ffmpeg's names of frame rates (``-r ntsc``), as fractions.
+FPS_NAMES = {"ntsc": Fraction(30000, 1001), "pal": Fraction(25), "film": Fraction(24),
+             "ntsc-film": Fraction(24000, 1001), "qntsc": Fraction(30000, 1001),
+             "qpal": Fraction(25)}
+
+
+def parse_fps(text: str, *, check: bool = True) -> float:
+    """Read a frame rate as ffmpeg writes one: ``25``, ``29.97``, ``30000/1001``, ``ntsc``.
+
+    A rational rate keeps its exact value: ``30000/1001`` is NTSC's 29.970029...
+    frames/s (the video is written with that rate, see :func:`fps_fraction`), where
+    ``29.97`` is 2997/100, as in ffmpeg. Checked by :func:`check_fps` unless ``check``
+    is false (the command line checks the range later, naming the option, as for
+    every number; ``inf`` and ``nan`` then pass through to that check).
+
+    Raises
+    ------
+    UsageError
+        For text that is not a number, a fraction or a name in :data:`FPS_NAMES`,
+        or a rate out of range.
+    """
+    s = str(text).strip().lower()
+    if s.lstrip("+-") in ("inf", "infinity", "nan"):
+        value: Fraction | float = float(s)      # a number, refused by the range check
+    else:
+        try:
+            value = FPS_NAMES[s] if s in FPS_NAMES else Fraction(s)
+        except (ValueError, ZeroDivisionError):
+            raise UsageError(f"--fps {text!r}: expected frames per second as a number (25, "
+                             f"29.97), a fraction (30000/1001) or {', '.join(FPS_NAMES)}"
+                             ) from None
+    return check_fps(float(value), "--fps") if check else float(value)
+
+
+def fps_fraction(fps: float) -> Fraction:
+    """The exact rate behind a float frame rate, for the video container.
+
+    ``30000/1001`` parsed to a float comes back as ``Fraction(30000, 1001)``, not as
+    the binary fraction nor 2997/100; a decimal rate keeps its decimal value
+    (``29.97`` -> 2997/100). The denominator is at most 1001 * 1000.
+    """
+    return Fraction(float(fps)).limit_denominator(1001 * 1000)
+
+
+def fps_text(fps: float) -> str:
+    """A frame rate as a person wrote it: ``25``, ``29.97``, ``30000/1001``."""
+    frac = fps_fraction(fps)
+    den = frac.denominator
+    while den % 10 == 0:
+        den //= 10
+    while den % 2 == 0:
+        den //= 2
+    while den % 5 == 0:
+        den //= 5
+    return f"{float(fps):g}" if den == 1 else f"{frac.numerator}/{frac.denominator}"
 
 
 def n_frames(duration: float, fps: float) -> int:

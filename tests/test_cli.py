@@ -44,5 +44,6 @@ def test_a_bad_option_is_one_error_line_with_status_2(capsys):
         raise AssertionError("no SystemExit")
     err = capsys.readouterr().err
     assert err.count("\n") == 1
-    assert err.startswith("festvis: error: keyframes: argument --fps: invalid float value")
+    assert err.startswith("festvis: error: keyframes: argument --fps: expected frames per "
+                          "second as a number (25, 29.97), a fraction (30000/1001)")
     assert "festvis keyframes --help" in err

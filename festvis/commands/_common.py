@@ -16,6 +16,18 @@ from ..segments import Utterance
 FORMAT_CHOICES = ("auto", "festival-segs", "est-utt", "pho", "textgrid", "htk")
 
 
+def fps_type(text: str) -> float:
+    """argparse ``type`` of every ``--fps``: :func:`festvis.visemes.parse_fps` (``30000/1001``)."""
+    from ..errors import UsageError
+    from ..visemes import parse_fps
+
+    try:
+        return parse_fps(text, check=False)
+    except UsageError as exc:
+        raise argparse.ArgumentTypeError(exc.message.removeprefix(f"--fps {text!r}: ")
+                                         ) from None
+
+
 def add_input_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the input options: ``INPUT``, ``--format``, ``--tier``, ``--phoneset``, ``--unknown``."""
     parser.add_argument("input", metavar="INPUT",

@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ._common import fps_type
+
 VIEWS = ("front", "profile", "three-quarter")
 BACKENDS = ("moderngl", "pyrender")
 
@@ -58,10 +60,34 @@ def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480"
                         help="lighting per vertex (default, fast) or per pixel (as pyrender)")
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, e.g. 1.5, not {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected seconds, 0 or more, not {text!r}")
+    return value
+
+
 def add_video_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--fps``, ``--crf``, ``--preset``."""
-    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
-                        help="frames per second (default: %(default)s)")
+    parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
+                        help="frames per second: a number or a fraction as ffmpeg takes it "
+                             "(30000/1001, ntsc; default: %(default)s)")
+    parser.add_argument("--start", type=_seconds, default=0.0, metavar="S",
+                        help="render from this time in seconds (as ffmpeg -ss; default: 0)")
+    parser.add_argument("--end", type=_seconds, default=None, metavar="S",
+                        help="render up to this time in seconds (as ffmpeg -to; default: the "
+                             "end)")
+    overwrite = parser.add_mutually_exclusive_group()
+    overwrite.add_argument("-y", dest="overwrite", action="store_const", const=True,
+                           default=None,
+                           help="replace an existing output (as ffmpeg -y; the default, "
+                                "festvis never asks)")
+    overwrite.add_argument("-n", dest="overwrite", action="store_const", const=False,
+                           help="never replace an existing output: stop with an error "
+                                "before any work (as ffmpeg -n)")
     parser.add_argument("--crf", type=int, default=18, metavar="N",
                         help="H.264 quality, 0 (lossless) .. 51; 18 is visually lossless "
                              "(default: %(default)s)")
@@ -74,11 +100,28 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
                              "bytes of the file depend on it)")
 
 
+def check_overwrite(args: argparse.Namespace) -> None:
+    """``-n``: refuse an output that exists, before any work (ffmpeg's "already exists")."""
+    from pathlib import Path
+
+    from ..errors import UsageError
+
+    output = getattr(args, "output", None)
+    if getattr(args, "overwrite", None) is False and output and Path(output).exists():
+        raise UsageError(f"{output} already exists and -n says never to replace it "
+                         f"(-y or no -n replaces it)")
+
+
 def look_from_args(args: argparse.Namespace):
-    """Return the :class:`festvis.render.RenderOptions` the options ask for."""
+    """Return the :class:`festvis.render.RenderOptions` the options ask for.
+
+    Also applies ``-n`` (:func:`check_overwrite`): every command that renders calls
+    this before any work.
+    """
     from ..errors import UsageError
     from ..render import RenderOptions, parse_color
 
+    check_overwrite(args)
     if not 1 <= args.samples <= 16:
         raise UsageError(f"--samples {args.samples}: expected 1 .. 16")
     return RenderOptions(view=args.view, framing=args.frame, size=parse_size(args.size),
@@ -146,6 +189,7 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
 
     from ..render import TimelineWarning, render_animation
     from ..render.video import output_kind
+    from ..visemes import fps_text
 
     options = look_from_args(args)
     encoder = encoder_from_args(args)
@@ -158,7 +202,9 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
         warnings.simplefilter("ignore", TimelineWarning)
         result = render_animation(model, curves.alpha, curves.fps, output,
                                   segments_end=curves.utterance.end, audio=audio,
-                                  options=options, encoder=encoder, quiet=args.quiet)
+                                  options=options, encoder=encoder, quiet=args.quiet,
+                                  start=getattr(args, "start", 0.0),
+                                  end=getattr(args, "end", None))
     if not args.quiet:
         for note in [*notes, *result.notes]:
             print(f"festvis: note: {note}", file=sys.stderr)
@@ -166,7 +212,7 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
         sound = ""
         if audio is not None and result.kind == "video":
             sound = " with audio"
-        print(f"festvis: {t.n_frames} frames ({t.duration:.2f} s at {t.fps:g} fps, "
+        print(f"festvis: {t.n_frames} frames ({t.duration:.2f} s at {fps_text(t.fps)} fps, "
               f"{curves.coarticulation}, map {curves.viseme_map}){sound} -> {output}",
               file=sys.stderr)
     return 0

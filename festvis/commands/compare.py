@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_input_arguments, load_input
+from ._common import add_input_arguments, fps_type, load_input
 
 NAME = ("compare",)
 HELP = "compare coarticulation models on one utterance: plots, measures, side-by-side video"
@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: default)")
     parser.add_argument("--head", metavar="MODEL.npz",
                         help="articulatory head model file (default: the bundled generic head)")
-    parser.add_argument("--fps", type=_positive, default=25.0, metavar="N",
+    parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="video frame rate (default: 25): of the side-by-side video, the "
                              "frame-to-frame steps and the closures seen on a video frame")
     parser.add_argument("--analysis-fps", type=_positive, default=100.0, metavar="N",

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, load_input
+from ._common import add_curve_arguments, add_input_arguments, fps_type, load_input
 
 NAME = ("curves",)
 HELP = "compute articulatory curves (alpha and measures per frame) with a coarticulation model"
@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the input options and the curve options."""
     add_input_arguments(parser)
     add_curve_arguments(parser)
-    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+    parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="video frame rate in frames/s (default: %(default)s)")
     parser.add_argument("-o", "--output", default="-", metavar="FILE",
                         help="curves file, .csv or .json ('-': CSV on standard output, "

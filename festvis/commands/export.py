@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, load_input
+from ._common import add_curve_arguments, add_input_arguments, fps_type, load_input
 
 NAME = ("export",)
 HELP = "export an utterance's animated head as glTF (.glb, .gltf) with its audio beside it"
@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output: .glb (one file) or .gltf (with a .bin beside it)")
     add_curve_arguments(parser)
     add_models_argument(parser)
-    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+    parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="video frames per second (default: %(default)s)")
     parser.add_argument("--max-error", type=float, default=None, metavar="MM",
                         help="key only the frames needed for every video frame to stay within "

@@ -14,7 +14,7 @@ import sys
 
 from ..parameters import PARAMS
 from ..segments import FIRST_SEGMENT
-from ._common import add_input_arguments, load_input
+from ._common import add_input_arguments, fps_type, load_input
 
 NAME = ("keyframes",)
 HELP = "print the key frames of a segmentation: frame, time, phone, viseme, alpha"
@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="default", metavar="MAP",
                         help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
                              "file (default: %(default)s)")
-    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+    parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="video frame rate in frames/s (default: %(default)s)")
     parser.add_argument("--model", default=None, metavar="MODEL",
                         help="articulatory model file (default: the bundled generic head)")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments
+from ._common import add_curve_arguments, add_input_arguments, fps_type
 from .export import add_models_argument, add_sound_arguments
 
 NAME = ("player",)
@@ -25,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the page to write (.html)")
     add_curve_arguments(parser)
     add_models_argument(parser)
-    parser.add_argument("--fps", type=float, default=25.0, metavar="N",
+    parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="key frames per second (default: %(default)s)")
     add_sound_arguments(parser)
     parser.add_argument("--view", choices=("front", "profile", "three-quarter"),

@@ -30,6 +30,7 @@ from .video import (
     FrameWriter,
     Timeline,
     TimelineWarning,
+    cut_range,
     output_kind,
     plan_timeline,
     read_audio,
@@ -252,7 +253,8 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
                      audio: str | os.PathLike[str] | Audio | None = None,
                      options: RenderOptions | None = None,
                      encoder: EncoderSettings | None = None,
-                     quiet: bool = False) -> RenderResult:
+                     quiet: bool = False, start: float = 0.0,
+                     end: float | None = None) -> RenderResult:
     """Render parameter frames ``alpha`` (T, 6) at ``fps`` to ``out``, with ``audio``.
 
     Parameters
@@ -273,6 +275,10 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         Look of the frames and H.264 settings.
     quiet
         No progress bar.
+    start, end
+        Render only the times ``start`` .. ``end`` seconds (``--start``/``--end``, as
+        ffmpeg's ``-ss``/``-to``): the frames of :func:`~festvis.render.video.cut_range`
+        and the audio under them, to the sample; the timeline is the cut's.
 
     Returns
     -------
@@ -290,13 +296,26 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
             decoded = audio if isinstance(audio, Audio) else read_audio(audio)
         else:
             notes.append(f"{kind.upper()} output has no sound; the audio is not written")
-    end = len(alpha) / fps if segments_end is None else float(segments_end)
-    timeline = plan_timeline(end, fps, None if decoded is None else decoded.duration)
+    seg_end = len(alpha) / fps if segments_end is None else float(segments_end)
+    timeline = plan_timeline(seg_end, fps, None if decoded is None else decoded.duration)
     message = timeline.describe_mismatch()
     if message:
         notes.append(message)
         warnings.warn(message, TimelineWarning, stacklevel=2)
+    end_of_whole = timeline.duration
     frames_alpha = fit_frames(alpha, timeline.n_frames)
+    if start or end is not None:
+        k0, k1 = cut_range(timeline, start, end)
+        frames_alpha = frames_alpha[k0:k1]
+        t0, t1 = k0 / timeline.fps, k1 / timeline.fps
+        if decoded is not None:
+            s0, s1 = round(t0 * decoded.rate), round(t1 * decoded.rate)
+            decoded = Audio(np.ascontiguousarray(decoded.samples[s0:s1]), decoded.rate)
+        timeline = Timeline(fps=timeline.fps, n_frames=k1 - k0,
+                            segments_end=max(0.0, min(timeline.segments_end, t1) - t0),
+                            audio_duration=None if decoded is None else decoded.duration)
+        notes.append(f"time range {t0:.3f} .. {t1:.3f} s of {end_of_whole:.3f} s: frames "
+                     f"{k0} .. {k1 - 1}")
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
                      n_frames=timeline.n_frames, encoder=encoder) as writer:
         for frame in iter_frames(model, frames_alpha, options, quiet=quiet):

@@ -8,6 +8,9 @@ Output kinds, chosen from the target path (:func:`output_kind`):
 ``video``
     ``.mp4``/``.m4v``/``.mov``/``.mkv``: H.264 (libx264), yuv420p, constant frame rate;
     with an audio track (AAC) when a sound file is given, silent otherwise.
+    ``.webm``: VP9 (libvpx-vp9, constant quality ``-crf`` with ``-b:v 0``) and Opus, as
+    browsers and ffmpeg users expect of WebM. The frame rate is written as the exact
+    fraction (``30000/1001``, :func:`festvis.visemes.fps_fraction`).
 ``gif``
     ``.gif``: an animated GIF (Pillow, an adaptive palette per frame). GIF delays are
     whole centiseconds; the delays are rounded cumulatively so frame k still starts at
@@ -37,7 +40,6 @@ import os
 import subprocess
 import warnings
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -45,9 +47,12 @@ import numpy as np
 from ..errors import InputError, OutputError, ToolError, UsageError
 from ..fileio import check_input_file, check_not_input, remove_temporary, temporary_beside
 from ..fileio import commit as commit_file
+from ..visemes import fps_fraction
 from ..visemes import n_frames as frame_count
 
-VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv")
+VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".webm")
+#: Suffixes written as VP9 + Opus instead of H.264 + AAC.
+VP9_SUFFIXES = (".webm",)
 GIF_SUFFIXES = (".gif",)
 KINDS = ("video", "gif", "png")
 FRAME_PATTERN = "frame_{:05d}.png"
@@ -115,6 +120,34 @@ def check_fps(fps: float) -> float:
     if not np.isfinite(fps) or not 1.0 <= fps <= 240.0:
         raise UsageError(f"frame rate must be between 1 and 240 frames/s, got {fps:g}")
     return fps
+
+
+def cut_range(timeline: Timeline, start: float = 0.0, end: float | None = None
+              ) -> tuple[int, int]:
+    """The frames ``[k0, k1)`` of ``timeline`` that show times ``start`` .. ``end`` (s).
+
+    As ffmpeg's ``-ss``/``-to`` on a constant-rate video: ``k0 = round(start * fps)``,
+    ``k1 = round(end * fps)`` (``end`` ``None``: to the last frame), so the cut lasts
+    ``(k1 - k0) / fps`` and its frame j shows time ``(k0 + j) / fps`` of the whole.
+
+    Raises
+    ------
+    UsageError
+        If the range is empty, starts before 0 or after the end of the video.
+    """
+    if not np.isfinite(start) or start < 0:
+        raise UsageError(f"--start {start:g}: expected a time in seconds, 0 or more")
+    if end is not None and (not np.isfinite(end) or end <= start):
+        raise UsageError(f"--end {end:g}: must be after --start ({start:g} s)")
+    k0 = round(start * timeline.fps)
+    k1 = timeline.n_frames if end is None else min(round(end * timeline.fps),
+                                                     timeline.n_frames)
+    if k0 >= timeline.n_frames or k1 <= k0:
+        raise UsageError(f"--start {start:g} s is not before the end of the video "
+                         f"({timeline.duration:.3f} s)" if k0 >= timeline.n_frames else
+                         f"--start {start:g} .. --end {end:g} holds no frame at "
+                         f"{timeline.fps:g} fps")
+    return k0, k1
 
 
 def plan_timeline(segments_end: float, fps: float,
@@ -390,20 +423,31 @@ class FrameWriter:
         import imageio.v2 as imageio
 
         ffmpeg_exe()  # a clear ToolError if the binary is missing
-        output_params = ["-crf", str(self.encoder.crf), "-preset", self.encoder.preset,
-                         "-map_metadata", "-1"]
+        vp9 = path.suffix in VP9_SUFFIXES
+        if vp9:
+            # constant quality (crf with b:v 0); realtime/cpu-used 8 keeps VP9 near x264's
+            # veryfast speed on a CPU; row-mt uses the cores
+            output_params = ["-crf", str(self.encoder.crf), "-b:v", "0", "-deadline",
+                             "realtime", "-cpu-used", "8", "-row-mt", "1",
+                             "-map_metadata", "-1"]
+        else:
+            output_params = ["-crf", str(self.encoder.crf), "-preset", self.encoder.preset,
+                             "-map_metadata", "-1"]
         if self.encoder.threads is not None:
             output_params += ["-threads", str(int(self.encoder.threads))]
         if path.suffix in (".mp4", ".m4v", ".mov"):
             output_params += ["-movflags", "+faststart"]
         if audio_path is not None:
             output_params += ["-b:a", self.encoder.audio_bitrate]
+            if vp9:
+                output_params += ["-ar", "48000"]  # Opus takes 8, 12, 16, 24 or 48 kHz
         try:
             return imageio.get_writer(
-                str(path), format="FFMPEG", mode="I", fps=Fraction(self.fps).limit_denominator(),
-                codec="libx264", pixelformat="yuv420p", quality=None, macro_block_size=1,
-                ffmpeg_log_level="error", output_params=output_params,
-                audio_path=audio_path, audio_codec="aac" if audio_path else None)
+                str(path), format="FFMPEG", mode="I", fps=fps_fraction(self.fps),
+                codec="libvpx-vp9" if vp9 else "libx264", pixelformat="yuv420p",
+                quality=None, macro_block_size=1, ffmpeg_log_level="error",
+                output_params=output_params, audio_path=audio_path,
+                audio_codec=("libopus" if vp9 else "aac") if audio_path else None)
         except Exception as exc:
             raise ToolError(f"cannot start ffmpeg: {exc}") from None
 
@@ -487,7 +531,8 @@ class FrameWriter:
             audio_path = self._prepare_audio(self.n_written)
             muxed = self._tmpdir / f"muxed{self._suffix()}"
             cmd = [ffmpeg_exe(), "-v", "error", "-y", "-i", str(video), "-i", audio_path,
-                   "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy", "-c:a", "aac",
+                   "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy",
+                   "-c:a", "libopus" if self._suffix() in VP9_SUFFIXES else "aac",
                    "-b:a", self.encoder.audio_bitrate, "-map_metadata", "-1", str(muxed)]
             result = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
             if result.returncode != 0:
