@@ -263,3 +263,9 @@ def test_piped_pho_spoken_by_mbrola(tmp_path):
     expect = mbrola.synthesize(DATA / "lampe.pho", "de1", tmp_path / "expect.wav")
     assert (tmp_path / "piped.wav").read_bytes() == expect.read_bytes()
     assert read_glb(out)[0]["extras"]["festvis"]["audio"]["uri"] == "piped.wav"
+
+
+def test_same_input_same_bytes(tmp_path):
+    for name in ("a.glb", "b.glb"):
+        assert main(["-q", "export", str(DATA / "mama.pho"), "-o", str(tmp_path / name)]) == 0
+    assert (tmp_path / "a.glb").read_bytes() == (tmp_path / "b.glb").read_bytes()
