@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import UsageError
     from ..fileio import atomic_path, write_text_atomic
-    from ..model.build import build_model
+    from ..model.build import DELAUNAY, build_model
     from ..model.corpus_io import read_corpus
     from ..model.modelfile import check_model_path, save_model
     from ..model.report import model_report
@@ -62,6 +62,14 @@ def run(args: argparse.Namespace) -> int:
         worst = int(np.argmax(result.rms_error_mm))
         print(f"reconstruction RMS error: mean {result.rms_error_mm.mean():.2f} mm, max "
               f"{result.rms_error_mm.max():.2f} mm ({model.viseme_labels[worst]})")
+        how = str(model.metadata.get("render_mesh", ""))
+        if how:
+            print(f"render mesh: {how}")
+        if how == DELAUNAY:
+            print("note: the render mesh is the corpus's points triangulated, untextured, with "
+                  "no oral cavity or teeth: an open mouth shows the background; give the "
+                  "corpus a triangles file (and a texture), or name its points as the bundled "
+                  "head does to drive the bundled head's mesh")
         if not model.landmarks:
             print("note: the corpus names no [landmarks]; the geometric measures are unavailable")
     return 0

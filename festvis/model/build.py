@@ -66,7 +66,7 @@ def corpus_render_mesh(corpus: Corpus, mean: np.ndarray) -> tuple[RenderMesh, st
         cross = ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1])
                  - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
         faces[cross < 0] = faces[cross < 0][:, [0, 2, 1]]
-        how = "automatic Delaunay triangulation of the frontal projection"
+        how = DELAUNAY
     if corpus.uv is not None:
         uv = np.asarray(corpus.uv, dtype=np.float64)
     else:
@@ -76,6 +76,35 @@ def corpus_render_mesh(corpus: Corpus, mean: np.ndarray) -> tuple[RenderMesh, st
         [[_SKIN]], dtype=np.uint8)
     return RenderMesh(faces=faces, uv=uv, texture=np.asarray(tex, dtype=np.uint8),
                       binding=identity_binding(p)), how
+
+
+#: How :func:`corpus_render_mesh` says that it fell back to a triangulation of the points.
+DELAUNAY = "automatic Delaunay triangulation of the frontal projection"
+
+
+def bundled_render_mesh(corpus: Corpus) -> tuple[RenderMesh, str] | None:
+    """The bundled head's render mesh, bound to ``corpus``'s points, if it measures the same.
+
+    A measured corpus of the bundled head's points (the paper's 283 beads, named as the
+    bundled head names them) drives that head's dense render mesh -- skin, lips, oral
+    cavity, teeth -- through its points, as the paper's clone does: each render vertex is
+    the bundled binding's fixed combination of points plus offset, so it follows the
+    corpus's points wherever they are. ``None`` when the point names differ or the
+    corpus brings its own triangles (then its own mesh is used).
+    """
+    if corpus.triangles is not None and len(corpus.triangles):
+        return None
+    from . import load_model
+
+    head = load_model()
+    if tuple(corpus.point_names) != tuple(head.point_names):
+        return None
+    mesh = RenderMesh(faces=np.asarray(head.faces, dtype=np.int32),
+                      uv=np.asarray(head.uv, dtype=np.float64),
+                      texture=np.asarray(head.texture, dtype=np.uint8), binding=head.binding)
+    return mesh, (f"the bundled head's render mesh ({head.n_vertices} vertices), bound to the "
+                  f"corpus's {len(corpus.point_names)} points, which it names as the bundled "
+                  f"head does")
 
 
 def build_model(
@@ -90,8 +119,10 @@ def build_model(
     ----------
     corpus : Corpus
     render : RenderMesh, optional
-        A render mesh bound to the points (the generic head brings a dense one); by default the
-        corpus points themselves are the render mesh (see :func:`corpus_render_mesh`).
+        A render mesh bound to the points (the generic head brings a dense one); by default
+        the bundled head's mesh when the corpus has the bundled head's points and no
+        triangles (:func:`bundled_render_mesh`), else the corpus points themselves
+        (:func:`corpus_render_mesh`).
     metadata : dict, optional
         Extra metadata merged over the corpus's.
 
@@ -113,7 +144,7 @@ def build_model(
     if "path" in corpus.metadata:
         meta.setdefault("corpus", str(corpus.metadata["path"]))
     if render is None:
-        render, how = corpus_render_mesh(corpus, result.mean)
+        render, how = bundled_render_mesh(corpus) or corpus_render_mesh(corpus, result.mean)
         meta["render_mesh"] = how
     meta.update(metadata or {})
     meta["variance_explained"] = {n: float(v) for n, v in
