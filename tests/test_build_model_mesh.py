@@ -70,7 +70,8 @@ def test_the_old_delaunay_head_had_holes(tmp_path):
     from festvis.model.generic.head import generic_corpus
 
     corpus, _ = generic_corpus()
-    model, result = build_model(corpus, render=corpus_render_mesh(corpus, corpus.data.mean(0))[0])
+    mesh, _ = corpus_render_mesh(corpus, corpus.data.mean(0))
+    model, _ = build_model(corpus, render=mesh)
     from festvis.model.modelfile import save_model
 
     save_model(model, tmp_path / "d.npz")
