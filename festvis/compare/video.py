@@ -27,8 +27,11 @@ _MOUTH_GROUPS = ("lips", "perioral", "lower_lip", "upper_lip")
 def head_scene(model, size: tuple[int, int], view: str = "front", framing: str = "head"):
     """The render scene of ``model``'s head at ``size`` = (width, height) px.
 
-    The camera frames the head (``framing="head"``) or the mouth region (``"mouth"``:
-    the model's lip and perioral points) over every corpus viseme, so that no frame
+    Antialiased by FXAA, as ``festvis render``'s videos are (multisampling 4x costs
+    about twice the rendering time on a CPU rasterizer; the frames differ only along
+    edges, see ``tests/test_render_pipeline.py``). The camera frames the head
+    (``framing="head"``) or the mouth region (``"mouth"``: the model's lip and
+    perioral points) over every corpus viseme, so that no frame
     of any model leaves the picture.
     """
     from ..errors import UsageError
@@ -49,7 +52,7 @@ def head_scene(model, size: tuple[int, int], view: str = "front", framing: str =
     bounds = np.stack([pts.min(axis=0), pts.max(axis=0)])
     camera = frame_camera(bounds, view, size)
     return Scene(faces=model.faces, n_vertices=model.n_vertices, camera=camera, size=size,
-                 uv=model.uv, texture=model.texture)
+                 uv=model.uv, texture=model.texture, samples=1, fxaa=True)
 
 
 def phone_at(segments: Sequence[Segment], t: float) -> str:
@@ -94,6 +97,7 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     (Path, list of str)
         The written file and notes (audio/segment mismatch, ...).
     """
+    from ..render.animate import CHUNK_FRAMES, mesh_normals
     from ..render.base import create_renderer
     from ..render.video import FrameWriter, plan_timeline, read_audio
 
@@ -106,15 +110,25 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
         notes.append(msg)
     grid = layout(len(labels), cell)
     scene = head_scene(model, (int(cell[0]), int(cell[1])), view, framing)
+    normals = mesh_normals(model)  # per frame a quadratic form in alpha, not from the mesh
+    n = timeline.n_frames
     with create_renderer(scene, backend) as renderer, \
-            FrameWriter(target, fps=fps, size=grid.size, audio=sound,
-                        n_frames=timeline.n_frames) as writer:
-        for k in progress(range(timeline.n_frames), total=timeline.n_frames,
-                          desc="side-by-side", quiet=quiet, unit="frame"):
-            frames = []
-            for a in alphas:
-                row = a[min(k, len(a) - 1)]
-                frames.append(renderer.render(model.render_vertices(row)))
-            writer.append(compose(frames, labels, grid, phone_at(segments, k / fps)))
+            FrameWriter(target, fps=fps, size=grid.size, audio=sound, n_frames=n) as writer:
+
+        def grid_frames():
+            for start in range(0, n, CHUNK_FRAMES):
+                ks = np.arange(start, min(n, start + CHUNK_FRAMES))
+                # each model's rows of the chunk (holding the last pose), vertices in one
+                # matrix product per model
+                rows = [np.asarray(a, dtype=float)[np.minimum(ks, len(a) - 1)] for a in alphas]
+                verts = [model.render_vertices(r) for r in rows]
+                for j, k in enumerate(ks):
+                    frames = [renderer.render(v[j], normals(r[j]))
+                              for v, r in zip(verts, rows, strict=True)]
+                    yield compose(frames, labels, grid, phone_at(segments, k / fps))
+
+        for frame in progress(grid_frames(), total=n, desc="side-by-side", quiet=quiet,
+                              unit="frame"):
+            writer.append(frame, copy=False)  # compose makes a fresh array
         notes += writer.notes
     return Path(target), notes

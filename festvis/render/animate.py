@@ -254,7 +254,7 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
                      options: RenderOptions | None = None,
                      encoder: EncoderSettings | None = None,
                      quiet: bool = False, start: float = 0.0,
-                     end: float | None = None) -> RenderResult:
+                     end: float | None = None, overlap: bool = True) -> RenderResult:
     """Render parameter frames ``alpha`` (T, 6) at ``fps`` to ``out``, with ``audio``.
 
     Parameters
@@ -279,6 +279,10 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         Render only the times ``start`` .. ``end`` seconds (``--start``/``--end``, as
         ffmpeg's ``-ss``/``-to``): the frames of :func:`~festvis.render.video.cut_range`
         and the audio under them, to the sample; the timeline is the cut's.
+    overlap
+        Encode on a writer thread while the next frames render (the default; see
+        :class:`~festvis.render.video.FrameWriter`); ``False`` is the serial pipeline,
+        kept for the benchmark. The same bytes either way.
 
     Returns
     -------
@@ -317,9 +321,9 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         notes.append(f"time range {t0:.3f} .. {t1:.3f} s of {end_of_whole:.3f} s: frames "
                      f"{k0} .. {k1 - 1}")
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
-                     n_frames=timeline.n_frames, encoder=encoder) as writer:
+                     n_frames=timeline.n_frames, encoder=encoder, overlap=overlap) as writer:
         for frame in iter_frames(model, frames_alpha, options, quiet=quiet):
-            writer.append(frame)
+            writer.append(frame, copy=False)  # a fresh array of the renderer's
     notes.extend(n for n in writer.notes if n not in notes)
     return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)
 

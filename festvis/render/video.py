@@ -37,7 +37,9 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import queue
 import subprocess
+import threading
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -363,13 +365,19 @@ class FrameWriter:
         (it is then passed to ffmpeg only after the frames, via a second mux step).
     encoder
         H.264 settings.
+    overlap
+        Hand video frames to ffmpeg on a writer thread (the default), so that the
+        caller renders the next frame meanwhile; ``False`` writes each frame in
+        :meth:`append` (the pipeline before the thread, kept for the benchmark). The
+        bytes written are the same either way.
     """
 
     def __init__(self, target: str | os.PathLike[str], *, fps: float, size: tuple[int, int],
                  audio: str | os.PathLike[str] | Audio | None = None,
                  n_frames: int | None = None, kind: str | None = None,
-                 encoder: EncoderSettings | None = None) -> None:
+                 encoder: EncoderSettings | None = None, overlap: bool = True) -> None:
         self.target = Path(target)
+        self.overlap = bool(overlap)
         self.kind = kind or output_kind(target)
         if self.kind not in KINDS:
             raise UsageError(f"unknown output kind {self.kind!r}; expected one of {KINDS}")
@@ -391,6 +399,7 @@ class FrameWriter:
         check_not_input(self.target)
         self._tmpdir = temporary_beside(self.target, directory=True)
         self._writer = None
+        self._feeder: _Feeder | None = None
         self._gif_frames: list[np.ndarray] = []
         self._closed = False
         try:
@@ -409,6 +418,7 @@ class FrameWriter:
             if self._audio is not None and self._expected is not None:
                 audio_path = self._prepare_audio(self._expected)
             self._writer = self._open_ffmpeg(self._tmpdir / f"video{self._suffix()}", audio_path)
+            self._feeder = _Feeder(self._writer.append_data, threaded=self.overlap)
 
     def _suffix(self) -> str:
         return self.target.suffix.lower() or ".mp4"
@@ -453,8 +463,14 @@ class FrameWriter:
 
     # -- writing ---------------------------------------------------------------------------
 
-    def append(self, frame: np.ndarray) -> None:
-        """Add one (H, W, 3) uint8 RGB frame."""
+    def append(self, frame: np.ndarray, *, copy: bool = True) -> None:
+        """Add one (H, W, 3) uint8 RGB frame.
+
+        A video frame is handed to ffmpeg by a writer thread while the caller goes on
+        (renders the next frame): rendering and encoding overlap. The frame is kept until
+        then, so it is copied first unless ``copy=False``, which a caller passes when the
+        array is its own to give away (a fresh frame from a renderer, never modified).
+        """
         if self._closed:
             raise RuntimeError("writer is closed")
         frame = np.asarray(frame)
@@ -464,7 +480,7 @@ class FrameWriter:
                              f"got {frame.shape} {frame.dtype}")
         if self.kind == "video":
             try:
-                self._writer.append_data(frame)
+                self._feeder.put(np.array(frame) if copy else frame)
             except (OSError, BrokenPipeError) as exc:
                 raise ToolError(f"ffmpeg failed while encoding {self.target}: {exc}") from None
         elif self.kind == "png":
@@ -502,6 +518,8 @@ class FrameWriter:
         if self._closed:
             return
         self._closed = True
+        if self._feeder is not None:
+            self._feeder.stop()
         if self._writer is not None:
             with contextlib.suppress(Exception):
                 self._writer.close()
@@ -523,6 +541,12 @@ class FrameWriter:
 
     def _finish_video(self) -> None:
         video = self._tmpdir / f"video{self._suffix()}"
+        try:
+            self._feeder.finish()
+        except (OSError, BrokenPipeError) as exc:
+            with contextlib.suppress(Exception):
+                self._writer.close()
+            raise ToolError(f"ffmpeg failed while encoding {self.target}: {exc}") from None
         try:
             self._writer.close()
         except Exception as exc:
@@ -578,6 +602,74 @@ class FrameWriter:
             os.replace(frames, target)
         else:
             commit_file(frames, target)
+
+
+class _Feeder:
+    """Hands frames to ``write`` (ffmpeg's pipe) on a thread of its own.
+
+    The caller's thread renders frame k+1 while this one writes frame k into the pipe
+    (the write releases the GIL), so the renderer and the encoder are busy at the same
+    time. At most :attr:`depth` frames wait (bounded memory, about 1 MB each at
+    640x480); the first frame goes out as soon as it is put (no start-up delay). An
+    error of ``write`` is raised in the caller's thread at the next :meth:`put` or at
+    :meth:`finish`; frames after it are dropped.
+    """
+
+    depth = 4
+    _END = object()
+
+    def __init__(self, write, *, threaded: bool = True) -> None:
+        self._write = write
+        self._queue: queue.Queue = queue.Queue(maxsize=self.depth)
+        self._error: BaseException | None = None
+        self._thread = None
+        if threaded:
+            self._thread = threading.Thread(target=self._run, name="festvis-encoder-feed",
+                                            daemon=True)
+            self._thread.start()
+
+    def _run(self) -> None:
+        while True:
+            frame = self._queue.get()
+            if frame is self._END:
+                return
+            if self._error is None:
+                try:
+                    self._write(frame)
+                except BaseException as exc:  # handed to the caller's thread
+                    self._error = exc
+
+    def _raise(self) -> None:
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
+
+    def put(self, frame: np.ndarray) -> None:
+        """Queue one frame (blocks while :attr:`depth` frames wait)."""
+        self._raise()
+        if self._thread is None:
+            self._write(frame)
+        else:
+            self._queue.put(frame)
+
+    def finish(self) -> None:
+        """Wait until every queued frame is written; raise the writer's error if any."""
+        if self._thread is None:
+            return
+        self._queue.put(self._END)
+        self._thread.join()
+        self._raise()
+
+    def stop(self) -> None:
+        """Drop the frames not yet written and end the thread (after an error)."""
+        if self._thread is None:
+            return
+        with contextlib.suppress(queue.Empty):
+            while True:
+                self._queue.get_nowait()
+        self._error = self._error or RuntimeError("stopped")
+        self._queue.put(self._END)
+        self._thread.join()
 
 
 def _write_error(exc: OSError, target: Path) -> OutputError:
