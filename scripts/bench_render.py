@@ -1,17 +1,25 @@
-"""Benchmark: frames/s of rendering, of encoding, and end to end, for both backends.
+"""Benchmark: frames/s of rendering, of encoding, and end to end; old and new pipeline.
 
-A 10 s German utterance (espeak-ng, the built-in front end; the curves of the bundled
-generic head with the default coarticulation model) is rendered at 640x480, 25 fps:
+A German utterance (espeak-ng, the built-in front end; the curves of the bundled
+generic head with the default coarticulation model), cut or extended to 60 s, is
+rendered at 640x480, 25 fps:
 
 * render   -- alpha -> vertices (one matrix product) -> RGB frame, nothing written;
 * encode   -- the rendered frames -> H.264/AAC MP4 with the utterance's audio;
-* end2end  -- ``render_animation``: render and encode together (ffmpeg runs in its own
-  process, so the two overlap on a multi-core machine), audio muxed in.
+* end2end  -- ``render_animation``: render and encode together, audio muxed in, in two
+  pipelines, each run ``--repeat`` times (median and every run printed, with the load
+  average before each): ``serial`` (the renderer's thread writes each frame into
+  ffmpeg's pipe itself, as before issue 16) and ``overlap`` (a writer thread feeds
+  ffmpeg while the next frames render: the default).
+* memory   -- peak resident memory of a fresh process rendering ``--memory-seconds``
+  (60 and 600 s by default) end to end, at ``--memory-size`` (small, so that 600 s
+  takes about a minute; the pipeline's buffers do not depend on the frame count).
 
 Run::
 
-    python scripts/bench_render.py [--size 640x480] [--seconds 10] [--antialias fxaa|msaa|none]
-                                   [--backends moderngl pyrender]
+    python scripts/bench_render.py [--size 640x480] [--seconds 60] [--repeat 3]
+                                   [--antialias fxaa|msaa|none] [--backends moderngl]
+                                   [--memory-seconds 60 600] [--memory-size 160x120]
 
 Figures are printed: wall-clock frames/s (what this run achieved, on a machine that may
 be shared: the load average is printed) and CPU time per frame (this process and its
@@ -24,6 +32,8 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -55,7 +65,7 @@ def make_curves(seconds: float, fps: float):
 
 
 def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: str,
-          samples: int) -> dict:
+          samples: int, repeat: int) -> dict:
     from festvis.render import RenderOptions, iter_frames, render_animation
     from festvis.render.video import EncoderSettings, FrameWriter, fit_audio, read_audio
 
@@ -79,13 +89,19 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
     t_encode, c_encode = time.perf_counter() - t0, cpu() - c0
     del frames
 
-    t0, c0 = time.perf_counter(), cpu()
-    render_animation(model, alpha, fps, out, segments_end=n / fps, audio=audio,
-                     options=options, quiet=True)
-    t_total, c_total = time.perf_counter() - t0, cpu() - c0
-    return {"render": n / t_render, "encode": n / t_encode, "end2end": n / t_total,
+    runs = {}
+    for overlap in (False, True):
+        runs[overlap] = []
+        for _ in range(repeat):
+            load = os.getloadavg()[0]
+            t0, c0 = time.perf_counter(), cpu()
+            render_animation(model, alpha, fps, out, segments_end=n / fps, audio=audio,
+                             options=options, quiet=True, overlap=overlap)
+            t_total, c_total = time.perf_counter() - t0, cpu() - c0
+            runs[overlap].append((n / t_total, 1000 * c_total / n, load))
+    return {"render": n / t_render, "encode": n / t_encode,
             "cpu_render": 1000 * c_render / n, "cpu_encode": 1000 * c_encode / n,
-            "cpu_total": 1000 * c_total / n, "bytes": out.stat().st_size}
+            "serial": runs[False], "overlap": runs[True], "bytes": out.stat().st_size}
 
 
 def cpu() -> float:
@@ -96,36 +112,83 @@ def cpu() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
+def memory_run(seconds: float, size: str, fps: float) -> None:
+    """Child process: render ``seconds`` end to end; print peak RSS in MB and the time."""
+    from festvis.render import RenderOptions, render_animation
+    from festvis.render.video import Audio
+
+    w, h = (int(x) for x in size.lower().split("x"))
+    model, alpha, wav, _ = make_curves(seconds, fps)
+    from festvis.render.video import fit_audio, read_audio
+
+    audio: Audio = fit_audio(read_audio(wav), len(alpha) / fps)
+    out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "long.mp4"
+    t0 = time.perf_counter()
+    render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps, audio=audio,
+                     options=RenderOptions(size=(w, h)), quiet=True)
+    elapsed = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"{peak:.1f} {elapsed:.1f} {out.stat().st_size}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="640x480")
-    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--fps", type=float, default=25.0)
-    parser.add_argument("--backends", nargs="+", default=["moderngl", "pyrender"])
+    parser.add_argument("--repeat", type=int, default=3, help="end-to-end runs per pipeline")
+    parser.add_argument("--backends", nargs="+", default=["moderngl"])
     parser.add_argument("--shading", default="vertex", choices=("vertex", "pixel"))
     parser.add_argument("--antialias", default="fxaa", choices=("fxaa", "msaa", "none"))
     parser.add_argument("--samples", type=int, default=4, help="with --antialias msaa")
+    parser.add_argument("--memory-seconds", type=float, nargs="*", default=[60.0, 600.0])
+    parser.add_argument("--memory-size", default="160x120")
+    parser.add_argument("--memory-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.memory_child is not None:
+        memory_run(args.memory_child, args.memory_size, args.fps)
+        return 0
     w, h = (int(x) for x in args.size.lower().split("x"))
     model, alpha, wav, speech = make_curves(args.seconds, args.fps)
     n = len(alpha)
     print(f"utterance: {args.seconds:g} s ({n} frames at {args.fps:g} fps; speech "
-          f"{speech:.2f} s), {w}x{h}, shading {args.shading}, antialias {args.antialias}"
+          f"{speech:.2f} s, cut, or held at rest after it), {w}x{h}, shading {args.shading}, "
+          f"antialias {args.antialias}"
           f"{f' x{args.samples}' if args.antialias == 'msaa' else ''} (pyrender: always msaa x4), "
           f"mesh {model.render_mean.shape[0]} vertices / {len(model.faces)} triangles, "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
+          f"{os.cpu_count()} CPUs, load average {load_text()}")
     for backend in args.backends:
         r = bench(backend, model, alpha, wav, (w, h), args.fps, args.shading, args.antialias,
-                  args.samples)
-        print(f"{backend:9s} render {r['render']:7.1f} frames/s   encode {r['encode']:7.1f} "
-              f"frames/s   end2end {r['end2end']:7.1f} frames/s   "
-              f"({r['end2end'] / args.fps:.1f}x real time; mp4 {r['bytes'] / 1e6:.2f} MB)")
-        print(f"{'':9s} CPU time per frame: render {r['cpu_render']:.1f} ms, encode "
-              f"{r['cpu_encode']:.1f} ms, end2end {r['cpu_total']:.1f} ms "
-              f"(on 2 idle cores end2end could reach about "
-              f"{2000 / r['cpu_total']:.0f} frames/s)")
+                  args.samples, args.repeat)
+        print(f"{backend:9s} render alone {r['render']:7.1f} frames/s ({r['cpu_render']:.1f} ms "
+              f"CPU a frame)   encode alone {r['encode']:7.1f} frames/s "
+              f"({r['cpu_encode']:.1f} ms CPU a frame)   mp4 {r['bytes'] / 1e6:.2f} MB")
+        for name in ("serial", "overlap"):
+            runs = r[name]
+            fps_median = statistics.median(x[0] for x in runs)
+            each = ", ".join(f"{f:.1f} (load {ld:.1f})" for f, _, ld in runs)
+            cpu_median = statistics.median(x[1] for x in runs)
+            print(f"{'':9s} end2end {name:8s} median {fps_median:7.1f} frames/s = "
+                  f"{fps_median / args.fps:.2f}x real time; runs: {each} frames/s; "
+                  f"{cpu_median:.1f} ms CPU a frame (2 idle cores: at most "
+                  f"{2000 / cpu_median:.0f} frames/s = {2000 / cpu_median / args.fps:.1f}x)")
+        sys.stdout.flush()
+    for seconds in args.memory_seconds:
+        load = load_text()
+        out = subprocess.run([sys.executable, __file__, "--memory-child", str(seconds),
+                              "--memory-size", args.memory_size, "--fps", str(args.fps)],
+                             capture_output=True, text=True, check=True)
+        peak, elapsed, size = out.stdout.split()[-3:]
+        print(f"memory: {seconds:g} s of speech at {args.memory_size} end to end: peak RSS "
+              f"{float(peak):.1f} MB, {float(elapsed):.1f} s, mp4 {int(size) / 1e6:.2f} MB "
+              f"(load average before: {load})")
         sys.stdout.flush()
     return 0
+
+
+def load_text() -> str:
+    """The 1, 5 and 15 minute load averages."""
+    return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
 if __name__ == "__main__":

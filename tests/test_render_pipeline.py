@@ -1,0 +1,112 @@
+"""The video pipeline: encoding overlapped with rendering, and antialiasing by FXAA.
+
+The writer thread must not change a byte of the video, must report ffmpeg's failure in
+the caller's thread, and must not see a frame the caller changes after handing it over.
+Comparisons are antialiased by FXAA instead of 4x multisampling: the frames differ only
+along edges, by the amounts stated here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from festvis.errors import ToolError
+from festvis.render.video import EncoderSettings, FrameWriter
+
+from tests.test_video import FPS, H, W, frames, tone
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+ENCODER = EncoderSettings(threads=1)  # reproducible bytes
+
+
+def _write(path, images, *, overlap: bool, audio=None, reuse: bool = False) -> bytes:
+    buffer = np.empty_like(images[0])
+    with FrameWriter(path, fps=FPS, size=(W, H), audio=audio, n_frames=len(images),
+                     encoder=ENCODER, overlap=overlap) as writer:
+        for image in images:
+            if reuse:  # one buffer, overwritten after each append
+                buffer[:] = image
+                writer.append(buffer)
+                buffer[:] = 0
+            else:
+                writer.append(image)
+    return path.read_bytes()
+
+
+def test_overlapped_writer_writes_the_same_bytes(tmp_path):
+    wav = tone(tmp_path / "a.wav", 40 / FPS)
+    images = frames(40)
+    serial = _write(tmp_path / "serial.mp4", images, overlap=False, audio=wav)
+    overlapped = _write(tmp_path / "overlap.mp4", images, overlap=True, audio=wav)
+    assert serial == overlapped
+    # a frame changed by the caller right after append is encoded as it was handed over
+    reused = _write(tmp_path / "reuse.mp4", images, overlap=True, audio=wav, reuse=True)
+    assert reused == serial
+
+
+def test_writer_thread_failure_reaches_the_caller(tmp_path):
+    out = tmp_path / "broken.mp4"
+    writer = FrameWriter(out, fps=FPS, size=(W, H), encoder=ENCODER)
+    calls = []
+
+    def broken(frame):
+        calls.append(frame)
+        raise BrokenPipeError("ffmpeg went away")
+
+    writer._feeder._write = broken
+    with pytest.raises(ToolError, match="ffmpeg failed while encoding"), writer:
+        for image in frames(30):  # the error surfaces at a later append or at close
+            writer.append(image)
+    assert len(calls) == 1  # nothing more is written after the failure
+    assert not out.exists()
+    assert not list(tmp_path.iterdir())  # no temporary left behind
+
+
+def test_aborted_writer_stops_its_thread(tmp_path):
+    out = tmp_path / "aborted.mp4"
+    with pytest.raises(RuntimeError, match="stop here"), \
+            FrameWriter(out, fps=FPS, size=(W, H), encoder=ENCODER) as writer:
+        for image in frames(10):
+            writer.append(image)
+        raise RuntimeError("stop here")
+    assert not writer._feeder._thread.is_alive()
+    assert not out.exists()
+
+
+def test_fxaa_differs_from_msaa_only_along_edges():
+    """compare's heads: FXAA against the 4x multisampling they had before.
+
+    Measured on the bundled head at 320x240, viseme /a/: 0.9 % of the pixels differ by
+    more than 16 of 255 levels (at most 122, on the silhouette), every one within 2 px
+    of an edge (a 5x5 neighbourhood whose levels span more than 24 in the multisampled
+    frame; 10 % of the image); 6.9 % differ at all; the mean difference is 0.43 levels.
+    """
+    from dataclasses import replace
+
+    from scipy.ndimage import maximum_filter, minimum_filter
+
+    from festvis.compare.video import head_scene
+    from festvis.model import load_model
+    from festvis.render.animate import mesh_normals
+    from festvis.render.base import create_renderer
+
+    model = load_model()
+    scene = head_scene(model, (320, 240))
+    assert scene.fxaa and scene.samples == 1
+    alpha = model.alpha_of("a") if model.has_viseme("a") else np.zeros(6)
+    verts = model.render_vertices(alpha[None])[0]
+    normals = mesh_normals(model)(alpha)
+    with create_renderer(scene) as renderer:
+        fxaa = renderer.render(verts, normals).astype(int)
+    with create_renderer(replace(scene, fxaa=False, samples=4)) as renderer:
+        msaa = renderer.render(verts, normals).astype(int)
+    diff = np.abs(fxaa - msaa).max(axis=2)
+    grey = msaa.mean(axis=2)
+    edges = (maximum_filter(grey, size=5) - minimum_filter(grey, size=5)) > 24
+    assert np.abs(fxaa - msaa).mean() < 1.0
+    big = diff > 16
+    assert big.mean() < 0.02
+    assert not (big & ~edges).any()
+    assert (fxaa != msaa).any()  # antialiasing did change: the test measures something
