@@ -110,3 +110,22 @@ def test_fxaa_differs_from_msaa_only_along_edges():
     assert big.mean() < 0.02
     assert not (big & ~edges).any()
     assert (fxaa != msaa).any()  # antialiasing did change: the test measures something
+
+
+def test_fxaa_box_larger_than_the_mesh_changes_no_pixel(monkeypatch):
+    """FXAA runs in a box around the mesh (its bounding box's corners, projected); a
+    larger box, up to the whole frame, gives the very same frames."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, iter_frames
+    from festvis.render.moderngl_backend import ModernGLRenderer
+
+    model = load_model()
+    rng = np.random.default_rng(3)
+    alpha = np.clip(rng.normal(0.0, 0.6, (4, 6)), -2, 2)
+    options = RenderOptions(size=(200, 150), view="three-quarter")
+    boxed = list(iter_frames(model, alpha, options))
+    monkeypatch.setattr(ModernGLRenderer, "_pixel_rect", lambda self, v: (0, 0, 200, 150))
+    whole = list(iter_frames(model, alpha, options))
+    for a, b in zip(boxed, whole, strict=True):
+        assert np.array_equal(a, b)
+    assert not np.array_equal(boxed[0], boxed[1])  # the frames show different poses

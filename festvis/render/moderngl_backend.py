@@ -471,13 +471,34 @@ class ModernGLRenderer(BaseRenderer):
         return np.ascontiguousarray(frame[::-1])  # GL rows start at the bottom
 
     def _pixel_rect(self, vertices: np.ndarray) -> tuple[int, int, int, int] | None:
-        """GL scissor box (x, y from the bottom, w, h) around the projected vertices + 2 px."""
+        """GL scissor box (x, y from the bottom, w, h) around the projected vertices + 2 px.
+
+        The eight corners of the vertices' bounding box are projected, not every vertex
+        (a thousandth of the work, which took 1-3 ms a frame): the box of the projected
+        corners holds every projected vertex, so it may only be larger than the
+        vertices' own, and FXAA leaves the extra pixels (flat background, more than a
+        pixel from the mesh) exactly as they are; the frames are the same. A box reaching
+        behind the camera falls back to the vertices themselves.
+        """
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])], dtype=np.float32)
+        rect = self._project_rect(corners)
+        if rect == "behind":
+            rect = self._project_rect(vertices)
+        return None if rect == "behind" else rect
+
+    def _project_rect(self, points: np.ndarray):
+        """Scissor box of ``points`` (N, 3): a box, None (off screen) or "behind" (some w <= 0)."""
         width, height = self.scene.size
-        clip = vertices @ self._mvp[:3, :3].T + self._mvp[:3, 3]
-        w = vertices @ self._mvp[3, :3] + self._mvp[3, 3]
+        clip = points @ self._mvp[:3, :3].T + self._mvp[:3, 3]
+        w = points @ self._mvp[3, :3] + self._mvp[3, 3]
         front = w > 1e-6
-        if not front.any():
-            return None
+        if not front.all():
+            if len(points) == 8:
+                return "behind"
+            if not front.any():
+                return None
         ndc = clip[front, :2] / w[front, None]
         lo = np.floor((np.clip(ndc.min(axis=0), -1, 1) + 1) * 0.5 * (width, height)) - 2
         hi = np.ceil((np.clip(ndc.max(axis=0), -1, 1) + 1) * 0.5 * (width, height)) + 2
