@@ -13,7 +13,6 @@ import pytest
 
 from festvis.errors import ToolError
 from festvis.render.video import EncoderSettings, FrameWriter
-
 from tests.test_video import FPS, H, W, frames, tone
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
