@@ -69,7 +69,7 @@ def command_scope() -> Iterator[None]:
     """
     global _inputs
     previous = _inputs
-    _inputs = {}
+    _inputs = dict(previous or {})  # a scope inside a command keeps the command's inputs
     with contextlib.suppress(OSError):
         remove_stale_temporaries()
     try:
@@ -108,6 +108,20 @@ def check_not_input(target: str | os.PathLike[str]) -> None:
         same = "" if os.path.abspath(name) == os.path.abspath(target) else f" ({name})"
         raise OutputError(f"refusing to write over an input of this command{same}",
                           file=target)
+
+
+def remove_output(path: str | os.PathLike[str]) -> None:
+    """Delete an output of the running command (a stale one, or one a failure left
+    inconsistent) -- unless it is one of the command's inputs, which is left alone."""
+    if _inputs:
+        try:
+            st = os.stat(path)
+        except OSError:
+            st = None
+        if st is not None and (st.st_dev, st.st_ino) in _inputs:
+            return
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(path)
 
 
 # -- temporaries ---------------------------------------------------------------------------

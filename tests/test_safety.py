@@ -426,3 +426,28 @@ def test_an_unexpected_disk_full_in_any_command_is_one_line(tmp_path, capsys, mo
     monkeypatch.setattr(segments, "run", full)
     assert main(["segments", str(PHO)]) == 2
     assert "No space left" in _one_error_line(capsys.readouterr().err)
+
+
+def test_individualize_with_a_huge_known_distance_writes_no_unloadable_model(tmp_path, capsys):
+    """``known_distance.cm = 1e300`` used to write a model (exit 0) that ``model info``
+    rejected ("basis has non-finite values"); what is written is now checked as loading
+    checks it."""
+    import json
+
+    from festvis.individualize.synthetic import make_synthetic_person, write_synthetic_person
+    from festvis.model import load_model
+
+    person = make_synthetic_person(load_model(None), size=(240, 320), noise_px=0.0, seed=0)
+    paths = write_synthetic_person(person, tmp_path / "person")
+    doc = json.loads(paths["landmarks"].read_text())
+    assert "known_distance" in doc
+    doc["known_distance"]["cm"] = 1e300
+    paths["landmarks"].write_text(json.dumps(doc))
+    out = tmp_path / "person.npz"
+    rc = main(["individualize", "--front", str(paths["front"]), "--profile",
+               str(paths["profile"]), "--landmarks", str(paths["landmarks"]), "-o", str(out)])
+    assert rc == 2
+    line = _one_error_line(capsys.readouterr().err)
+    print(line)
+    assert str(out) in line and ("not written" in line or "known_distance" in line)
+    assert not out.exists()

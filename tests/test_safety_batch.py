@@ -125,3 +125,25 @@ def test_a_new_batch_waits_for_workers_still_holding_the_outdir(tmp_path):
         os.waitpid(pid, 0)
     with batch_lock(outdir):  # the worker is gone: the directory is free
         pass
+
+
+def test_a_batch_item_does_not_write_over_its_own_input(tmp_path, capsys):
+    """A row whose audio lies in OUTDIR under the name of the item's own WAV output."""
+    import numpy as np
+    from scipy.io import wavfile
+
+    outdir = tmp_path / "out"
+    outdir.mkdir()
+    rate = 16000
+    t = np.arange(int(0.6 * rate)) / rate
+    wavfile.write(outdir / "x.wav", rate, np.round(8000 * np.sin(2 * np.pi * 140 * t))
+                  .astype(np.int16))
+    before = (outdir / "x.wav").read_bytes()
+    (tmp_path / "mama.pho").write_text("_ 60\nm 80\na: 150\nm 80\na 130\n_ 60\n")
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("id,input,audio,size,fps,condition,noise,snr_db\n"
+                        "x,mama.pho,out/x.wav,96x72,10,av,white,0\n")
+    assert main(["-q", "batch", str(manifest), "-o", str(outdir), "--jobs", "1"]) == 1
+    err = capsys.readouterr().err
+    assert "input of this command" in err and "x.wav" in err
+    assert (outdir / "x.wav").read_bytes() == before

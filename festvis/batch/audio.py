@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..fileio import atomic_path
+from ..fileio import atomic_path, check_input_file
 
 
 def read_wav(path: str | Path) -> tuple[np.ndarray, int]:
@@ -36,7 +36,7 @@ def read_wav(path: str | Path) -> tuple[np.ndarray, int]:
     """
     from scipy.io import wavfile
 
-    path = Path(path)
+    path = check_input_file(path, "audio")  # a regular file; an input of the running item
     try:
         rate, data = wavfile.read(path)
     except FileNotFoundError:

@@ -71,11 +71,13 @@ def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any
     """
     import numpy  # noqa: F401 - load OpenBLAS so that the limit reaches it
 
+    from ..fileio import command_scope
     from .item import make_item
 
     pin_blas_threads()
     try:
-        return "made", make_item(config, outdir).to_dict()
+        with command_scope():  # an item's outputs never overwrite its inputs
+            return "made", make_item(config, outdir).to_dict()
     except FestvisError as exc:
         return "failed", str(exc)
     except OSError as exc:  # disk full, permissions: the environment, not a bug

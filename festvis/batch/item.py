@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..fileio import private_temporary_directory
+from ..fileio import private_temporary_directory, remove_output
 from .audio import read_wav, write_wav
 from .config import ItemConfig, SpeechSource
 from .encoding import encoder_settings
@@ -153,7 +153,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
     from ..render import TimelineWarning, render_curves
 
     outdir = Path(outdir)
-    record_path(outdir, config.id).unlink(missing_ok=True)
+    remove_output(record_path(outdir, config.id))
     targets = [video_path(outdir, config.id), wav_path(outdir, config.id)]
     try:
         with private_temporary_directory("batch") as tmp:
@@ -165,7 +165,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
                                     "speech_gain": None, "snr_db_measured": None}
             wav = None
             if config.condition == "v":
-                targets[1].unlink(missing_ok=True)
+                remove_output(targets[1])
             else:
                 wav, info = _soundtrack(config, own_wav, workdir, outdir)
             model = load_model(config.model_path)
@@ -204,5 +204,5 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
             return record
     except BaseException:
         for path in targets:
-            path.unlink(missing_ok=True)
+            remove_output(path)  # never an input that happens to bear an output's name
         raise
