@@ -372,3 +372,16 @@ def test_jsonl_nested_thousands_deep_is_one_line(tmp_path):
     path.write_text('{"id": "a", "input": ' + "[" * 100_000 + "]" * 100_000 + "}\n")
     with pytest.raises(InputError, match="nested too deeply"):
         read_manifest(path)
+
+
+def test_a_textgrid_count_of_infinity_is_an_input_error():
+    """Found by scripts/fuzz_formats.py (seed 18004369): a count of 1e400 raised
+    OverflowError in int()."""
+    from festvis.readers import parse_text
+    from festvis.readers._text import decode
+
+    for count in (b"1e400", b"nan", b"-nan", b"inf"):
+        text = (b'File type = "ooTextFile"\nObject class = "TextGrid"\n\nxmin = 0\nxmax = 1\n'
+                b"tiers? <exists>\nsize = " + count + b"\nitem []:\n")
+        with pytest.raises(InputError):
+            parse_text(decode(text, "x.TextGrid"), "textgrid")

@@ -107,7 +107,7 @@ class _Stream:
         value, line = self.number(what)
         if value < 0:
             return 0  # Praat reads a negative count as none
-        if value != int(value) or value > 10_000_000:
+        if not value <= 10_000_000 or value != int(value):  # NaN and infinity included
             raise InputError(f"{what} must be a whole number, not {value:g}",
                              file=self.source, line=line)
         return int(value)
