@@ -451,3 +451,29 @@ def test_individualize_with_a_huge_known_distance_writes_no_unloadable_model(tmp
     print(line)
     assert str(out) in line and ("not written" in line or "known_distance" in line)
     assert not out.exists()
+
+
+def test_batch_into_an_unwritable_outdir_is_an_output_error():
+    import shutil
+    import tempfile
+
+    from festvis.batch.layout import batch_lock
+
+    top = Path(tempfile.mkdtemp(prefix="festvis-test-ro-"))  # pytest's tmp_path is 0700
+    os.chmod(top, 0o755)
+    ro = top / "out"
+    ro.mkdir(mode=0o755)
+
+    def body() -> str:
+        try:
+            with batch_lock(ro / "sub"):
+                return "locked"
+        except OutputError as exc:
+            return f"OutputError: {exc}"
+
+    try:
+        message = _as_nobody(body)
+        assert message.startswith("OutputError:") and str(ro / "sub") in message, message
+        assert list(ro.iterdir()) == []
+    finally:
+        shutil.rmtree(top)
