@@ -20,7 +20,7 @@ from festvis.coarticulation import (
     register_model,
 )
 from festvis.coarticulation.cohen_massaro import CohenMassaroModel
-from festvis.errors import UsageError
+from festvis.errors import InputError, UsageError
 from festvis.segments import Segment, Utterance
 from festvis.visemes import Target, load_viseme_map, n_frames, place_targets
 
@@ -454,6 +454,20 @@ def test_cohen_massaro_dominance_follows_the_exponent_c():
                              cutoff)[:, 0]
     assert np.max(np.abs(ones - out)) > 0.1  # c changes the trajectory, visibly
 
+    # With a cutoff that matters (eps = e^-3): D' = max(D - eps, 0), so each target's
+    # reach ends where a e^(-theta |tau|^c) = eps, i.e. |tau| = (ln(a/eps)/theta)^(1/c).
+    eps = np.exp(-3.0)
+    t0 = t1 = np.array([0.3, 0.5])
+    times = np.array([0.1, 0.2, 0.25, 0.35, 0.45, 0.55, 0.7])
+    out = dominance_average(times, t0, t1, values, a, theta_ant, theta_car, c, 3.0)[:, 0]
+
+    def cut(k: int, t: float) -> float:
+        return max(dominance(k, t) - eps, 0.0)
+
+    expected = [cut(1, t) / (cut(0, t) + cut(1, t)) for t in times]
+    assert cut(1, 0.1) == 0.0 and cut(1, 0.7) == 0.0 and cut(0, 0.1) > 0.2  # cut tails
+    assert out == pytest.approx(expected, abs=1e-9)
+
 
 # --------------------------------------------------------------------------- cosi
 
@@ -534,6 +548,29 @@ def test_ohman_parameter_vector():
                            ("a", "vowel", "a", 0.3)])
     pchip = get_model("pchip").trajectory([], [targets[0], targets[2]], [0.2])
     assert np.allclose(m.trajectory([], targets, [0.2]), pchip)
+    # each weight alone out of [0, 1] is refused, on either side
+    for k, bad in ((0, -0.01), (len(v) - 1, 1.01)):
+        w = np.full_like(v, 0.5)
+        w[k] = bad
+        with pytest.raises(UsageError, match=r"within \[0, 1\]"):
+            m.set_vector(w)
+
+
+@pytest.mark.parametrize("value, problem", [
+    ("[1.0, 1.0]", "two numbers for six parameters"),
+    ("[1.0, 1.0, 1.0, 1.0, 1.0, nan]", "one of six is not a number"),
+    ("inf", "one number, infinite"),
+])
+def test_a_coefficient_of_the_wrong_shape_or_not_finite_is_refused(tmp_path, value, problem):
+    from festvis.resources import data_dir
+
+    src = (data_dir("viseme_maps") / "coarticulation" / "ohman.toml").read_text()
+    old = "[gesture.bilabial]\nw = [1.0, 1.0, 1.0, 1.0, 0.8, 0.3]"
+    assert old in src
+    path = tmp_path / "bad.toml"
+    path.write_text(src.replace(old, f"[gesture.bilabial]\nw = {value}"))
+    with pytest.raises(InputError, match=r"\[gesture\.bilabial\] w must be one number or 6"):
+        get_model("ohman", params=str(path))
 
 
 def test_param_items_are_json_or_text_and_malformed_ones_are_refused():

@@ -329,3 +329,12 @@ def test_canonicalize_keeps_time_and_never_silences(labels, durations, phoneset)
             or ps.lookup(lab) == ("_",)
         if not silent:
             assert "_" not in by_line[k], (lab, by_line[k])
+
+
+def test_phones_already_canonical_are_kept_as_they_are():
+    """Canonicalizing twice changes nothing, even under a set that does not know the labels."""
+    once = canonicalize(utt_of(["pau", "AA1", "B", "pau"]), "arpabet")
+    assert once.phones() == ["_", "a:", "b", "_"]
+    twice = canonicalize(once, "sampa_de")  # sampa_de knows neither AA1 nor B
+    assert twice.phones() == once.phones()
+    assert [s.label for s in twice.segments] == ["pau", "AA1", "B", "pau"]

@@ -20,6 +20,7 @@ from festvis.visemes import (
     CORPUS_VOWELS,
     load_viseme_map,
     n_frames,
+    parse_viseme_map,
     place_targets,
 )
 
@@ -345,3 +346,26 @@ def test_every_phone_gets_its_targets_inside_its_segment(pairs, name, fps):
             continue
         assert counts.get(i, 0) == expected, seg
     assert [t.time for t in targets] == sorted(t.time for t in targets)
+
+
+def test_a_vowel_needs_both_context_classes():
+    base = {"viseme": "a", "class": "a"}
+    for rule in ({"viseme": "a", "anticipatory_class": "a"},
+                 {"viseme": "a", "carryover_class": "a"}):
+        with pytest.raises(InputError, match="needs 'class' \\(or 'anticipatory_class' and "):
+            parse_viseme_map({"vowels": {"a": rule}}, name="t", path=Path("t.toml"))
+    rule = parse_viseme_map({"vowels": {"a": base}}, name="t").vowels["a"]
+    assert (rule.anticipatory_class, rule.carryover_class) == ("a", "a")
+
+
+def test_context_reach_defaults_to_any_number_of_consonants():
+    """A map that does not set reach behaves as the default map's ``reach = -1``."""
+    raw = tomllib.loads((data_dir("viseme_maps") / "default.toml").read_text(encoding="utf-8"))
+    assert raw["context"]["reach"] == -1
+    del raw["context"]["reach"]
+    implicit = parse_viseme_map(raw, name="implicit")
+    assert implicit.context.reach == -1
+    # Strumpf: S t R before U, all three in the U's context
+    utt = canonicalize(read(DATA / "strumpf.pho"))
+    default = [(t.viseme, t.time) for t in place_targets(utt, "default", 25.0)]
+    assert [(t.viseme, t.time) for t in place_targets(utt, implicit, 25.0)] == default
