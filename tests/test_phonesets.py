@@ -338,3 +338,12 @@ def test_phones_already_canonical_are_kept_as_they_are():
     twice = canonicalize(once, "sampa_de")  # sampa_de knows neither AA1 nor B
     assert twice.phones() == once.phones()
     assert [s.label for s in twice.segments] == ["pau", "AA1", "B", "pau"]
+
+
+def test_a_guess_says_what_it_was_made_from():
+    from festvis.phonesets import explain_guess
+
+    # a label the IPA chart knows: by its features; one another set knows: that set
+    sampa = load_phoneset("sampa_de")
+    assert explain_guess("ɑː", sampa) == (("a:",), "by the features of IPA 'ɑː'")
+    assert explain_guess("AA1", sampa) == (("a:",), "as in phone set arpabet")

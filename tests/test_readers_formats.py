@@ -401,3 +401,43 @@ def test_textgrid_old_short_header(tmp_path):
     old = SHORT.replace('File type = "ooTextFile"', 'File type = "ooTextFile short"')
     utt = read(write(tmp_path, "x.txt", old))
     assert utt.format == "textgrid" and utt.labels() == ["<p:>", "a:"]
+
+
+# ---- edges the mutation run found untested ------------------------------------
+
+
+def test_xlabel_nfields_must_be_at_least_one(tmp_path):
+    path = write(tmp_path, "x.lab", "separator ;\nnfields 0\n#\n0.1 125 a\n0.2 125 b\n")
+    with pytest.raises(InputError, match="nfields must be at least 1") as info:
+        read(path)
+    assert info.value.line == 2
+
+
+def test_htk_times_must_be_finite(tmp_path):
+    path = write(tmp_path, "x.lab", "0 1000000 a\n1000000 nan b\n")
+    with pytest.raises(InputError, match="times must be finite") as info:
+        read(path, "htk")
+    assert info.value.line == 2
+
+
+def test_htk_state_labels_merge_into_their_phone(tmp_path):
+    # HVite state-level output: a[2] a[3] are one /a/, b[2] b[3] one /b/
+    path = write(tmp_path, "x.lab", "0 1000000 a[2]\n1000000 2000000 a[3]\n"
+                 "2000000 3000000 b[2]\n3000000 4000000 b[3]\n")
+    got = [(s.label, round(s.start, 6), round(s.end, 6)) for s in read(path, "htk").segments]
+    assert got == [("a", 0.0, 0.2), ("b", 0.2, 0.4)]
+
+
+def test_textgrid_with_one_unnamed_tier_of_phones_is_read(tmp_path):
+    words_tier = LONG[LONG.index("    item [1]:"):LONG.index("    item [2]:")]
+    text = (LONG.replace(words_tier, "").replace("size = 2\nitem []:", "size = 1\nitem []:")
+            .replace("item [2]:", "item [1]:").replace('name = "phones"', 'name = "xyz"'))
+    utt = read(write(tmp_path, "x.TextGrid", text))
+    assert utt.labels() == ["", "j", "a:"]
+    assert "phone tier: 'xyz'" in utt.notes
+
+
+def test_textgrid_in_utf16_without_bom(tmp_path):
+    utt = read(write(tmp_path, "x.TextGrid", LONG.encode("utf-16-le")))
+    assert utt.labels() == ["", "j", "a:"]
+    assert utt.notes[0] == "decoded as utf-16-le"

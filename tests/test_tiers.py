@@ -43,6 +43,16 @@ def test_kan_tier_is_split_into_its_phones(capsys):
     ends = [s["end"] for s in kan["segments"][:-1]]
     assert ends == [s["start"] for s in kan["segments"][1:]]
     assert any("canonical transcription" in n and "'MAU'" in n for n in kan["notes"])
+    # a word-initial glottal stop gets at most GLOTTAL_SPLIT_MAX_S, the rest share evenly
+    from festvis.phonesets import GLOTTAL_SPLIT_MAX_S
+
+    uns = [s for s in kan["segments"] if s["label"] == "QUns"]
+    assert [s["phone"] for s in uns] == ["?", "U", "n", "s"]
+    word = uns[-1]["end"] - uns[0]["start"]
+    assert word / 3 > GLOTTAL_SPLIT_MAX_S
+    assert uns[0]["end"] - uns[0]["start"] == pytest.approx(GLOTTAL_SPLIT_MAX_S, abs=1e-6)
+    rest = [s["end"] - s["start"] for s in uns[1:]]
+    assert rest == pytest.approx([(word - GLOTTAL_SPLIT_MAX_S) / 3] * 3, abs=1e-6)
 
 
 def test_no_label_becomes_its_first_letter(capsys):
