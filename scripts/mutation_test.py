@@ -55,7 +55,7 @@ TESTS: dict[str, list[str]] = {
     "festvis/phonesets.py": ["tests/test_phonesets.py", "tests/test_phoneset_prior.py",
                              "tests/test_tiers.py"],
     "festvis/readers": ["tests/test_readers_formats.py", "tests/test_readers_real.py",
-                        "tests/test_tiers.py"],
+                        "tests/test_readers_tools.py", "tests/test_tiers.py"],
 }
 DEFAULT_TARGETS = ("festvis/visemes", "festvis/coarticulation", "festvis/phonesets.py",
                    "festvis/readers")

@@ -441,3 +441,13 @@ def test_textgrid_in_utf16_without_bom(tmp_path):
     utt = read(write(tmp_path, "x.TextGrid", LONG.encode("utf-16-le")))
     assert utt.labels() == ["", "j", "a:"]
     assert utt.notes[0] == "decoded as utf-16-le"
+
+
+def test_a_damaged_byte_in_a_utf8_file_is_reported_where_it_is(tmp_path):
+    # UTF-8 elsewhere (the umlaut), one stray Latin-1 byte on line 3, column 3
+    data = "_ 0.1\nmü 0.2\n".encode() + b"a \xe4 0.3\n"  # 6 + 8 + 2 bytes before it
+    path = write(tmp_path, "x.pho", data)
+    with pytest.raises(InputError, match=r"not valid UTF-8: byte 0xe4 at column 3 \(byte 16 "
+                       r"of the file\)") as info:
+        read(path)
+    assert info.value.line == 3
