@@ -18,6 +18,8 @@ import argparse
 import csv
 import hashlib
 import json
+import os
+import resource
 import sys
 import tempfile
 import time
@@ -64,6 +66,18 @@ def config_hashes(outdir: Path) -> dict[str, str]:
     return {item["id"]: item["config_hash"] for item in results["items"]}
 
 
+def load_text() -> str:
+    """The 1, 5 and 15 minute load averages."""
+    return "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
+
+
+def cpu() -> float:
+    """CPU seconds of this process and its finished children (workers, ffmpeg, espeak)."""
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--items", type=int, default=100)
@@ -79,7 +93,7 @@ def main() -> int:
 
     print(f"festvis {__version__}: batch of {args.items} items, {args.size} at {args.fps:g} "
           f"frames/s, antialias {args.antialias or 'default'}, built-in TTS, 1 in 4 with "
-          "speech-shaped noise")
+          f"speech-shaped noise; {os.cpu_count()} CPUs, load average {load_text()}")
     digests = {}
     with tempfile.TemporaryDirectory(prefix="festvis-bench-batch-") as tmp:
         root = Path(tmp)
@@ -87,10 +101,11 @@ def main() -> int:
         write_manifest(manifest, args.items, args.size, args.fps)
         for jobs in args.jobs:
             outdir = root / f"out-{jobs}"
-            start = time.perf_counter()
+            load = load_text()
+            start, c0 = time.perf_counter(), cpu()
             report = run_batch(manifest, outdir, jobs=jobs, quiet=True,
                                defaults=Defaults(antialias=args.antialias))
-            elapsed = time.perf_counter() - start
+            elapsed, used = time.perf_counter() - start, cpu() - c0
             if report.failed:
                 print(f"  {len(report.failed)} items failed, e.g. {report.failed[0].reason}")
                 return 1
@@ -101,7 +116,10 @@ def main() -> int:
             print(f"jobs={jobs}: {args.items} stimuli ({seconds:.1f} s of video, mean "
                   f"{seconds / args.items:.2f} s, {frames} frames) in {elapsed:.1f} s: "
                   f"{args.items / elapsed * 60:.1f} stimuli/min, "
-                  f"{seconds / elapsed:.2f} s of stimulus per s, {frames / elapsed:.1f} frames/s")
+                  f"{seconds / elapsed:.2f} s of stimulus per s, {frames / elapsed:.1f} frames/s; "
+                  f"CPU {used:.1f} s = {1000 * used / frames:.1f} ms a frame (2 idle cores: at "
+                  f"most {2 * 60 * args.items / used:.0f} stimuli/min); load average before: "
+                  f"{load}")
     runs = list(digests.values())
     first_files, first_hashes = runs[0]
     differing = sorted({name for files, _ in runs[1:] for name in set(files) | set(first_files)

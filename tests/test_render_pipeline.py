@@ -128,3 +128,19 @@ def test_fxaa_box_larger_than_the_mesh_changes_no_pixel(monkeypatch):
     for a, b in zip(boxed, whole, strict=True):
         assert np.array_equal(a, b)
     assert not np.array_equal(boxed[0], boxed[1])  # the frames show different poses
+
+
+def test_png_frames_are_written_on_the_writer_thread_losslessly(tmp_path):
+    import imageio.v3 as iio
+
+    images = frames(12)
+    buffer = np.empty_like(images[0])
+    with FrameWriter(tmp_path / "seq", fps=FPS, size=(W, H)) as writer:
+        for image in images:
+            buffer[:] = image
+            writer.append(buffer)  # copied: changing the buffer now does not matter
+            buffer[:] = 0
+    names = sorted(p.name for p in (tmp_path / "seq").iterdir())
+    assert names == [f"frame_{k:05d}.png" for k in range(12)]
+    for k, image in enumerate(images):
+        assert np.array_equal(iio.imread(tmp_path / "seq" / names[k]), image)

@@ -413,6 +413,8 @@ class FrameWriter:
     def _open(self) -> None:
         if self.kind == "png":
             (self._tmpdir / "frames").mkdir()
+            # PNG compression (zlib, which releases the GIL) overlaps rendering too
+            self._feeder = _Feeder(self._write_png, threaded=self.overlap)
         elif self.kind == "video":
             audio_path = None
             if self._audio is not None and self._expected is not None:
@@ -484,16 +486,19 @@ class FrameWriter:
             except (OSError, BrokenPipeError) as exc:
                 raise ToolError(f"ffmpeg failed while encoding {self.target}: {exc}") from None
         elif self.kind == "png":
-            import imageio.v3 as iio
-
-            try:
-                iio.imwrite(self._tmpdir / "frames" / FRAME_PATTERN.format(self.n_written),
-                            frame)
-            except OSError as exc:
-                raise _write_error(exc, self.target) from None
+            self._feeder.put((self.n_written, np.array(frame) if copy else frame))
         else:
             self._gif_frames.append(frame.copy())
         self.n_written += 1
+
+    def _write_png(self, item: tuple[int, np.ndarray]) -> None:
+        import imageio.v3 as iio
+
+        index, frame = item
+        try:
+            iio.imwrite(self._tmpdir / "frames" / FRAME_PATTERN.format(index), frame)
+        except OSError as exc:
+            raise _write_error(exc, self.target) from None
 
     def close(self) -> Path:
         """Finish the output and move it into place; return the target path."""
@@ -526,6 +531,8 @@ class FrameWriter:
         self._cleanup()
 
     def _cleanup(self) -> None:
+        if self._feeder is not None:  # no thread is left behind, whatever happened
+            self._feeder.stop()
         remove_temporary(self._tmpdir)
 
     def __enter__(self) -> FrameWriter:
@@ -585,6 +592,7 @@ class FrameWriter:
         commit_file(tmp, self.target)
 
     def _finish_png(self) -> None:
+        self._feeder.finish()  # every frame on disk (or the first write error raised)
         frames = self._tmpdir / "frames"
         mask = os.umask(0)
         os.umask(mask)
