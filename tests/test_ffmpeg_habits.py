@@ -133,3 +133,40 @@ def test_n_never_replaces_and_y_does(tmp_path, capsys):
     assert main(["-q", "render", PHO, "-y", "-o", str(out), "--size", "32x24"]) == 0
     assert out.read_bytes()[:3] == b"GIF"
     assert main(["say", "Ja", "-n", "-o", str(out)]) == 2
+
+
+def test_transparent_png_frames_composite_back_to_the_white_render(tmp_path):
+    plain, clear = tmp_path / "plain", tmp_path / "clear"
+    assert main(["-q", "render", PHO, "-o", f"{plain}/", "--size", "96x72"]) == 0
+    assert main(["-q", "render", PHO, "-o", f"{clear}/", "--size", "96x72", "--background",
+                 "transparent"]) == 0
+    rgba = iio.imread(clear / "frame_00010.png")
+    white = iio.imread(plain / "frame_00010.png").astype(float)
+    assert rgba.shape == (72, 96, 4)
+    a = rgba[..., 3:].astype(float) / 255.0
+    assert rgba[0, 0, 3] == 0 and rgba[36, 48, 3] == 255     # corner clear, face opaque
+    assert 0.2 < (a == 0).mean() < 0.9
+    over_white = rgba[..., :3] * a + 255.0 * (1 - a)
+    diff = np.abs(over_white - white)
+    # exact but for FXAA's edge pass, which sees another contrast over black than over white
+    assert np.mean(diff.max(axis=2) <= 3) > 0.98 and diff.max() <= 24
+
+
+def test_transparent_webm_carries_an_alpha_channel(tmp_path):
+    out = tmp_path / "clear.webm"
+    assert main(["-q", "render", PHO, "-o", str(out), "--size", "96x72", "--background",
+                 "transparent"]) == 0
+    alpha = tmp_path / "alpha.png"
+    subprocess.run([ffmpeg_exe(), "-v", "error", "-c:v", "libvpx-vp9", "-i", str(out),
+                    "-vf", "alphaextract", "-frames:v", "1", str(alpha)], check=True,
+                   timeout=60)
+    plane = iio.imread(alpha)
+    plane = plane if plane.ndim == 2 else plane[..., 0]
+    assert plane[0, 0] < 10 and plane[36, 48] > 245
+
+
+def test_transparent_mp4_is_refused_before_any_work(tmp_path, capsys):
+    assert main(["render", PHO, "-o", str(tmp_path / "x.mp4"), "--background",
+                 "transparent"]) == 2
+    assert "transparent background needs PNG frames" in capsys.readouterr().err
+    assert not (tmp_path / "x.mp4").exists()

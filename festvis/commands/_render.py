@@ -46,8 +46,8 @@ def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480"
     parser.add_argument("--size", default=size, metavar="WxH",
                         help="frame size in pixels (default: %(default)s)")
     parser.add_argument("--background", default="white", metavar="COLOR",
-                        help="background colour: a name, #rrggbb or R,G,B (default: "
-                             "%(default)s)")
+                        help="background colour: a name, #rrggbb or R,G,B, or transparent "
+                             "(PNG frames and .webm: an alpha channel; default: %(default)s)")
     parser.add_argument("--backend", choices=BACKENDS, default="moderngl",
                         help="renderer: moderngl (default, fastest) or pyrender (needs the "
                              "extra festvis[pyrender])")
@@ -124,10 +124,12 @@ def look_from_args(args: argparse.Namespace):
     check_overwrite(args)
     if not 1 <= args.samples <= 16:
         raise UsageError(f"--samples {args.samples}: expected 1 .. 16")
+    transparent = args.background.strip().lower() in ("transparent", "none")
     return RenderOptions(view=args.view, framing=args.frame, size=parse_size(args.size),
-                         background=parse_color(args.background), backend=args.backend,
+                         background=(1.0, 1.0, 1.0) if transparent
+                         else parse_color(args.background), backend=args.backend,
                          antialias=args.antialias, samples=args.samples,
-                         shading=args.shading)
+                         shading=args.shading, transparent=transparent)
 
 
 def encoder_from_args(args: argparse.Namespace):

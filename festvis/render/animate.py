@@ -71,6 +71,9 @@ class RenderOptions:
         Vertical field of view in degrees.
     margin
         Free border around the head as a fraction of the image half-height.
+    transparent
+        A transparent background (``--background transparent``): frames are RGBA, for
+        PNG frames and WebM (VP9 with alpha); see :func:`iter_rgba_frames`.
     """
 
     view: str = "front"
@@ -83,6 +86,7 @@ class RenderOptions:
     shading: str = "vertex"
     fov_y: float = 20.0
     margin: float = 0.08
+    transparent: bool = False
 
 
 @dataclass
@@ -248,6 +252,35 @@ def fit_frames(alpha: np.ndarray, n_frames: int) -> np.ndarray:
     return np.vstack([alpha, np.repeat(alpha[-1:], n_frames - len(alpha), axis=0)])
 
 
+def matte(on_black: np.ndarray, on_white: np.ndarray) -> np.ndarray:
+    """RGBA from the same frame rendered over black and over white (difference matting).
+
+    Over black a pixel is ``a * C``, over white ``a * C + (1 - a) * 255``, so
+    ``a = 1 - (white - black) / 255`` and ``C = black / a``: exact where coverage blends
+    linearly with the background (``--antialias msaa`` or ``none``), within a few levels
+    on FXAA's edges (its edge pass sees another contrast over black than over white),
+    and with no key colour to spill into the lips.
+    """
+    black = on_black.astype(np.float64)
+    white = on_white.astype(np.float64)
+    alpha = 1.0 - np.clip((white - black).mean(axis=2), 0.0, 255.0) / 255.0
+    colour = np.where(alpha[..., None] > 1e-6, black / np.maximum(alpha[..., None], 1e-6), 0)
+    rgba = np.concatenate([np.clip(colour, 0, 255), alpha[..., None] * 255.0], axis=2)
+    return np.round(rgba).astype(np.uint8)
+
+
+def iter_rgba_frames(model, alpha: np.ndarray, options: RenderOptions, *, quiet: bool = False):
+    r"""(H, W, 4) frames with a transparent background: each frame drawn over black and
+    over white and :func:`matte`\ d (twice the rendering time)."""
+    from dataclasses import replace
+
+    black = replace(options, background=(0.0, 0.0, 0.0), transparent=False)
+    white = replace(options, background=(1.0, 1.0, 1.0), transparent=False)
+    over_black = list(iter_frames(model, alpha, black, quiet=True))
+    for k, frame in enumerate(iter_frames(model, alpha, white, quiet=quiet)):
+        yield matte(over_black[k], frame)
+
+
 def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLike[str], *,
                      segments_end: float | None = None,
                      audio: str | os.PathLike[str] | Audio | None = None,
@@ -294,6 +327,11 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     options = options or RenderOptions()
     kind = output_kind(out)
     notes: list[str] = []
+    if options.transparent and not (kind == "png" or Path(out).suffix.lower() == ".webm"):
+        from ..errors import UsageError
+
+        raise UsageError(f"a transparent background needs PNG frames (a directory) or a .webm "
+                         f"video (VP9 with alpha), not {Path(out).name}")
     decoded = None
     if audio is not None:
         if kind == "video":
@@ -320,9 +358,12 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
                             audio_duration=None if decoded is None else decoded.duration)
         notes.append(f"time range {t0:.3f} .. {t1:.3f} s of {end_of_whole:.3f} s: frames "
                      f"{k0} .. {k1 - 1}")
+    frames = (iter_rgba_frames(model, frames_alpha, options, quiet=quiet) if options.transparent
+              else iter_frames(model, frames_alpha, options, quiet=quiet))
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
-                     n_frames=timeline.n_frames, encoder=encoder, overlap=overlap) as writer:
-        for frame in iter_frames(model, frames_alpha, options, quiet=quiet):
+                     n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
+                     alpha=options.transparent) as writer:
+        for frame in frames:
             writer.append(frame, copy=False)  # a fresh array of the renderer's
     notes.extend(n for n in writer.notes if n not in notes)
     return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)

@@ -375,8 +375,11 @@ class FrameWriter:
     def __init__(self, target: str | os.PathLike[str], *, fps: float, size: tuple[int, int],
                  audio: str | os.PathLike[str] | Audio | None = None,
                  n_frames: int | None = None, kind: str | None = None,
-                 encoder: EncoderSettings | None = None, overlap: bool = True) -> None:
+                 encoder: EncoderSettings | None = None, overlap: bool = True,
+                 alpha: bool = False) -> None:
         self.target = Path(target)
+        #: RGBA frames (a transparent background): PNG frames or VP9 with alpha only.
+        self.alpha = bool(alpha)
         self.overlap = bool(overlap)
         self.kind = kind or output_kind(target)
         if self.kind not in KINDS:
@@ -384,6 +387,8 @@ class FrameWriter:
         self.fps = check_fps(fps)
         self.size = (int(size[0]), int(size[1]))
         self.encoder = encoder or EncoderSettings()
+        if self.alpha and not (self.kind == "png" or self.target.suffix.lower() in VP9_SUFFIXES):
+            raise UsageError(f"{self.target}: transparent frames go to PNG frames or a .webm")
         self.n_written = 0
         self.notes: list[str] = []
         self._audio: Audio | None = None
@@ -456,7 +461,8 @@ class FrameWriter:
         try:
             return imageio.get_writer(
                 str(path), format="FFMPEG", mode="I", fps=fps_fraction(self.fps),
-                codec="libvpx-vp9" if vp9 else "libx264", pixelformat="yuv420p",
+                codec="libvpx-vp9" if vp9 else "libx264",
+                pixelformat="yuva420p" if self.alpha else "yuv420p",
                 quality=None, macro_block_size=1, ffmpeg_log_level="error",
                 output_params=output_params, audio_path=audio_path,
                 audio_codec=("libopus" if vp9 else "aac") if audio_path else None)
@@ -466,7 +472,7 @@ class FrameWriter:
     # -- writing ---------------------------------------------------------------------------
 
     def append(self, frame: np.ndarray, *, copy: bool = True) -> None:
-        """Add one (H, W, 3) uint8 RGB frame.
+        """Add one (H, W, 3) uint8 RGB frame ((H, W, 4) RGBA for a writer with ``alpha``).
 
         A video frame is handed to ffmpeg by a writer thread while the caller goes on
         (renders the next frame): rendering and encoding overlap. The frame is kept until
@@ -477,8 +483,9 @@ class FrameWriter:
             raise RuntimeError("writer is closed")
         frame = np.asarray(frame)
         width, height = self.size
-        if frame.shape != (height, width, 3) or frame.dtype != np.uint8:
-            raise ValueError(f"frame must be ({height}, {width}, 3) uint8, "
+        depth = 4 if self.alpha else 3
+        if frame.shape != (height, width, depth) or frame.dtype != np.uint8:
+            raise ValueError(f"frame must be ({height}, {width}, {depth}) uint8, "
                              f"got {frame.shape} {frame.dtype}")
         if self.kind == "video":
             try:
