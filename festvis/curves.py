@@ -22,15 +22,9 @@ import numpy as np
 from .coarticulation import PARAMS, CoarticulationModel, get_model
 from .errors import UsageError
 from .fileio import write_text_atomic
+from .frames import check_fps, frame_times
 from .segments import Utterance
-from .visemes import (
-    Target,
-    VisemeMap,
-    check_fps,
-    load_viseme_map,
-    n_frames,
-    select_targets,
-)
+from .visemes import Target, VisemeMap, load_viseme_map, select_targets
 
 if TYPE_CHECKING:  # pragma: no cover
     from .model import ArticulatoryModel
@@ -109,11 +103,6 @@ class Curves:
         idx = np.clip(np.searchsorted(starts, self.times + 1e-9, side="right") - 1, 0,
                       len(segs) - 1)
         return [segs[i].phone or segs[i].label for i in idx]
-
-
-def frame_times(duration: float, fps: float) -> np.ndarray:
-    """Frame times ``k / fps`` (s) of an utterance of ``duration`` seconds."""
-    return np.arange(n_frames(duration, fps)) / float(fps)
 
 
 def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,

@@ -39,6 +39,8 @@ from typing import Any
 import numpy as np
 
 from .errors import UsageError
+from .frames import infer_fps
+from .options import ReadOptions
 from .parameters import PARAMS  # (the last component of tied group names is dropped if one)
 
 
@@ -455,17 +457,6 @@ def list_parameters(model: Any) -> str:
     return "\n".join(lines) + "\n"
 
 
-def infer_fps(times: np.ndarray) -> float | None:
-    """The frame rate of uniformly spaced times (s), or None if they are not uniform."""
-    if len(times) < 2:
-        return None
-    d = np.diff(times)
-    step = float(np.median(d))
-    if step <= 0 or np.max(np.abs(d - step)) > 1e-3 * step + 1e-6:
-        return None
-    return 1.0 / step
-
-
 def _choose_quantities(refs: Sequence[Any], fit_to: str) -> tuple[str, ...]:
     from .compare.reference import MEASURES
 
@@ -481,7 +472,7 @@ def _choose_quantities(refs: Sequence[Any], fit_to: str) -> tuple[str, ...]:
     return tuple(common_m)
 
 
-def load_reference_utterances(paths: Sequence[str], *, read_options: Any = None,
+def load_reference_utterances(paths: Sequence[str], *, read_options: ReadOptions | None = None,
                               viseme_map: str = "default", fps: float | None = None,
                               head: Any = None, fit_to: str = "auto"
                               ) -> tuple[list[RefUtterance], tuple[str, ...], list[str]]:
@@ -493,9 +484,7 @@ def load_reference_utterances(paths: Sequence[str], *, read_options: Any = None,
         The utterances in name order, the compared columns, and notes (frames outside
         the utterance that were left out ...).
     """
-    import argparse
-
-    from .commands._common import load_input
+    from .api import read
     from .compare.reference import read_reference
     from .compare.refset import find_pairs
     from .errors import InputError
@@ -507,12 +496,7 @@ def load_reference_utterances(paths: Sequence[str], *, read_options: Any = None,
     quantities = _choose_quantities(refs, fit_to)
     out, notes = [], []
     for pair, ref in zip(pairs, refs, strict=True):
-        ns = argparse.Namespace(
-            input=str(pair.segmentation), format=getattr(read_options, "format", None),
-            tier=getattr(read_options, "tier", None),
-            phoneset=getattr(read_options, "phoneset", None),
-            unknown=getattr(read_options, "unknown", "error"))
-        utt = load_input(ns)
+        utt = read(pair.segmentation, options=read_options)
         rate = fps or infer_fps(ref.times) or 25.0
         targets = select_targets(utt, vmap, rate, head)
         inside = (ref.times >= -1e-9) & (ref.times <= utt.duration + 1e-9)
@@ -597,14 +581,14 @@ def fit_references(paths: Sequence[str], model: Any, *, patterns: Sequence[str] 
                    tie: bool = False, fit_to: str = "auto", holdout: float = 0.25,
                    seed: int = 0, max_evals: int | None = None, fps: float | None = None,
                    viseme_map: str = "default", head_path: str | None = None,
-                   read_options: Any = None, quiet: bool = True) -> FitOutcome:
+                   read_options: ReadOptions | None = None, quiet: bool = True) -> FitOutcome:
     """Fit ``model`` to the reference utterances at ``paths`` (see :func:`fit_groups`).
 
     The utterances are split by :func:`split_holdout`; the fit uses the training
     ones; the RMSE before and after is computed on both sets.
     """
+    from .frames import check_fps
     from .model import load_model
-    from .visemes import check_fps
 
     if fps is not None:
         check_fps(fps, "--fps")

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from festvis.batch.audio import read_wav, write_wav
 from festvis.batch.noise import (
     PEAK_LIMIT,
     excerpt,
@@ -16,6 +15,8 @@ from festvis.batch.noise import (
     resample,
 )
 from festvis.errors import InputError
+from festvis.wav import read_mono as read_wav
+from festvis.wav import write_wav
 
 RATE = 16000
 

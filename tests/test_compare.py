@@ -196,12 +196,12 @@ def test_side_by_side_video_with_audio(sentence, tmp_path):
     import imageio.v2 as imageio
     import imageio_ffmpeg
 
-    from festvis.render.video import Audio, write_wav
+    from festvis.wav import write_wav
 
     rate, dur = 16000, 2.88
     tone = (0.2 * np.sin(2 * np.pi * 220 * np.arange(int(rate * dur)) / rate) * 32767)
     wav = tmp_path / "w5.wav"
-    write_wav(wav, Audio(tone.astype(np.int16)[:, None], rate))
+    write_wav(wav, tone.astype(np.int16), rate)
     out = tmp_path / "rep"
     assert main(["-q", "compare", str(sentence), "--models", MODELS, "--audio", str(wav),
                  "--size", "96x72", "--fps", "12.5", "-o", str(out)]) == 0

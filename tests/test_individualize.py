@@ -119,7 +119,7 @@ def test_landmark_files_round_trip(tmp_path):
      r"'front.points.chin' = \[500, 10\] lies outside the 100x200 image"),
     (json.dumps(_doc(front={"size": [100.5, 200], "points": {}})), "whole pixels"),
     (json.dumps(_doc(front={"size": [100, 200], "points": {"chin": [1, "a"]}})),
-     "must be a finite number"),
+     "is not a number"),
     (json.dumps(_doc(profile={"size": [10, 20], "side": "up", "points": {}})), "side"),
     (json.dumps(_doc(known_distance={"view": "front", "from": "nose_root", "to": "nose_tip",
                                      "cm": 3})), "known_distance.to"),

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileio import private_temporary_directory, remove_output
-from .audio import read_wav, write_wav
+from ..wav import read_mono, write_wav
 from .config import ItemConfig, SpeechSource
 from .encoding import encoder_settings
 from .layout import record_path, video_path, wav_path
@@ -108,19 +108,19 @@ def _soundtrack(config: ItemConfig, own_wav: Path | None, workdir: Path,
     if audio_file is None:
         raise InputError(f"condition {config.condition!r} needs audio, but the input has none: "
                          "give an audio column, a text input, or use condition v")
-    samples, rate = read_wav(audio_file)
+    samples, rate = read_mono(audio_file)
     info: dict[str, Any] = {"sample_rate": rate, "audio_duration_s": len(samples) / rate,
                             "speech_gain": None, "snr_db_measured": None}
     target = wav_path(outdir, config.id)
     if config.noise == "none":
         write_wav(target, samples, rate)
         return target, info
-    noise_file = read_wav(config.noise_path) if config.noise == "file" else None
+    noise_file = read_mono(config.noise_path) if config.noise == "file" else None
     noise = make_noise(config.noise, samples, rate, config.seed, noise_file)
     assert config.snr_db is not None
     mixture = mix_at_snr(samples, noise, config.snr_db)
     write_wav(target, mixture.mix, rate)
-    written, _ = read_wav(target)
+    written, _ = read_mono(target)
     info["speech_gain"] = mixture.gain
     info["snr_db_measured"] = round(measure_snr(mixture.speech, written), 6)
     return target, info

@@ -17,9 +17,9 @@ FORMAT_CHOICES = ("auto", "festival-segs", "est-utt", "pho", "textgrid", "htk")
 
 
 def fps_type(text: str) -> float:
-    """argparse ``type`` of every ``--fps``: :func:`festvis.visemes.parse_fps` (``30000/1001``)."""
+    """argparse ``type`` of every ``--fps``: :func:`festvis.frames.parse_fps` (``30000/1001``)."""
     from ..errors import UsageError
-    from ..visemes import parse_fps
+    from ..frames import parse_fps
 
     try:
         return parse_fps(text, check=False)
@@ -57,13 +57,10 @@ def load_input(args: argparse.Namespace) -> Utterance:
         Every segment has ``phone`` set; ``format``, ``phoneset`` and ``notes``
         say what was read and how.
     """
-    from ..phonesets import canonicalize, load_phoneset
-    from ..readers import read
+    from ..api import read
+    from ..options import ReadOptions
 
-    if args.phoneset is not None:
-        load_phoneset(args.phoneset)  # a wrong name fails before the file is read
-    utt = read(args.input, getattr(args, "format", None), tier=getattr(args, "tier", None))
-    return canonicalize(utt, args.phoneset, unknown=getattr(args, "unknown", "error"))
+    return read(args.input, options=ReadOptions.from_args(args))
 
 
 def add_curve_arguments(parser: argparse.ArgumentParser) -> None:

@@ -148,10 +148,10 @@ def curves_from_args(utt, model, args: argparse.Namespace):
     """Compute the curves of ``utt`` with the model, map and coarticulation options."""
     from ..coarticulation import parse_params
     from ..curves import compute_curves
-    from ..render.video import check_fps
+    from ..frames import check_fps
     from ..visemes import load_viseme_map
 
-    fps = check_fps(args.fps)
+    fps = check_fps(args.fps, "--fps")
     return compute_curves(utt, model, viseme_map=load_viseme_map(args.map),
                           coarticulation=args.coarticulation, fps=fps,
                           params=parse_params(args.param))
@@ -191,7 +191,7 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
 
     from ..render import TimelineWarning, render_animation
     from ..render.video import output_kind
-    from ..visemes import fps_text
+    from ..frames import fps_text
 
     options = look_from_args(args)
     encoder = encoder_from_args(args)

@@ -42,8 +42,9 @@ def run(args: argparse.Namespace) -> int:
     from ..curves import compute_curves, curves_csv, viseme_textgrid, write_curves
     from ..errors import UsageError
     from ..fileio import atomic_path
+    from ..frames import check_fps
     from ..model import load_model
-    from ..visemes import check_fps, load_viseme_map
+    from ..visemes import load_viseme_map
 
     if args.output != "-" and Path(args.output).suffix.lower() not in (".csv", ".json"):
         raise UsageError(f"{args.output}: curves are written as .csv or .json")

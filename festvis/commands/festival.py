@@ -87,9 +87,10 @@ def run(args: argparse.Namespace) -> int:
     from ..coarticulation import parse_params
     from ..errors import UsageError
     from ..fileio import check_companion, private_temporary_directory
+    from ..frames import check_fps
     from ..model import load_model
     from ..phonesets import canonicalize, load_phoneset
-    from ..render.video import check_fps, output_kind
+    from ..render.video import output_kind
     from ..resources import available
     from ..tts.festival import (
         check_timeout,
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         text = read_text(args)
     output_kind(args.output)
     look_from_args(args)
-    check_fps(args.fps)
+    check_fps(args.fps, "--fps")
     parse_params(args.param)
     check_timeout(args.timeout)
     if text is not None:

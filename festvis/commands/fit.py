@@ -83,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import UsageError
     from ..fit import fit_references, format_report, initial_model, list_parameters
+    from ..options import ReadOptions
 
     model = initial_model(args.model, args.params, args.param)
     if args.list:
@@ -97,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
     outcome = fit_references(args.references, model, patterns=patterns, tie=args.tie,
                              fit_to=args.fit_to, holdout=args.holdout, seed=args.seed,
                              max_evals=args.max_evals, fps=args.fps, viseme_map=args.map,
-                             head_path=args.head, read_options=args, quiet=args.quiet)
+                             head_path=args.head, read_options=ReadOptions.from_args(args),
+                             quiet=args.quiet)
     outcome.write(args.output)
     if not args.quiet:
         sys.stdout.write(format_report(outcome))

@@ -85,8 +85,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import UsageError
     from ..fileio import write_text_atomic
+    from ..frames import check_fps
     from ..model import load_model
-    from ..visemes import check_fps, load_viseme_map, select_targets
+    from ..visemes import load_viseme_map, select_targets
 
     suffix = Path(args.output).suffix.lower() if args.output else None
     if suffix not in (None, ".csv", ".tsv", ".json"):
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     elif suffix in (".csv", ".tsv"):
         text = format_delimited(table, "," if suffix == ".csv" else "\t")
     else:
-        from ..visemes import n_frames
+        from ..frames import n_frames
 
         notes = [f"source: {utt.source}", f"viseme map: {vmap.name}",
                  f"fps: {args.fps:g}, frames: {n_frames(utt.duration, args.fps)} "

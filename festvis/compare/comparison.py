@@ -113,7 +113,7 @@ def reference_targets(utt: Utterance, head, viseme_map: str, reference: Referenc
     (as ``festvis fit`` does, so the two report the same errors for the same data;
     the placement of held targets depends on the rate), else at ``fps``.
     """
-    from ..fit import infer_fps
+    from ..frames import infer_fps
     from ..visemes import select_targets
 
     return select_targets(utt, viseme_map, infer_fps(reference.times) or fps, head)

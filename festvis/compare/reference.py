@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..fields import parse_number
 from ..fileio import read_input_bytes
 from ..parameters import PARAMS
 
@@ -133,14 +134,7 @@ def parse_reference(text: str, source: str = "<reference>") -> Reference:
             raise InputError(f"expected {len(names)} columns, found {len(row)}", file=source,
                              line=line_no)
         for k in [time_col, *cols]:
-            try:
-                v = float(row[k])
-            except ValueError:
-                raise InputError(f"column {names[k]!r}: {row[k].strip()!r} is not a number",
-                                 file=source, line=line_no) from None
-            if not math.isfinite(v):
-                raise InputError(f"column {names[k]!r}: value is not finite", file=source,
-                                 line=line_no)
+            v = parse_number(row[k], f"column {names[k]!r}:", file=source, line=line_no)
             if k == time_col:
                 t = v * time_scale
                 if times and t <= times[-1]:

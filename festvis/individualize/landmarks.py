@@ -27,7 +27,6 @@ were marked on); ``size`` is checked against the photo given to ``individualize`
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..fields import parse_number
 from ..fileio import read_input_bytes, write_text_atomic
 
 FORMAT = "festvis-landmarks"
@@ -105,12 +105,6 @@ def _fail(path: str | None, message: str, line: int | None = None) -> InputError
     return InputError(message, file=path, line=line)
 
 
-def _number(value: Any, where: str, path: str | None) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise _fail(path, f"{where} must be a finite number, got {json.dumps(value)}")
-    return float(value)
-
-
 def _view_from_json(obj: Any, view: str, path: str | None) -> tuple[ViewLandmarks, str | None]:
     if not isinstance(obj, dict):
         raise _fail(path, f"'{view}' must be an object with 'size' and 'points'")
@@ -127,7 +121,7 @@ def _view_from_json(obj: Any, view: str, path: str | None) -> tuple[ViewLandmark
         where = f"'{view}.points.{name}'"
         if not isinstance(xy, list) or len(xy) != 2:
             raise _fail(path, f"{where} must be [x, y] in pixels, got {json.dumps(xy)}")
-        x, y = (_number(v, where, path) for v in xy)
+        x, y = (parse_number(v, where, file=path, text=False) for v in xy)
         if not (0.0 <= x <= size[0] and 0.0 <= y <= size[1]):
             raise _fail(path, f"{where} = [{x:g}, {y:g}] lies outside the {size[0]}x{size[1]} "
                               "image")
@@ -179,7 +173,7 @@ def landmarks_from_json(data: Any, path: str | None = None) -> Landmarks:
                                   f"{view} photo, got {json.dumps(name)}")
         if start == end:
             raise _fail(path, "'known_distance' needs two different points")
-        cm = _number(kd.get("cm"), "'known_distance.cm'", path)
+        cm = parse_number(kd.get("cm"), "'known_distance.cm'", file=path, text=False)
         if cm <= 0:
             raise _fail(path, f"'known_distance.cm' must be positive, got {cm:g}")
         if np.hypot(*np.subtract(marked[start], marked[end])) < 1.0:

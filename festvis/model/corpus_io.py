@@ -71,6 +71,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, ModelError
+from ..fields import parse_number
 from ..fileio import parse_toml, read_image, read_input_text
 from .corpus import DEFAULT_DIRECTIONS, DEFAULT_GUIDES, Corpus
 from .guided_pca import PARAMS
@@ -128,16 +129,6 @@ def _csv_rows(path: Path, header: tuple[str, ...], optional: tuple[str, ...] = (
 MAX_COORDINATE_CM = 1e4
 
 
-def _float(s: str, path: Path, line: int, what: str) -> float:
-    try:
-        v = float(s)
-    except ValueError:
-        raise InputError(f"{what} {s!r} is not a number", file=path, line=line) from None
-    if not np.isfinite(v):
-        raise InputError(f"{what} {s!r} is not a finite number", file=path, line=line)
-    return v
-
-
 def corpus_toml_path(path: str | os.PathLike[str]) -> Path:
     """The ``corpus.toml`` of a corpus given as its directory or as the file itself."""
     p = Path(path)
@@ -193,8 +184,8 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:
         seen[name] = line
         names.append(name)
         if has_uv:
-            uv.append((_float(rec["u"], pts_path, line, "u"), _float(rec["v"], pts_path, line,
-                                                                       "v")))
+            uv.append((parse_number(rec["u"], "u", file=pts_path, line=line),
+                       parse_number(rec["v"], "v", file=pts_path, line=line)))
     if not names:
         raise InputError("no points", file=pts_path)
     index = {n: i for i, n in enumerate(names)}
@@ -223,7 +214,8 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:
             raise InputError(f"viseme {lab!r} gives point {pt!r} twice (first on line "
                              f"{filled[k][i]})", file=vis_path, line=line)
         filled[k][i] = line
-        xyz = [_float(rec[c], vis_path, line, c) * scale for c in ("x", "y", "z")]
+        xyz = [parse_number(rec[c], c, file=vis_path, line=line) * scale
+               for c in ("x", "y", "z")]
         if not all(abs(v) <= MAX_COORDINATE_CM for v in xyz):
             raise InputError(f"point {pt!r} lies {max(abs(v) for v in xyz):g} cm from the "
                              f"origin; a head's coordinates are within {MAX_COORDINATE_CM:g} cm",

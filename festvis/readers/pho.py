@@ -9,10 +9,10 @@ de6's ``a_loud``); the phone set maps them.
 
 from __future__ import annotations
 
-import math
 import re
 
 from ..errors import InputError
+from ..fields import parse_number
 from ..segments import Utterance
 from ._text import Text
 from .validate import RawSegment, build_utterance
@@ -20,16 +20,6 @@ from .validate import RawSegment, build_utterance
 NAME = "pho"
 _PAREN = re.compile(r"\(\s*([^,()\s]+)\s*,\s*([^,()\s]+)\s*\)")
 _COMMAND = re.compile(r"^\s*([A-Za-z]+)\s*=\s*(\S+)")
-
-
-def _number(token: str, src: str, line: int, what: str) -> float:
-    try:
-        value = float(token)
-    except ValueError:
-        raise InputError(f"expected {what}, found {token!r}", file=src, line=line) from None
-    if not math.isfinite(value):
-        raise InputError(f"{what} {token!r} is not a finite number", file=src, line=line)
-    return value
 
 
 def parse(text: Text, *, tier: str | None = None) -> Utterance:
@@ -59,7 +49,8 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
         if stripped.startswith(";;"):
             cmd = _COMMAND.match(stripped[2:])
             if cmd and cmd.group(1).upper() in ("T", "F"):
-                value = _number(cmd.group(2), src, lineno, f"a ratio after {cmd.group(1)}=")
+                value = parse_number(cmd.group(2), f"ratio after {cmd.group(1)}=", file=src,
+                                     line=lineno)
                 if value <= 0:
                     raise InputError(f"{cmd.group(1)}= ratio must be positive", file=src,
                                      line=lineno)
@@ -89,7 +80,7 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
             raise InputError(f"expected 'phone duration_ms [position f0]...', found "
                              f"{stripped[:40]!r}", file=src, line=lineno)
         phone, dur_tok, *values = tokens
-        duration = _number(dur_tok, src, lineno, "a duration in ms") * time_ratio
+        duration = parse_number(dur_tok, "duration in ms", file=src, line=lineno) * time_ratio
         if duration < 0:
             raise InputError(f"negative duration {dur_tok} ms for {phone!r}", file=src,
                              line=lineno)
@@ -99,8 +90,8 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
         pairs = [(values[i], values[i + 1]) for i in range(0, len(values), 2)] + pairs
         pitch = []
         for pos_tok, f0_tok in pairs:
-            pos = _number(pos_tok, src, lineno, "a pitch position in %")
-            f0 = _number(f0_tok, src, lineno, "an f0 in Hz")
+            pos = parse_number(pos_tok, "pitch position in %", file=src, line=lineno)
+            f0 = parse_number(f0_tok, "f0 in Hz", file=src, line=lineno)
             if not 0 <= pos <= 100:
                 raise InputError(f"pitch position {pos_tok} is not between 0 and 100 %",
                                  file=src, line=lineno)

@@ -40,7 +40,6 @@ import os
 import queue
 import subprocess
 import threading
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,8 +48,9 @@ import numpy as np
 from ..errors import InputError, OutputError, ToolError, UsageError
 from ..fileio import check_input_file, check_not_input, remove_temporary, temporary_beside
 from ..fileio import commit as commit_file
-from ..visemes import fps_fraction
-from ..visemes import n_frames as frame_count
+from ..frames import check_fps, fps_fraction
+from ..frames import n_frames as frame_count
+from ..wav import read_pcm16, write_wav
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".webm")
 #: Suffixes written as VP9 + Opus instead of H.264 + AAC.
@@ -114,14 +114,6 @@ class Timeline:
         return (f"audio lasts {self.audio_duration:.3f} s but the segments end at "
                 f"{self.segments_end:.3f} s ({abs(self.mismatch) * 1000:.0f} ms, "
                 f"{abs(self.mismatch) * self.fps:.1f} frames, longer {longer}); {fix}")
-
-
-def check_fps(fps: float) -> float:
-    """Return ``fps`` as a float, or raise UsageError unless 1 <= fps <= 240."""
-    fps = float(fps)
-    if not np.isfinite(fps) or not 1.0 <= fps <= 240.0:
-        raise UsageError(f"frame rate must be between 1 and 240 frames/s, got {fps:g}")
-    return fps
 
 
 def cut_range(timeline: Timeline, start: float = 0.0, end: float | None = None
@@ -214,31 +206,8 @@ def read_audio(path: str | os.PathLike[str]) -> Audio:
     """
     path = check_input_file(path, "audio", "audio file")
     if path.suffix.lower() == ".wav":
-        from scipy.io import wavfile
-
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", wavfile.WavFileWarning)
-                rate, data = wavfile.read(path)
-        except (ValueError, OSError, EOFError) as exc:
-            raise InputError(f"cannot read WAV audio: {exc}", file=path) from None
-        return Audio(_to_int16(np.asarray(data)), int(rate))
+        return Audio(*read_pcm16(path))
     return _decode_with_ffmpeg(path)
-
-
-def _to_int16(data: np.ndarray) -> np.ndarray:
-    if data.ndim == 1:
-        data = data[:, None]
-    if data.dtype == np.int16:
-        return np.ascontiguousarray(data)
-    if data.dtype.kind == "f":
-        return (np.clip(data, -1.0, 1.0) * 32767.0).round().astype(np.int16)
-    if data.dtype == np.uint8:
-        return ((data.astype(np.int16) - 128) * 256).astype(np.int16)
-    if data.dtype.kind == "i":  # int32 (also 24-bit WAV, which scipy left-justifies)
-        shift = 8 * data.dtype.itemsize - 16
-        return (data >> shift).astype(np.int16)
-    raise ValueError(f"unsupported sample type {data.dtype}")
 
 
 def _decode_with_ffmpeg(path: Path) -> Audio:
@@ -278,14 +247,6 @@ def fit_audio(audio: Audio, duration: float) -> Audio:
         pad = np.zeros((n - len(samples), samples.shape[1]), dtype=samples.dtype)
         samples = np.concatenate([samples, pad])
     return Audio(np.ascontiguousarray(samples), audio.rate)
-
-
-def write_wav(path: str | os.PathLike[str], audio: Audio) -> None:
-    """Write 16-bit PCM WAV (not atomic; callers pass a temporary path)."""
-    from scipy.io import wavfile
-
-    data = audio.samples[:, 0] if audio.samples.shape[1] == 1 else audio.samples
-    wavfile.write(path, audio.rate, data)
 
 
 # ----------------------------------------------------------------------------------------
@@ -433,7 +394,7 @@ class FrameWriter:
     def _prepare_audio(self, n_frames: int) -> str:
         fitted = fit_audio(self._audio, n_frames / self.fps)
         path = self._tmpdir / "audio.wav"
-        write_wav(path, fitted)
+        write_wav(path, fitted.samples, fitted.rate)
         return str(path)
 
     def _open_ffmpeg(self, path: Path, audio_path: str | None):

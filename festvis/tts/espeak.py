@@ -36,6 +36,7 @@ import numpy as np
 
 from ..errors import ToolError, UsageError
 from ..segments import Segment, Utterance, Word
+from ..wav import write_wav
 
 PHONESET = "espeak_de"
 
@@ -269,17 +270,6 @@ def events_to_words(text: str, phonemes: list[PhonemeEvent], words: list[WordEve
         if spans and word_text:
             out.append(Word(word_text, spans[0].start, spans[-1].end))
     return out
-
-
-def write_wav(path: str | os.PathLike[str], samples: np.ndarray, rate: int) -> Path:
-    """Write 16-bit mono PCM (atomically)."""
-    from scipy.io import wavfile
-
-    from ..fileio import atomic_path
-
-    with atomic_path(path) as tmp:
-        wavfile.write(tmp, rate, np.asarray(samples, dtype=np.int16))
-    return Path(path)
 
 
 def synthesize(text: str, voice: str = "de", *, wav_out: str | os.PathLike[str] | None = None,

@@ -21,15 +21,14 @@ import os
 import re
 import subprocess
 import unicodedata
-import wave
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..errors import InputError, ToolError, UsageError
-from ..fileio import atomic_path
 from ..resources import asset_path
 from ..segments import Segment, Utterance, Word
+from ..wav import join_waves, wave_seconds
 from . import find_program
 
 #: Name pattern a voice must have (Festival voices are ``voice_NAME`` functions).
@@ -457,21 +456,6 @@ def latest_run(directory: str | os.PathLike[str], prefix: str = PREFIX) -> RunPa
                     len(everything) - len(parts), True)
 
 
-def wave_seconds(path: str | os.PathLike[str]) -> float:
-    """Return the duration of a PCM wave file in seconds.
-
-    Raises
-    ------
-    InputError
-        If it is not a readable PCM RIFF wave.
-    """
-    try:
-        with wave.open(os.fspath(path), "rb") as w:
-            return w.getnframes() / float(w.getframerate())
-    except (wave.Error, EOFError, OSError) as exc:
-        raise InputError(f"not a readable PCM wave file: {exc}", file=path) from None
-
-
 def join_utterances(
     parts: Sequence[tuple[Utterance, float]],
     *,
@@ -530,42 +514,6 @@ def join_utterances(
     joined = Utterance(segments, phoneset=first.phoneset, source=source, format=first.format,
                        words=words, notes=notes)
     return joined, slots
-
-
-def _open_wave(path: Path) -> wave.Wave_read:
-    try:
-        return wave.open(os.fspath(path), "rb")
-    except (wave.Error, EOFError, OSError) as exc:
-        raise InputError(f"not a readable PCM wave file: {exc}", file=path) from None
-
-
-def join_waves(waves: Sequence[Path], slots: Sequence[float], out: Path) -> Path:
-    """Concatenate PCM waves, each padded with silence to its slot length (s).
-
-    Raises
-    ------
-    InputError
-        If a wave cannot be read or the waves differ in rate, width or channels.
-    """
-    params = None
-    with atomic_path(out) as tmp, wave.open(os.fspath(tmp), "wb") as dst:
-        for path, slot in zip(waves, slots, strict=True):
-            with _open_wave(path) as src:
-                p = (src.getnchannels(), src.getsampwidth(), src.getframerate())
-                if params is None:
-                    params = p
-                    dst.setnchannels(p[0])
-                    dst.setsampwidth(p[1])
-                    dst.setframerate(p[2])
-                elif p != params:
-                    raise InputError(f"wave format {p} differs from the first part's {params} "
-                                     "(channels, bytes per sample, rate)", file=path)
-                n = src.getnframes()
-                dst.writeframes(src.readframes(n))
-                pad = round(slot * p[2]) - n
-                if pad > 0:
-                    dst.writeframes(b"\x00" * (pad * p[0] * p[1]))
-    return out
 
 
 def collect(
