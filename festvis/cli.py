@@ -85,8 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
         "and German text.",
     )
     parser.add_argument("--version", action="version", version=f"festvis {__version__}")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bars or notes")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks for errors")
+    _add_global_arguments(parser)
     top = parser.add_subparsers(dest="command", metavar="COMMAND")
     groups: dict[str, argparse._SubParsersAction] = {}
     for module in _load_commands():
@@ -99,9 +98,22 @@ def build_parser() -> argparse.ArgumentParser:
                 groups[words[0]] = group.add_subparsers(dest="subcommand", metavar="SUBCOMMAND")
                 group.set_defaults(_group_parser=group)
             sub = groups[words[0]].add_parser(words[1], help=module.HELP, description=module.HELP)
+        _add_global_arguments(sub, default=argparse.SUPPRESS)
         module.add_arguments(sub)
         sub.set_defaults(_run=module.run)
     return parser
+
+
+def _add_global_arguments(parser: argparse.ArgumentParser, default: object = False) -> None:
+    """``-q``/``--quiet`` and ``--debug``: before the command, or after it.
+
+    On a command's parser the default is ``SUPPRESS``, so that an option given before
+    the command is not reset by the command's parser.
+    """
+    parser.add_argument("-q", "--quiet", action="store_true", default=default,
+                        help="no progress bars or notes")
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="show tracebacks for errors")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -133,7 +133,7 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
     -------
     Curves
     """
-    check_fps(fps)
+    check_fps(fps, "fps")
     if model is None:
         from .model import load_model
 

@@ -31,7 +31,7 @@ SIZE = "96x72"
 FPS = "10"
 
 ROWS = [
-    # id, input, audio, model, coarticulation, viseme_map, view, size, fps, condition,
+    # id, input, audio, head, coarticulation, viseme_map, view, size, fps, condition,
     # noise, snr_db, audio_from, seed, tts
     ("t_av", "Mama", "", "", "", "", "", SIZE, FPS, "av", "", "", "", "", ""),
     ("t_v", "Mama", "", "", "", "", "", SIZE, FPS, "v", "", "", "", "", ""),
@@ -93,13 +93,13 @@ def _tree(outdir: Path) -> dict[str, str]:
             for p in sorted(outdir.rglob("*")) if p.is_file()}
 
 
-#: A copy of the bundled head that every batch here uses by default (``--model``), so
+#: A copy of the bundled head that every batch here uses by default (``--head``), so
 #: that the tests compare like with like even if the bundled head is rebuilt meanwhile.
 _HEAD: list[Path] = []
 
 
 def _cli(*args: str, quiet: bool = True) -> list[str]:
-    return [*(["--quiet"] if quiet else []), "batch", *args, "--model", str(_HEAD[0])]
+    return [*(["--quiet"] if quiet else []), "batch", *args, "--head", str(_HEAD[0])]
 
 
 def _batch(*args: str) -> int:

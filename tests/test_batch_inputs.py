@@ -53,7 +53,7 @@ def _inputs(folder: Path) -> Path:
         ("i_plain", "Oma", "", "", "", "", "", ""),
     ]
     manifest = folder / "m.csv"
-    lines = ["id,input,audio,noise,snr_db,model,viseme_map,coarticulation,size,fps"]
+    lines = ["id,input,audio,noise,snr_db,head,viseme_map,coarticulation,size,fps"]
     lines += [",".join([*row, SIZE, FPS]) for row in rows]
     manifest.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return manifest

@@ -68,7 +68,7 @@ def test_utf16_export(tmp_path):
 
 
 def test_column_names_are_matched_loosely():
-    assert normalize_column("Head model") == "model"
+    assert normalize_column("Head model") == "head"
     assert normalize_column(" SNR (dB) ") == "snr_db"
     assert normalize_column("Audio-From") == "audio_from"
     assert normalize_column("Viseme map") == "viseme_map"
@@ -283,7 +283,7 @@ def test_command_line_defaults_are_checked(tmp_path):
 
 @pytest.mark.parametrize("option", [["--view", "top"], ["--size", "95x72"], ["--fps", "0"],
                                     ["--map", "nomap"], ["--tts", "google"],
-                                    ["--coarticulation", "magic"], ["--model", "nope.npz"],
+                                    ["--coarticulation", "magic"], ["--head", "nope.npz"],
                                     ["--phoneset", "klingon"], ["--antialias", "ssaa"]])
 def test_bad_command_line_defaults_stop_before_anything_is_written(tmp_path, capsys, option):
     from festvis.cli import main

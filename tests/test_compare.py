@@ -42,7 +42,7 @@ def sentence(realdata, tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def report(sentence, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("rep") / "report"
-    assert main(["-q", "compare", str(sentence), "--models", MODELS, "--no-video",
+    assert main(["-q", "compare", str(sentence), "--coarticulation", MODELS, "--no-video",
                  "-o", str(out)]) == 0
     return out
 
@@ -150,8 +150,8 @@ def test_reference_from_one_model_matches_it(sentence, curves_of, tmp_path):
     assert main(["-q", "curves", str(sentence), "--coarticulation", "spline", "-o",
                  str(ref)]) == 0
     out = tmp_path / "rep"
-    assert main(["-q", "compare", str(sentence), "--models", MODELS, "--reference", str(ref),
-                 "--no-video", "-o", str(out)]) == 0
+    assert main(["-q", "compare", str(sentence), "--coarticulation", MODELS, "--reference",
+                 str(ref), "--no-video", "-o", str(out)]) == 0
     rows = _rows(out / "agreement.csv")
     by = {(r["model"], r["quantity"]): r for r in rows}
     assert {q for _, q in by} >= {"jaw1", "lar1", "lip_aperture_mm", "lowerlip_teeth_mm"}
@@ -203,7 +203,7 @@ def test_side_by_side_video_with_audio(sentence, tmp_path):
     wav = tmp_path / "w5.wav"
     write_wav(wav, tone.astype(np.int16), rate)
     out = tmp_path / "rep"
-    assert main(["-q", "compare", str(sentence), "--models", MODELS, "--audio", str(wav),
+    assert main(["-q", "compare", str(sentence), "--coarticulation", MODELS, "--audio", str(wav),
                  "--size", "96x72", "--fps", "12.5", "-o", str(out)]) == 0
     video = out / "compare.mp4"
     with imageio.get_reader(video, "ffmpeg") as reader:
@@ -223,7 +223,7 @@ def test_side_by_side_video_with_audio(sentence, tmp_path):
 
 def test_bad_input_is_one_line_and_writes_nothing(sentence, tmp_path, capsys):
     out = tmp_path / "rep"
-    assert main(["compare", str(sentence), "--models", "spline,nosuch", "--no-video",
+    assert main(["compare", str(sentence), "--coarticulation", "spline,nosuch", "--no-video",
                  "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "nosuch" in err
@@ -239,7 +239,7 @@ def test_bad_input_is_one_line_and_writes_nothing(sentence, tmp_path, capsys):
     (keep / "thesis.tex").write_text("x")
     assert main(["compare", str(sentence), "--no-video", "-o", str(keep)]) == 2
     assert "not replacing" in capsys.readouterr().err and (keep / "thesis.tex").exists()
-    assert main(["compare", str(sentence), "--models", "spline,spline", "--no-video",
+    assert main(["compare", str(sentence), "--coarticulation", "spline,spline", "--no-video",
                  "-o", str(out)]) == 2
     assert "more than once" in capsys.readouterr().err
 

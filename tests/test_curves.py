@@ -302,7 +302,7 @@ def test_curves_command(tmp_path, capsys):
     (["--map", "nope", "-o", "x.csv"], "no viseme map named 'nope'"),
     (["--param", "nonsense=1", "-o", "x.csv"], "no parameter|unexpected keyword"),
     (["--textgrid", "x.txt", "-o", "x.csv"], "TextGrid"),
-    (["--model", "missing.npz", "-o", "x.csv"], "missing.npz"),
+    (["--head", "missing.npz", "-o", "x.csv"], "missing.npz"),
     (["--fps", "0", "-o", "x.csv"], "frame rate"),
     (["--fps", "inf", "-o", "x.csv"], "--fps: frame rate"),
     (["--fps", "nan", "-o", "x.csv"], "--fps: frame rate"),

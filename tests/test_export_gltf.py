@@ -79,7 +79,7 @@ def exports(tmp_path_factory) -> dict[str, Path]:
     for name in SENTENCES:
         target = out / (Path(name).stem + ".glb")
         assert main(["-q", "export", str(DATA / name), "-o", str(target),
-                     "--models", "cohen-massaro,spline"]) == 0
+                     "--coarticulation", "cohen-massaro,spline"]) == 0
         files[name] = target
     gltf = out / "lampe_text.gltf"
     assert main(["-q", "export", str(DATA / "lampe.pho"), "-o", str(gltf)]) == 0
@@ -188,9 +188,9 @@ def test_audio_and_timing_beside(exports, tmp_path):
 def test_bad_requests_are_one_line_errors(tmp_path, capsys):
     assert main(["export", str(DATA / "lampe.pho"), "-o", str(tmp_path / "x.fbx")]) == 2
     assert "as .glb or .gltf" in capsys.readouterr().err
-    assert main(["export", str(DATA / "lampe.pho"), "--models", "spline,,x",
+    assert main(["export", str(DATA / "lampe.pho"), "--coarticulation", "spline,,x",
                  "-o", str(tmp_path / "x.glb")]) == 2
-    assert main(["export", str(DATA / "lampe.pho"), "--models", "no-such-model",
+    assert main(["export", str(DATA / "lampe.pho"), "--coarticulation", "no-such-model",
                  "-o", str(tmp_path / "x.glb")]) == 2
     assert list(tmp_path.iterdir()) == []
 

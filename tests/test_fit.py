@@ -168,7 +168,7 @@ def _figures(out: str) -> dict[str, tuple[float, float]]:
 def test_fit_recovers_known_parameters_and_lowers_heldout_error(refdir, tmp_path, capsys):
     out = tmp_path / "fitted.toml"
     # two of the four fitted groups were changed; the other two must stay at factor 1
-    rc = main(["fit", str(refdir), "--model", "cohen-massaro", "--fit", "bilabial.a.*",
+    rc = main(["fit", str(refdir), "--coarticulation", "cohen-massaro", "--fit", "bilabial.a.*",
                "--fit", "rounded_vowel.theta_anticipatory.*", "--fit", "labiodental.a.*",
                "--fit", "alveolar.theta_carryover.*", "--tie", "--holdout", "0.34",
                "-o", str(out)])
@@ -222,7 +222,7 @@ def test_fitted_file_loads_into_compare(refdir, tmp_path, capsys):
     assert main(["-q", "fit", str(refdir), "--fit", "bilabial.a.*", "--tie", "--holdout", "0",
                  "-o", str(fitted)]) == 0
     report = tmp_path / "rep"
-    rc = main(["-q", "compare", str(refdir / "de1_w5.pho"), "--models",
+    rc = main(["-q", "compare", str(refdir / "de1_w5.pho"), "--coarticulation",
                f"cohen-massaro,cohen-massaro@{fitted}", "--reference",
                str(refdir / "de1_w5.csv"), "--no-video", "-o", str(report)])
     assert rc == 0
@@ -247,7 +247,7 @@ def test_fit_list_and_errors(refdir, tmp_path, capsys):
     rc = main(["fit", str(lonely), "-o", str(tmp_path / "x.toml")])
     err = capsys.readouterr().err
     assert rc == 2 and "lonely.csv: no segmentation file lonely.*" in err
-    rc = main(["fit", str(refdir), "--model", "spline", "-o", str(tmp_path / "x.toml")])
+    rc = main(["fit", str(refdir), "--coarticulation", "spline", "-o", str(tmp_path / "x.toml")])
     assert rc == 2 and "no numeric parameters" in capsys.readouterr().err
 
 

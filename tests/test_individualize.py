@@ -242,7 +242,7 @@ def test_the_individualized_model_renders(individualized, person, tmp_path):
     pho = tmp_path / "aba.pho"
     pho.write_text("_ 100\na: 250\nb 90\na: 250\n_ 100\n")
     frames = tmp_path / "frames"
-    rc = main(["render", str(pho), "--model", str(path), "-o", f"{frames}/", "--size", "160x200",
+    rc = main(["render", str(pho), "--head", str(path), "-o", f"{frames}/", "--size", "160x200",
                "--fps", "10", "--silent"])
     assert rc == 0
     images = sorted(frames.glob("*.png"))

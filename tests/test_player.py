@@ -141,7 +141,7 @@ def test_page_plays_offline_and_matches_the_video(tmp_path, chromium):
     pho = tmp_path / "maam.pho"
     pho.write_text(PHO)
     page = tmp_path / "page.html"
-    assert main(["-q", "player", str(pho), "-o", str(page), "--models", ",".join(MODELS),
+    assert main(["-q", "player", str(pho), "-o", str(page), "--coarticulation", ",".join(MODELS),
                  "--size", f"{SIZE[0]}x{SIZE[1]}"]) == 0
     text = page.read_text()
     assert "http://" not in text.replace("http://www.w3.org/", "")  # namespaces are not requests
@@ -272,7 +272,7 @@ def test_page_writes_atomically(tmp_path):
     # a failing run (an unknown model) leaves no page
     pho = tmp_path / "a.pho"
     pho.write_text(PHO)
-    assert main(["player", str(pho), "--models", "spline,nope", "-o",
+    assert main(["player", str(pho), "--coarticulation", "spline,nope", "-o",
                  str(tmp_path / "p.html")]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.pho"]
     assert Path(tmp_path / "a.pho").exists()

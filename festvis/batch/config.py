@@ -24,6 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..frames import fps_problem
+from ..options import size_problem, video_size_problem
 from .layout import check_id
 from .manifest import Manifest, ManifestRow
 
@@ -38,8 +40,6 @@ NOISE_ALIASES = {"ssn": "speech-shaped", "speechshaped": "speech-shaped",
                  "speech-shaped-noise": "speech-shaped", "white-noise": "white",
                  "": "none", "off": "none", "no": "none"}
 SNR_RANGE_DB = (-60.0, 60.0)
-MAX_FPS = 240.0
-MAX_SIZE = 4096
 
 
 @dataclass(frozen=True)
@@ -404,36 +404,46 @@ class _Resolver:
         return text
 
     @staticmethod
-    def number(column: str, value: Any, low: float, high: float, unit: str) -> float:
+    def float_cell(column: str, value: Any, unit: str) -> float:
+        """A cell as a float (``2,5`` and a minus sign as spreadsheets write them)."""
         if isinstance(value, bool):
             raise CellError(f"column {column!r}: expected a number ({unit}), got {value!r}")
         try:
-            number = float(str(value).strip().replace(",", ".").replace("\u2212", "-")) \
+            return float(str(value).strip().replace(",", ".").replace("\u2212", "-")) \
                 if isinstance(value, str) else float(value)
         except (TypeError, ValueError):
             raise CellError(f"column {column!r}: expected a number ({unit}), "
                             f"got {value!r}") from None
+
+    @staticmethod
+    def number(column: str, value: Any, low: float, high: float, unit: str) -> float:
+        number = _Resolver.float_cell(column, value, unit)
         if not math.isfinite(number) or not low <= number <= high:
             raise CellError(f"column {column!r}: {value!r} is outside {low:g} to {high:g} {unit}")
         return number
 
     @staticmethod
     def size(value: Any) -> tuple[int, int]:
-        if isinstance(value, list | tuple) and len(value) == 2:
-            parts = [str(v) for v in value]
-            value = "x".join(parts)
-        else:
-            parts = re.split(r"\s*[x×X*,]\s*", str(value).strip())
-        try:
-            width, height = (int(p) for p in parts)
-        except ValueError:
-            raise CellError(f"column 'size': expected WIDTHxHEIGHT such as 640x480, "
-                            f"got {value!r}") from None
-        for n in (width, height):
-            if not 16 <= n <= MAX_SIZE or n % 2:
-                raise CellError(f"column 'size': {value!r}: width and height must be even "
-                                f"numbers from 16 to {MAX_SIZE} (H.264 needs even sizes)")
-        return width, height
+        """The one frame-size rule, and even sides (every item is an H.264 video)."""
+        if isinstance(value, list | tuple) and len(value) == 2 and all(
+                isinstance(v, str) and v.strip().isdigit() for v in value):
+            value = tuple(int(v) for v in value)
+        size, problem = size_problem(value)
+        if size is None:
+            raise CellError(f"column 'size': {problem}")
+        odd = video_size_problem(size)
+        if odd is not None:
+            raise CellError(f"column 'size': {odd}")
+        return size
+
+    @staticmethod
+    def fps(value: Any) -> float:
+        """The one frame-rate rule (:func:`festvis.frames.check_fps`), for column ``fps``."""
+        number = _Resolver.float_cell("fps", value, "frames/s")
+        problem = fps_problem(number)
+        if problem is not None:
+            raise CellError(f"column 'fps': {problem}")
+        return number
 
     @staticmethod
     def seed(value: Any) -> int:
@@ -573,17 +583,17 @@ class _Resolver:
         d = self.defaults
         condition = self.choice("condition", values.get("condition", d.condition), CONDITIONS)
         video = self.source(values)
-        model_written = values.get("model", d.model)
+        model_written = values.get("head", d.model)
         model_path = model_sha = None
         if model_written is not None:
-            path, model_sha = self.file("model", str(model_written))
+            path, model_sha = self.file("head", str(model_written))
             model_path, model_written = str(path), str(model_written)
         else:
             model_sha = self.bundled_model_sha()
         vmap = str(values.get("viseme_map", d.viseme_map)).strip()
         vmap_path, vmap_sha = self.viseme_map(vmap)
         width, height = self.size(values.get("size", d.size))
-        fps = self.number("fps", values.get("fps", d.fps), 1.0, MAX_FPS, "frames/s")
+        fps = self.fps(values.get("fps", d.fps))
         noise_cell = str(values.get("noise", "none")).strip()
         noise = noise_cell.lower().replace("_", "-").replace(" ", "-")
         noise = NOISE_ALIASES.get(noise, noise)
@@ -657,14 +667,14 @@ def check_defaults(defaults: Defaults, base: Path | None = None) -> None:
         ("--condition", lambda: resolver.choice("condition", d.condition, CONDITIONS)),
         ("--tts", lambda: resolver.tts(d.tts)),
         ("--size", lambda: resolver.size(d.size)),
-        ("--fps", lambda: resolver.number("fps", d.fps, 1.0, MAX_FPS, "frames/s")),
+        ("--fps", lambda: resolver.fps(d.fps)),
         ("--view", lambda: resolver.choice("view", d.view, resolver.views)),
         ("--backend", lambda: resolver.choice("backend", d.backend, resolver.backends)),
         ("--unknown", lambda: resolver.choice("unknown", d.unknown, ("error", "warn"))),
         ("--map", lambda: resolver.viseme_map(d.viseme_map)),
     ]
     if d.model is not None and not Path(d.model).is_file():
-        raise UsageError("--model: no such file", file=d.model)
+        raise UsageError("--head: no such file", file=d.model)
     for option, check in checks:
         try:
             check()

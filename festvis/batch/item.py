@@ -148,7 +148,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
     FestvisError
         For a problem with the item's inputs; its outputs are removed.
     """
-    from ..curves import compute_curves
+    from ..api import compute_curves
     from ..model import load_model
     from ..render import TimelineWarning, render_curves
 
@@ -169,7 +169,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
             else:
                 wav, info = _soundtrack(config, own_wav, workdir, outdir)
             model = load_model(config.model_path)
-            curves = compute_curves(utt, model, viseme_map=config.viseme_map_path
+            curves = compute_curves(utt, head=model, viseme_map=config.viseme_map_path
                                     or config.viseme_map, coarticulation=config.coarticulation,
                                     fps=config.fps)
             if config.condition == "a":

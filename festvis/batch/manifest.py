@@ -36,7 +36,7 @@ COLUMNS: dict[str, str] = {
              "'text:' or 'file:' to force one reading.",
     "audio": "Recording that belongs to a segmentation input (WAV). Default: the audio the "
              "segmentation names, if any.",
-    "model": "Head model file (.npz from festvis build-model/individualize). Default: the "
+    "head": "Head model file (.npz from festvis build-model/individualize). Default: the "
              "bundled generic head.",
     "coarticulation": "Coarticulation model name (default cohen-massaro).",
     "viseme_map": "Viseme map name or .toml file (default 'default').",
@@ -59,8 +59,7 @@ COLUMNS: dict[str, str] = {
 
 #: Other spellings of column names (after normalisation).
 ALIASES: dict[str, str] = {
-    "head_model": "model",
-    "head": "model",
+    "head_model": "head",
     "coarticulation_model": "coarticulation",
     "coart": "coarticulation",
     "map": "viseme_map",
@@ -71,6 +70,11 @@ ALIASES: dict[str, str] = {
     "audio_source": "audio_from",
     "voice": "tts",
     "cond": "condition",
+}
+
+#: Old column names: a manifest that uses one gets an error naming the new one.
+RENAMED: dict[str, str] = {
+    "model": "head",
 }
 
 REQUIRED = ("id", "input")
@@ -161,6 +165,8 @@ def _check_columns(headers: list[str], path: Path, line: int,
             mapped.append(None)
             continue
         key = normalize_column(header)
+        if key in RENAMED:
+            raise InputError(f"column {header!r} is now {RENAMED[key]!r}", file=path, line=line)
         if key in COLUMNS:
             if key in seen:
                 raise InputError(f"column {header!r} repeats column {seen[key]!r}",

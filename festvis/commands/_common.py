@@ -63,8 +63,46 @@ def load_input(args: argparse.Namespace) -> Utterance:
     return read(args.input, options=ReadOptions.from_args(args))
 
 
+class RenamedOption(argparse.Action):
+    """An old spelling of an option: using it is a one-line error naming the new one.
+
+    ``--model`` was the head model in most commands and the coarticulation model in
+    ``fit``; now ``--head`` is always a head model file and ``--coarticulation`` always
+    a coarticulation model.
+    """
+
+    def __init__(self, option_strings: list[str], dest: str, *, new: str, what: str,
+                 **_: object) -> None:
+        super().__init__(option_strings, dest=argparse.SUPPRESS, nargs="?",
+                         default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+        self.new, self.what = new, what
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        parser.error(f"{option_string} is now {self.new} ({self.what})")
+
+
+def add_renamed(parser: argparse.ArgumentParser, old: str, new: str, what: str) -> None:
+    """Make the old option spelling ``old`` an error that names ``new``."""
+    parser.add_argument(old, action=RenamedOption, new=new, what=what)
+
+
+def add_head_argument(parser: argparse.ArgumentParser, help_text: str | None = None, *,
+                      old_spelling: bool = True) -> None:
+    """Add ``--head MODEL.npz`` (a head model file); ``--model`` is an error naming it.
+
+    ``old_spelling=False`` where ``--model`` meant something else (``fit``: the
+    coarticulation model).
+    """
+    parser.add_argument("--head", default=None, metavar="MODEL.npz",
+                        help=help_text or "head model file (.npz from build-model or "
+                        "individualize; default: the bundled generic head)")
+    if old_spelling:
+        add_renamed(parser, "--model", "--head", "a head model file")
+
+
 def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--coarticulation``, ``--param``, ``--map`` and ``--model``.
+    """Add ``--coarticulation``, ``--param``, ``--map`` and ``--head``.
 
     The options every command that computes articulatory curves shares (``curves``,
     ``render``, ``say``, ``festival``).
@@ -80,5 +118,4 @@ def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="default", metavar="MAP",
                         help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
                              "file (default: %(default)s)")
-    parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="articulatory model file (default: the bundled generic head)")
+    add_head_argument(parser)

@@ -19,19 +19,10 @@ BACKENDS = ("moderngl", "pyrender")
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """``"640x480"`` -> ``(640, 480)``; UsageError for anything else."""
-    from ..errors import UsageError
+    """``"640x480"`` -> ``(640, 480)``: the one frame-size rule, named ``--size``."""
+    from ..options import parse_size as parse
 
-    w, sep, h = text.lower().partition("x")
-    try:
-        size = (int(w), int(h))
-    except ValueError:
-        size = None
-    if not sep or size is None or size[0] <= 0 or size[1] <= 0:
-        raise UsageError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 640x480")
-    if size[0] > 8192 or size[1] > 8192:
-        raise UsageError(f"--size {text!r}: at most 8192x8192")
-    return size
+    return parse(text, "--size")
 
 
 def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480",
@@ -146,13 +137,13 @@ def encoder_from_args(args: argparse.Namespace):
 
 def curves_from_args(utt, model, args: argparse.Namespace):
     """Compute the curves of ``utt`` with the model, map and coarticulation options."""
+    from ..api import compute_curves
     from ..coarticulation import parse_params
-    from ..curves import compute_curves
     from ..frames import check_fps
     from ..visemes import load_viseme_map
 
     fps = check_fps(args.fps, "--fps")
-    return compute_curves(utt, model, viseme_map=load_viseme_map(args.map),
+    return compute_curves(utt, head=model, viseme_map=load_viseme_map(args.map),
                           coarticulation=args.coarticulation, fps=fps,
                           params=parse_params(args.param))
 
@@ -189,9 +180,10 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
     """
     import warnings
 
-    from ..render import TimelineWarning, render_animation
-    from ..render.video import output_kind
+    from ..api import write_video
     from ..frames import fps_text
+    from ..render import TimelineWarning
+    from ..render.video import output_kind
 
     options = look_from_args(args)
     encoder = encoder_from_args(args)
@@ -202,11 +194,9 @@ def render_and_report(curves, model, output: str, args: argparse.Namespace, *,
     with warnings.catch_warnings():
         # the mismatch is reported below as a note, once
         warnings.simplefilter("ignore", TimelineWarning)
-        result = render_animation(model, curves.alpha, curves.fps, output,
-                                  segments_end=curves.utterance.end, audio=audio,
-                                  options=options, encoder=encoder, quiet=args.quiet,
-                                  start=getattr(args, "start", 0.0),
-                                  end=getattr(args, "end", None))
+        result = write_video(curves, output, audio=audio, head=model, options=options,
+                             encoder=encoder, quiet=args.quiet,
+                             start=getattr(args, "start", 0.0), end=getattr(args, "end", None))
     if not args.quiet:
         for note in [*notes, *result.notes]:
             print(f"festvis: note: {note}", file=sys.stderr)

@@ -13,6 +13,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._common import add_head_argument
+
 NAME = ("annotate",)
 HELP = "mark the reference points on a frontal and a profile photo in a local web page"
 
@@ -27,9 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--side", choices=("left", "right"), default=None,
                         help="which side of the speaker the profile photo shows (default: "
                              "that of an existing LANDMARKS.json, else right)")
-    parser.add_argument("--model", metavar="BASE", default=None,
-                        help="base model whose reference points are shown (default: the "
-                             "bundled generic head)")
+    add_head_argument(parser, "base head model whose reference points are shown (default: "
+                      "the bundled generic head)")
     parser.add_argument("--port", type=int, default=0,
                         help="port to listen on (default: any free port)")
     parser.add_argument("--host", default="127.0.0.1",
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     if initial is not None and args.side and initial.side != args.side:
         raise UsageError(f"{output} was marked on a {initial.side} profile, but --side is "
                          f"{args.side}")
-    model = load_model(args.model)
+    model = load_model(args.head)
     if args.auto and initial is None:
         initial = _auto_initial(model, front, profile, side)
     config = page_config(model, side, initial)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ._common import add_head_argument
+
 NAME = ("batch",)
 HELP = "make many stimuli from a manifest (CSV or JSON Lines), resumable, in parallel"
 
@@ -33,15 +35,6 @@ def _epilog() -> str:
     return _EPILOG.format(columns="\n".join(lines))
 
 
-def _size(text: str) -> tuple[int, int]:
-    import re
-
-    match = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", text)
-    if not match:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}")
-    return int(match.group(1)), int(match.group(2))
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``festvis batch``."""
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
@@ -64,14 +57,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--check", action="store_true",
                         help="only check the manifest and say what would be made")
     defaults = parser.add_argument_group("defaults for empty cells")
-    defaults.add_argument("--model", metavar="FILE", help="head model (default: bundled head)")
+    add_head_argument(defaults, "head model file (default: the bundled generic head)")
     defaults.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
                           help="coarticulation model (default %(default)s)")
     defaults.add_argument("--map", dest="viseme_map", default="default", metavar="NAME",
                           help="viseme map name or .toml file (default %(default)s)")
     defaults.add_argument("--view", default="front",
                           help="front, profile or three-quarter (default %(default)s)")
-    defaults.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+    defaults.add_argument("--size", default="640x480", metavar="WxH",
                           help="frame size in pixels (default 640x480)")
     defaults.add_argument("--fps", type=float, default=25.0,
                           help="frames per second (default %(default)g)")
@@ -98,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
     from ..batch import Defaults, default_jobs, run_batch
 
     # paths on the command line are relative to the working directory, not the manifest
-    model = None if args.model is None else str(Path(args.model).absolute())
+    model = None if args.head is None else str(Path(args.head).absolute())
     vmap = args.viseme_map
     if vmap.lower().endswith(".toml") or "/" in vmap:
         vmap = str(Path(vmap).absolute())

@@ -10,23 +10,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_input_arguments, fps_type, load_input
+from ._common import add_head_argument, add_input_arguments, add_renamed, fps_type, load_input
 
 NAME = ("compare",)
 HELP = "compare coarticulation models on one utterance: plots, measures, side-by-side video"
 
 DEFAULT_MODELS = "spline,cohen-massaro"
-
-
-def _size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, e.g. 320x240, got {text!r}"
-                                         ) from None
-    if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise argparse.ArgumentTypeError(f"size {text} out of range 16..4096")
-    return w, h
 
 
 def _positive(text: str) -> float:
@@ -41,7 +30,7 @@ def _positive(text: str) -> float:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_input_arguments(parser)
-    parser.add_argument("--models", default=DEFAULT_MODELS, metavar="LIST",
+    parser.add_argument("--coarticulation", default=DEFAULT_MODELS, metavar="LIST",
                         help="comma-separated coarticulation models; NAME@PARAMS.toml or "
                              "PARAMS.toml uses parameters written by 'festvis fit' "
                              f"(default: {DEFAULT_MODELS})")
@@ -52,18 +41,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="default", metavar="M",
                         help="viseme map: a name in viseme_maps/ or a TOML file "
                              "(default: default)")
-    parser.add_argument("--head", metavar="MODEL.npz",
-                        help="articulatory head model file (default: the bundled generic head)")
+    add_renamed(parser, "--models", "--coarticulation", "the comma-separated coarticulation "
+                "models to compare")
+    add_head_argument(parser)
     parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="video frame rate (default: 25): of the side-by-side video, the "
                              "frame-to-frame steps and the closures seen on a video frame")
-    parser.add_argument("--analysis-fps", type=_positive, default=100.0, metavar="N",
+    parser.add_argument("--analysis-fps", type=fps_type, default=100.0, metavar="N",
                         help="frame rate of the curves the measures, tables and plots are "
                              "computed from (default: 100); values between frames are "
                              "interpolated linearly")
     parser.add_argument("--no-video", dest="video", action="store_false",
                         help="leave out the side-by-side video (the slow part)")
-    parser.add_argument("--size", type=_size, default=(640, 480), metavar="WxH",
+    parser.add_argument("--size", default="640x480", metavar="WxH",
                         help="size of each head in the video (default: 640x480, as render's "
                              "frame)")
     sound = parser.add_mutually_exclusive_group()
@@ -104,11 +94,18 @@ def run(args: argparse.Namespace) -> int:
     from ..compare.reference import read_reference
     from ..errors import UsageError
     from ..fileio import private_temporary_directory
+    from ..frames import check_fps
     from ..model import load_model
+    from ..options import parse_size, video_size_problem
 
     if args.mbrola_ignore_missing and args.mbrola is None:
         raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
-    specs = parse_models(args.models)
+    fps = check_fps(args.fps, "--fps")
+    analysis_fps = check_fps(args.analysis_fps, "--analysis-fps")
+    cell = parse_size(args.size, "--size")
+    if args.video and video_size_problem(cell):
+        raise UsageError(f"--size: {video_size_problem(cell)}")
+    specs = parse_models(args.coarticulation)
     head = load_model(args.head)
     reference = read_reference(args.reference) if args.reference else None
     with private_temporary_directory("compare") as tmp:
@@ -129,19 +126,21 @@ def run(args: argparse.Namespace) -> int:
                                  f"{'standard input' if args.input == '-' else args.input}")
         else:
             utt = load_input(args)
-        return _compare(args, utt, head, specs, reference, audio)
+        return _compare(args, utt, head, specs, reference, audio, fps=fps,
+                        analysis_fps=analysis_fps, cell=cell)
 
 
-def _compare(args, utt, head, specs, reference, audio) -> int:
+def _compare(args, utt, head, specs, reference, audio, *, fps: float, analysis_fps: float,
+             cell: tuple[int, int]) -> int:
     from ..compare.comparison import compare
     from ..compare.metrics import Thresholds
     from ..compare.report import write_report
 
     thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
                             target_mm=args.target_mm, rest_mm=args.rest_mm)
-    comp = compare(utt, head, specs, viseme_map=args.map, fps=args.fps,
-                   analysis_fps=args.analysis_fps, reference=reference, thresholds=thresholds)
-    out = write_report(comp, args.output, video=args.video, cell=args.size, audio=audio,
+    comp = compare(utt, head, specs, viseme_map=args.map, fps=fps,
+                   analysis_fps=analysis_fps, reference=reference, thresholds=thresholds)
+    out = write_report(comp, args.output, video=args.video, cell=cell, audio=audio,
                        backend=args.backend, view=args.view, framing=args.framing,
                        quiet=args.quiet)
     if not args.quiet:

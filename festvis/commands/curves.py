@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     check_fps(args.fps, "--fps")
     params = parse_params(args.param)
     vmap = load_viseme_map(args.map)
-    model = load_model(args.model)
+    model = load_model(args.head)
     utt = load_input(args)
     curves = compute_curves(utt, model, viseme_map=vmap, coarticulation=args.coarticulation,
                             fps=args.fps, params=params)

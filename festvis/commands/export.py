@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, fps_type, load_input
+from ._common import add_curve_arguments, add_input_arguments, add_renamed, fps_type, load_input
 
 NAME = ("export",)
 HELP = "export an utterance's animated head as glTF (.glb, .gltf) with its audio beside it"
@@ -31,10 +31,10 @@ def add_sound_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_models_argument(parser: argparse.ArgumentParser) -> None:
-    """Add ``--models A,B``: several coarticulation models, one animation each."""
-    parser.add_argument("--models", default=None, metavar="A,B,...",
-                        help="several coarticulation models, comma-separated (one animation "
-                             "each, in sync); overrides --coarticulation")
+    """``--coarticulation A,B`` takes several models (one animation each); ``--models`` was
+    the old spelling of that and is an error naming it."""
+    add_renamed(parser, "--models", "--coarticulation", "one coarticulation model, or several "
+                "comma-separated")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,16 +56,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def model_names(args: argparse.Namespace) -> list[str]:
-    """The coarticulation models asked for: ``--models`` split, or ``--coarticulation``."""
+    """The coarticulation models asked for: ``--coarticulation A,B`` split at commas."""
     from ..errors import UsageError
 
-    if args.models is None:
-        return [args.coarticulation]
-    names = [n.strip() for n in args.models.split(",")]
+    text = args.coarticulation
+    names = [n.strip() for n in text.split(",")]
     if not all(names):
-        raise UsageError(f"--models {args.models!r}: expected names separated by commas")
+        raise UsageError(f"--coarticulation {text!r}: expected names separated by commas")
     if len(set(names)) != len(names):
-        raise UsageError(f"--models {args.models!r}: a model is named twice")
+        raise UsageError(f"--coarticulation {text!r}: a model is named twice")
     return names
 
 
@@ -137,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_output(args.output)
     names = model_names(args)
-    model = load_model(args.model)
+    model = load_model(args.head)
     with private_temporary_directory("export") as tmp:
         utt, audio, source = input_and_sound(args, tmp)
         curves = curves_for(utt, model, args, names)

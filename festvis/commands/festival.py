@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         festival_program(args.festival)
     if args.phoneset is not None:
         load_phoneset(args.phoneset)
-    model = load_model(args.model)
+    model = load_model(args.head)
     if args.keep:
         for name in ("festival.wav", "festival.segs"):
             check_companion(Path(args.keep) / name, args.output, args.force)

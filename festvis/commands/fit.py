@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import FORMAT_CHOICES
+from ._common import FORMAT_CHOICES, add_head_argument, add_renamed
 
 NAME = ("fit",)
 HELP = "fit a coarticulation model's parameters to reference trajectories (least squares)"
@@ -34,8 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="reference utterances: directories of NAME.<segmentation> + "
                              "NAME.csv pairs, segmentation files (NAME.csv beside them) or "
                              "reference CSV files (their segmentation beside them)")
-    parser.add_argument("--model", default="cohen-massaro", metavar="NAME",
+    parser.add_argument("--coarticulation", default="cohen-massaro", metavar="NAME",
                         help="coarticulation model to fit (default: %(default)s)")
+    add_renamed(parser, "--model", "--coarticulation", "the coarticulation model to fit")
     parser.add_argument("--params", metavar="FILE",
                         help="start from this parameter file (default: the model's defaults)")
     parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
@@ -64,8 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "placement (default: from each reference's time step)")
     parser.add_argument("--map", default="default", metavar="M",
                         help="viseme map (default: default)")
-    parser.add_argument("--head", metavar="MODEL.npz",
-                        help="articulatory head model file (default: the bundled generic head)")
+    add_head_argument(parser, old_spelling=False)
     parser.add_argument("--format", default=None, metavar="FORMAT",
                         help="format of the segmentation files: " + ", ".join(FORMAT_CHOICES)
                         + " (default: decided from the content)")
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     from ..fit import fit_references, format_report, initial_model, list_parameters
     from ..options import ReadOptions
 
-    model = initial_model(args.model, args.params, args.param)
+    model = initial_model(args.coarticulation, args.params, args.param)
     if args.list:
         sys.stdout.write(list_parameters(model))
         return 0

@@ -8,7 +8,7 @@ Otherwise it reads the landmark file (``festvis annotate`` writes it), deforms t
 frontal and profile projections by Dirichlet free-form deformation so that its
 reference points land on the person's, merges them to 3D, carries every viseme of
 the base corpus along, runs guided PCA on the new corpus and writes the new model
-(with the photo as texture). Render it with ``festvis render --model PERSON_MODEL``.
+(with the photo as texture). Render it with ``festvis render --head PERSON_MODEL``.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+from ._common import add_head_argument
 
 NAME = ("individualize",)
 HELP = "make a person's head model from a frontal and a profile photo and their landmarks"
@@ -43,8 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--side", choices=("left", "right"), default=None,
                         help="which side of the speaker the profile photo shows (default: as "
                              "the landmark file says)")
-    parser.add_argument("--model", metavar="BASE", default=None,
-                        help="the base model (default: the bundled generic head)")
+    add_head_argument(parser, "the base head model (default: the bundled generic head)")
     parser.add_argument("--texture", choices=("frontal", "cylindrical"), default="frontal",
                         help="frontal: the frontal photo projected on the head (the paper's); "
                              "cylindrical: a cylindrical texture blended from both photos")
@@ -88,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         landmarks = dataclasses.replace(landmarks, side=args.side)
     front = read_photo(front_path)
     profile = read_photo(profile_path)
-    model = load_model(args.model)
+    model = load_model(args.head)
     result = individualize(model, landmarks, front, profile, _options(args))
     out = save_model(result.model, Path(args.output))
     _print_report(args, out, result.report)
@@ -143,7 +144,7 @@ def _run_auto(args: argparse.Namespace, front_path: str, profile_path: str | Non
     options = _options(args)
     front = read_photo(front_path)
     profile = read_photo(profile_path) if profile_path is not None else None
-    model = load_model(args.model)
+    model = load_model(args.head)
     result, found = individualize_auto(model, front, profile, options,
                                        neutralize=not args.no_neutralize,
                                        source=str(front_path),

@@ -14,22 +14,21 @@ import sys
 
 from ..parameters import PARAMS
 from ..segments import FIRST_SEGMENT
-from ._common import add_input_arguments, fps_type, load_input
+from ._common import add_head_argument, add_input_arguments, fps_type, load_input
 
 NAME = ("keyframes",)
 HELP = "print the key frames of a segmentation: frame, time, phone, viseme, alpha"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the input options, ``--map``, ``--fps``, ``--model``, ``--first-frame``, ``-o``."""
+    """Add the input options, ``--map``, ``--fps``, ``--head``, ``--first-frame``, ``-o``."""
     add_input_arguments(parser)
     parser.add_argument("--map", default="default", metavar="MAP",
                         help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
                              "file (default: %(default)s)")
     parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="video frame rate in frames/s (default: %(default)s)")
-    parser.add_argument("--model", default=None, metavar="MODEL",
-                        help="articulatory model file (default: the bundled generic head)")
+    add_head_argument(parser)
     parser.add_argument("--first-frame", type=int, choices=(0, 1), default=0,
                         help="number of the first frame: 0 (festvis, default) or 1 (as the "
                              "paper counts)")
@@ -95,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
                          ".json")
     check_fps(args.fps, "--fps")
     vmap = load_viseme_map(args.map)
-    model = load_model(args.model)
+    model = load_model(args.head)
     utt = load_input(args)
     targets = select_targets(utt, vmap, args.fps, model)
     table = rows(targets, args.fps, args.first_frame)

@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--size {args.size}: a panel is at most 2048x2048")
     background = parse_color(args.background)
     names = model_names(args)
-    model = load_model(args.model)
+    model = load_model(args.head)
     with private_temporary_directory("player") as tmp:
         utt, audio, source = input_and_sound(args, tmp)
         curves = curves_for(utt, model, args, names)

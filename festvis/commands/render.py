@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     look_from_args(args)
     if args.mbrola_ignore_missing and args.mbrola is None:
         raise UsageError("--mbrola-ignore-missing needs --mbrola VOICE")
-    model = load_model(args.model)
+    model = load_model(args.head)
     if args.mbrola is not None:
         from ..tts import mbrola
 

@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     output_kind(args.output)
     look_from_args(args)
     text = _text(args)
-    model = load_model(args.model)
+    model = load_model(args.head)
     with private_temporary_directory("say") as tmp:
         utt, wav = synthesize(text, args.voice, wav_out=Path(tmp) / "speech.wav",
                               rate_wpm=args.rate, pitch=args.pitch)

@@ -165,10 +165,12 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
     thresholds
         Criteria of the event measures.
     """
-    from ..curves import compute_curves
+    from ..api import compute_curves
+    from ..frames import check_fps
     from ..model.measures import measure_alpha
     from ..phonesets import features
 
+    fps, analysis_fps = check_fps(fps, "fps"), check_fps(analysis_fps, "analysis_fps")
     thresholds = thresholds or Thresholds()
     events = find_events(utt.segments, features)
     corpus_alpha = np.asarray(head.viseme_alpha, dtype=float)
@@ -188,14 +190,14 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
     runs: list[ModelRun] = []
     vowel_targets: list[tuple[int, dict[str, float]]] | None = None
     for spec in specs:
-        curves = compute_curves(utt, head, viseme_map=viseme_map, coarticulation=spec.name,
+        curves = compute_curves(utt, head=head, viseme_map=viseme_map, coarticulation=spec.name,
                                 fps=analysis_fps, params=spec.params or None)
         measures = {k: np.asarray(v, dtype=float)
                     for k, v in measure_alpha(head, curves.alpha).items()}
         if float(fps) == float(analysis_fps):
             video_curves, video = curves, None
         else:
-            video_curves = compute_curves(utt, head, viseme_map=viseme_map,
+            video_curves = compute_curves(utt, head=head, viseme_map=viseme_map,
                                           coarticulation=spec.name, fps=fps,
                                           params=spec.params or None)
             video = (video_curves.times, video_curves.alpha,

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import UsageError
+from ..options import parse_size
 from .camera import Camera
 
 
@@ -119,10 +120,7 @@ class Scene:
         if faces.min() < 0 or faces.max() >= self.n_vertices:
             raise UsageError(f"faces index vertices outside 0..{self.n_vertices - 1}")
         object.__setattr__(self, "faces", faces)
-        width, height = self.size
-        if not (0 < width <= 8192 and 0 < height <= 8192):
-            raise UsageError(f"frame size must be between 1x1 and 8192x8192, got {width}x{height}")
-        object.__setattr__(self, "size", (int(width), int(height)))
+        object.__setattr__(self, "size", parse_size(tuple(int(n) for n in self.size), "size"))
         if (self.uv is None) != (self.texture is None):
             raise UsageError("a textured scene needs both uv coordinates and a texture image")
         if self.uv is not None:

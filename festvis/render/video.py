@@ -50,6 +50,7 @@ from ..fileio import check_input_file, check_not_input, remove_temporary, tempor
 from ..fileio import commit as commit_file
 from ..frames import check_fps, fps_fraction
 from ..frames import n_frames as frame_count
+from ..options import video_size_problem
 from ..wav import read_pcm16, write_wav
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".webm")
@@ -358,9 +359,9 @@ class FrameWriter:
                 self._audio = audio if isinstance(audio, Audio) else read_audio(audio)
             else:
                 self.notes.append(f"{self.kind.upper()} output has no sound; audio not written")
-        if self.kind == "video" and (self.size[0] % 2 or self.size[1] % 2):
-            raise UsageError(f"H.264 video (yuv420p) needs an even width and height, "
-                             f"got {self.size[0]}x{self.size[1]}")
+        odd = video_size_problem(self.size) if self.kind == "video" else None
+        if odd is not None:
+            raise UsageError(odd)
         self._expected = n_frames
         check_not_input(self.target)
         self._tmpdir = temporary_beside(self.target, directory=True)

@@ -12,10 +12,10 @@ Times are in seconds. Frame ``k`` shows time ``k / fps`` (0-based; see
 Examples
 --------
 >>> from festvis.segments import Segment, Utterance
->>> utt = Utterance([Segment(0.0, 0.2, "a:", phone="a:"), Segment(0.2, 0.3, "t", phone="t"),
-...                  Segment(0.3, 0.5, "a", phone="a")])
+>>> utt = Utterance([Segment("a:", 0.0, 0.2, phone="a:"), Segment("t", 0.2, 0.3, phone="t"),
+...                  Segment("a", 0.3, 0.5, phone="a")])
 >>> [(t.viseme, round(t.time, 3)) for t in place_targets(utt, "paper", 25.0)]
-[('a:', 0.08), ('ata', 0.24), ('a', 0.4)]
+[('a:', 0.04), ('ata', 0.2), ('ata', 0.24), ('a', 0.4)]
 """
 
 from __future__ import annotations
