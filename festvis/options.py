@@ -8,10 +8,16 @@ option in its own vocabulary: ``--fps`` on the command line, ``column 'fps'`` in
 manifest, ``fps`` in the library.
 
 :class:`ReadOptions`
-    how an input segmentation is read (format, TextGrid tier, phone set, unknown phones).
+    how an input segmentation is read (format, TextGrid tier, phone set, unknown phones);
+:class:`CurveOptions`
+    how the curves are computed (coarticulation model and settings, viseme map, fps);
+:class:`VideoOptions`
+    how a video is encoded (fps, H.264 quality, preset, threads).
 
-The command line builds them with ``from_args(args)``; the library takes them as
-keyword arguments.
+(How frames look is :class:`festvis.render.RenderOptions`, checked against the same
+table.) Each validates itself once, when it is built, and raises :class:`LimitError`
+naming the field; the builders rename it for their caller: ``from_args(args)`` (the
+command line: ``--fps``) and ``from_row(cells)`` (a batch manifest: ``column 'fps'``).
 
 Examples
 --------
@@ -30,10 +36,13 @@ import argparse
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from numbers import Integral
 from typing import Any
 
+import numpy as np
+
 from .errors import UsageError
-from .frames import MAX_FPS
+from .frames import MAX_FPS, fps_problem
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,53 @@ LIMITS: dict[str, Limit] = {
 _SIZE_TEXT = re.compile(r"\s*(\d+)\s*[xX×*]\s*(\d+)\s*")
 
 
+class LimitError(UsageError):
+    """An option outside :data:`LIMITS`; ``field`` names it, ``problem`` says why."""
+
+    def __init__(self, field: str, problem: str) -> None:
+        super().__init__(f"{field}: {problem}")
+        self.field, self.problem = field, problem
+
+    def named(self, names: dict[str, str]) -> UsageError:
+        """The same error naming the option as a caller knows it (``--fps``)."""
+        return UsageError(f"{names.get(self.field, self.field)}: {self.problem}")
+
+
+def limit_problem(field: str, value: Any) -> str | None:
+    """Why ``value`` breaks the limit of ``field`` in :data:`LIMITS`, or None."""
+    if field in ("fps", "analysis_fps"):
+        return fps_problem(value)
+    if field == "size":
+        return size_problem(value)[1]
+    lim = LIMITS[field]
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if number and (not lim.integer or float(value).is_integer()) and \
+            lim.low <= value <= lim.high:
+        return None
+    kind = "a whole number" if lim.integer else "a number"
+    return f"expected {kind} {lim.describe()}, not {value!r}"
+
+
+def check_limits(**values: Any) -> None:
+    """Raise :class:`LimitError` for the first of ``field=value`` outside :data:`LIMITS`."""
+    for field, value in values.items():
+        if value is None:
+            continue
+        problem = limit_problem(field, value)
+        if problem is not None:
+            raise LimitError(field, problem)
+
+
+#: The command line's names of the limited fields.
+CLI_NAMES = {"fps": "--fps", "analysis_fps": "--analysis-fps", "size": "--size",
+             "crf": "--crf", "threads": "--threads", "samples": "--samples"}
+
+
+def manifest_names(fields: Sequence[str]) -> dict[str, str]:
+    """A batch manifest's names of the fields: ``column 'fps'``."""
+    return {f: f"column {f!r}" for f in fields}
+
+
 def size_problem(value: Any) -> tuple[tuple[int, int] | None, str | None]:
     """Parse a frame size (``"640x480"`` or ``(640, 480)``): ``(size, None)`` or ``(None, why)``."""
     lim = LIMITS["size"]
@@ -74,12 +130,12 @@ def size_problem(value: Any) -> tuple[tuple[int, int] | None, str | None]:
     if isinstance(value, str):
         m = _SIZE_TEXT.fullmatch(value)
         size = (int(m.group(1)), int(m.group(2))) if m else None
-    elif isinstance(value, Sequence) and len(value) == 2 and all(
-            isinstance(v, int) and not isinstance(v, bool) for v in value):
+    elif isinstance(value, Sequence | np.ndarray) and len(value) == 2 and all(
+            isinstance(v, Integral) and not isinstance(v, bool | np.bool_) for v in value):
         size = (int(value[0]), int(value[1]))
     if size is not None and all(lim.low <= n <= lim.high for n in size):
         return size, None
-    if isinstance(value, Sequence) and not isinstance(value, str):
+    if isinstance(value, Sequence | np.ndarray) and not isinstance(value, str):
         shown = "x".join(str(v) for v in value)
     else:
         shown = repr(value)
@@ -145,3 +201,109 @@ class ReadOptions:
         return cls(format=getattr(args, "format", None), tier=getattr(args, "tier", None),
                    phoneset=getattr(args, "phoneset", None),
                    unknown=getattr(args, "unknown", "error"))
+
+
+@dataclass(frozen=True)
+class CurveOptions:
+    """How the curves are computed.
+
+    Attributes
+    ----------
+    coarticulation
+        Coarticulation model: a registry name (``spline``, ``cohen-massaro`` ...).
+    params
+        Its settings (``{"cutoff": 9}``).
+    viseme_map
+        A viseme map name (``default``, ``paper``) or a ``.toml`` file.
+    fps
+        Frame rate in frames/s (the one rule: :func:`festvis.frames.check_fps`).
+
+    Examples
+    --------
+    >>> CurveOptions(fps=30).fps
+    30.0
+    >>> import argparse
+    >>> args = argparse.Namespace(coarticulation="spline", param=[], map="default", fps=0.0)
+    >>> try:
+    ...     CurveOptions.from_args(args)
+    ... except UsageError as exc:
+    ...     print(exc)
+    --fps: frame rate must be more than 0 and at most 1000 frames/s, not 0
+    """
+
+    coarticulation: str = "cohen-massaro"
+    params: dict[str, Any] | None = None
+    viseme_map: str = "default"
+    fps: float = 25.0
+
+    def __post_init__(self) -> None:
+        check_limits(fps=self.fps)
+        object.__setattr__(self, "fps", float(self.fps))
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> CurveOptions:
+        """From ``--coarticulation``, ``--param``, ``--map`` and ``--fps``."""
+        from .coarticulation import parse_params
+
+        try:
+            return cls(coarticulation=args.coarticulation,
+                       params=parse_params(getattr(args, "param", [])) or None,
+                       viseme_map=args.map, fps=args.fps)
+        except LimitError as exc:
+            raise exc.named(CLI_NAMES) from None
+
+    @classmethod
+    def from_row(cls, cells: dict[str, Any]) -> CurveOptions:
+        """From a manifest row's resolved cells (``coarticulation``, ``viseme_map``, ``fps``)."""
+        try:
+            return cls(**{k: v for k, v in cells.items() if k in cls.__dataclass_fields__})
+        except LimitError as exc:
+            raise exc.named(manifest_names(list(cls.__dataclass_fields__))) from None
+
+
+#: The x264 presets, fastest first.
+PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower",
+           "veryslow")
+
+
+@dataclass(frozen=True)
+class VideoOptions:
+    """How a video is encoded.
+
+    Attributes
+    ----------
+    fps
+        Frames per second.
+    crf
+        H.264 quality, 0 (lossless) .. 51; 18 is visually lossless.
+    preset
+        x264 speed against size (:data:`PRESETS`).
+    threads
+        Encoder threads (``None``: from the number of cores; the bytes depend on it).
+    """
+
+    fps: float = 25.0
+    crf: int = 18
+    preset: str = "veryfast"
+    threads: int | None = None
+
+    def __post_init__(self) -> None:
+        check_limits(fps=self.fps, crf=self.crf, threads=self.threads)
+        if self.preset not in PRESETS:
+            raise LimitError("preset", f"expected one of {', '.join(PRESETS)}, "
+                                       f"not {self.preset!r}")
+        object.__setattr__(self, "fps", float(self.fps))
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> VideoOptions:
+        """From ``--fps``, ``--crf``, ``--preset`` and ``--threads``."""
+        try:
+            return cls(fps=args.fps, crf=args.crf, preset=args.preset, threads=args.threads)
+        except LimitError as exc:
+            raise exc.named({**CLI_NAMES, "preset": "--preset"}) from None
+
+    def encoder(self):
+        """The :class:`festvis.render.EncoderSettings` of these options."""
+        from .render import EncoderSettings
+
+        return EncoderSettings(crf=self.crf, preset=self.preset, threads=self.threads)

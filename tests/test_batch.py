@@ -56,7 +56,7 @@ ROWS = [
      ""),
     ("sub/txt_v", "words.txt", "", "", "", "", "", SIZE, FPS, "v", "", "", "", "", ""),
 ]
-HEADER = ("id", "input", "audio", "model", "coarticulation", "viseme_map", "view", "size", "fps",
+HEADER = ("id", "input", "audio", "head", "coarticulation", "viseme_map", "view", "size", "fps",
           "condition", "noise", "snr_db", "audio_from", "seed", "tts")
 
 

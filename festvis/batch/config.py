@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..frames import fps_problem
 from ..options import size_problem, video_size_problem
 from .layout import check_id
 from .manifest import Manifest, ManifestRow
@@ -439,11 +438,14 @@ class _Resolver:
     @staticmethod
     def fps(value: Any) -> float:
         """The one frame-rate rule (:func:`festvis.frames.check_fps`), for column ``fps``."""
+        from ..errors import UsageError
+        from ..options import CurveOptions
+
         number = _Resolver.float_cell("fps", value, "frames/s")
-        problem = fps_problem(number)
-        if problem is not None:
-            raise CellError(f"column 'fps': {problem}")
-        return number
+        try:
+            return CurveOptions.from_row({"fps": number}).fps
+        except UsageError as exc:
+            raise CellError(str(exc)) from None
 
     @staticmethod
     def seed(value: Any) -> int:

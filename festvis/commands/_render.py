@@ -109,43 +109,38 @@ def look_from_args(args: argparse.Namespace):
     Also applies ``-n`` (:func:`check_overwrite`): every command that renders calls
     this before any work.
     """
-    from ..errors import UsageError
+    from ..options import CLI_NAMES, LimitError
     from ..render import RenderOptions, parse_color
 
     check_overwrite(args)
-    if not 1 <= args.samples <= 16:
-        raise UsageError(f"--samples {args.samples}: expected 1 .. 16")
     transparent = args.background.strip().lower() in ("transparent", "none")
-    return RenderOptions(view=args.view, framing=args.frame, size=parse_size(args.size),
-                         background=(1.0, 1.0, 1.0) if transparent
-                         else parse_color(args.background), backend=args.backend,
-                         antialias=args.antialias, samples=args.samples,
-                         shading=args.shading, transparent=transparent)
+    try:
+        return RenderOptions(view=args.view, framing=args.frame, size=parse_size(args.size),
+                             background=(1.0, 1.0, 1.0) if transparent
+                             else parse_color(args.background), backend=args.backend,
+                             antialias=args.antialias, samples=args.samples,
+                             shading=args.shading, transparent=transparent)
+    except LimitError as exc:
+        raise exc.named(CLI_NAMES) from None
 
 
 def encoder_from_args(args: argparse.Namespace):
     """Return the :class:`festvis.render.EncoderSettings` the options ask for."""
-    from ..errors import UsageError
-    from ..render import EncoderSettings
+    from ..options import VideoOptions
 
-    if not 0 <= args.crf <= 51:
-        raise UsageError(f"--crf {args.crf}: expected 0 .. 51")
-    if args.threads is not None and not 1 <= args.threads <= 64:
-        raise UsageError(f"--threads {args.threads}: expected 1 .. 64")
-    return EncoderSettings(crf=args.crf, preset=args.preset, threads=args.threads)
+    return VideoOptions.from_args(args).encoder()
 
 
 def curves_from_args(utt, model, args: argparse.Namespace):
     """Compute the curves of ``utt`` with the model, map and coarticulation options."""
     from ..api import compute_curves
-    from ..coarticulation import parse_params
-    from ..frames import check_fps
+    from ..options import CurveOptions
     from ..visemes import load_viseme_map
 
-    fps = check_fps(args.fps, "--fps")
-    return compute_curves(utt, head=model, viseme_map=load_viseme_map(args.map),
-                          coarticulation=args.coarticulation, fps=fps,
-                          params=parse_params(args.param))
+    opts = CurveOptions.from_args(args)
+    return compute_curves(utt, head=model, viseme_map=load_viseme_map(opts.viseme_map),
+                          coarticulation=opts.coarticulation, fps=opts.fps,
+                          params=opts.params or {})
 
 
 def audio_note(audio, source: str, kind: str) -> str:

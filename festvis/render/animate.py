@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError
+from ..options import check_limits
 from ..progress import progress
 from .base import DEFAULT_BACKEND, create_renderer
 from .camera import frame_camera
@@ -87,6 +88,11 @@ class RenderOptions:
     fov_y: float = 20.0
     margin: float = 0.08
     transparent: bool = False
+
+    def __post_init__(self) -> None:
+        # the frame size and samples are checked against the one table of limits
+        check_limits(size=self.size, samples=self.samples)
+        object.__setattr__(self, "size", (int(self.size[0]), int(self.size[1])))
 
 
 @dataclass
