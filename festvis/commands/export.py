@@ -115,7 +115,8 @@ def curves_for(utt, model, args: argparse.Namespace, names: list[str]) -> list:
     """The curves of ``utt`` under each coarticulation model in ``names``."""
     from ..coarticulation import parse_params
     from ..curves import compute_curves
-    from ..visemes import check_fps, load_viseme_map
+    from ..frames import check_fps
+    from ..visemes import load_viseme_map
 
     fps = check_fps(args.fps, "--fps")
     vmap = load_viseme_map(args.map)

@@ -126,9 +126,9 @@ def _plots(comp: Comparison, plot_dir: Path, sound=None) -> list[Figure]:
     title = Path(str(utt.source or "utterance")).name
     wave = None
     if sound is not None:
-        from ..batch.audio import read_wav
+        from ..wav import read_mono
 
-        wave = Wave(*read_wav(sound))
+        wave = Wave(*read_mono(sound))
     plot_series(plot_dir / "parameters", PARAMS, p_series, spans, keyframes=keyframes_p,
                 reference=ref_series, title=f"{title}: articulatory parameters", wave=wave)
     plot_series(plot_dir / "measures", PLOT_MEASURES, m_series, spans, keyframes=keyframes_m,
