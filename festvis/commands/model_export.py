@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     """Export the mesh."""
     from ..model import load_model
 
-    model = load_model(args.head)
+    model = load_model(args.model)
     export_mesh(model, args.viseme, args.output, points_only=args.points, force=args.force)
     if not args.quiet:
         print(f"wrote {args.output} (viseme {args.viseme})")

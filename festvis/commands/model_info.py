@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     from ..model.measures import MEASURES
     from ..model.report import model_report
 
-    model = load_model(args.head)
+    model = load_model(args.model)
     rep = model_report(model)
     if args.json:
         print(json.dumps(rep, indent=2, sort_keys=True))

@@ -129,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
     if sheet and args.size == SINGLE_SIZE:
         args.size = SHEET_TILE
     options = look_from_args(args)
-    model = load_model(args.head)
+    model = load_model(args.model)
     if sheet:
         labels = list(model.viseme_labels) if args.all else list(args.viseme)
         alphas = np.array([parse_alpha(args.alpha, model.alpha_of(lab)) for lab in labels])
