@@ -223,7 +223,7 @@ class CurveOptions:
     >>> CurveOptions(fps=30).fps
     30.0
     >>> import argparse
-    >>> args = argparse.Namespace(coarticulation="spline", param=[], map="default", fps=0.0)
+    >>> args = argparse.Namespace(coarticulation="spline", map="default", fps=0.0)
     >>> try:
     ...     CurveOptions.from_args(args)
     ... except UsageError as exc:
@@ -241,13 +241,12 @@ class CurveOptions:
         object.__setattr__(self, "fps", float(self.fps))
 
     @classmethod
-    def from_args(cls, args: argparse.Namespace) -> CurveOptions:
-        """From ``--coarticulation``, ``--param``, ``--map`` and ``--fps``."""
-        from .coarticulation import parse_params
-
+    def from_args(cls, args: argparse.Namespace,
+                  params: dict[str, Any] | None = None) -> CurveOptions:
+        """From ``--coarticulation``, ``--map`` and ``--fps``; ``params`` are the parsed
+        ``--param`` settings (:func:`festvis.coarticulation.parse_params`)."""
         try:
-            return cls(coarticulation=args.coarticulation,
-                       params=parse_params(getattr(args, "param", [])) or None,
+            return cls(coarticulation=args.coarticulation, params=params or None,
                        viseme_map=args.map, fps=args.fps)
         except LimitError as exc:
             raise exc.named(CLI_NAMES) from None
@@ -301,9 +300,3 @@ class VideoOptions:
             return cls(fps=args.fps, crf=args.crf, preset=args.preset, threads=args.threads)
         except LimitError as exc:
             raise exc.named({**CLI_NAMES, "preset": "--preset"}) from None
-
-    def encoder(self):
-        """The :class:`festvis.render.EncoderSettings` of these options."""
-        from .render import EncoderSettings
-
-        return EncoderSettings(crf=self.crf, preset=self.preset, threads=self.threads)

@@ -127,17 +127,20 @@ def look_from_args(args: argparse.Namespace):
 def encoder_from_args(args: argparse.Namespace):
     """Return the :class:`festvis.render.EncoderSettings` the options ask for."""
     from ..options import VideoOptions
+    from ..render import EncoderSettings
 
-    return VideoOptions.from_args(args).encoder()
+    video = VideoOptions.from_args(args)
+    return EncoderSettings(crf=video.crf, preset=video.preset, threads=video.threads)
 
 
 def curves_from_args(utt, model, args: argparse.Namespace):
     """Compute the curves of ``utt`` with the model, map and coarticulation options."""
     from ..api import compute_curves
+    from ..coarticulation import parse_params
     from ..options import CurveOptions
     from ..visemes import load_viseme_map
 
-    opts = CurveOptions.from_args(args)
+    opts = CurveOptions.from_args(args, parse_params(args.param))
     return compute_curves(utt, head=model, viseme_map=load_viseme_map(opts.viseme_map),
                           coarticulation=opts.coarticulation, fps=opts.fps,
                           params=opts.params or {})
