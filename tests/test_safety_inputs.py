@@ -191,6 +191,11 @@ def test_a_deflate_bomb_is_refused(tmp_path):
     (lambda a: a.update(viseme_labels=np.array([], dtype="<U2"),
                         viseme_alpha=np.zeros((0, 6)), rms_error_mm=np.zeros(0)), "no visemes"),
     (lambda a: a.update(metadata=np.array("[" * 100_000 + "]" * 100_000)), "nested"),
+    # found by scripts/fuzz_formats.py (seed 18009061): str() of every row of a large
+    # 2-D array took minutes; names must be a 1-D array of strings
+    (lambda a: a.update(viseme_labels=np.zeros((2000, 3000), dtype=np.float32)),
+     "viseme_labels must be a list of names"),
+    (lambda a: a.update(metadata=np.zeros(3)), "metadata must be a JSON text"),
 ])
 def test_malformed_model_members_are_one_line(tmp_path, capsys, change, message):
     arrays = _model_arrays()

@@ -157,6 +157,15 @@ def _fail(path: Path, msg: str) -> ModelError:
     return ModelError(msg, file=path)
 
 
+def _names(arrays: dict[str, np.ndarray], key: str, path: Path) -> np.ndarray:
+    """Member ``key``, which must be a 1-D array of strings (checked before it is read:
+    ``str()`` of each row of a large 2-D array would take minutes)."""
+    arr = np.asarray(arrays[key])
+    if arr.ndim != 1 or (arr.size and arr.dtype.kind not in "US"):
+        raise _fail(path, f"{key} must be a list of names, got {arr.dtype} {arr.shape}")
+    return arr
+
+
 def _as_str(arr: np.ndarray) -> str:
     return str(arr[()])
 
@@ -245,7 +254,8 @@ def read_npz(path: Path, limit: int) -> dict[str, np.ndarray]:
 
 def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> ArticulatoryModel:
     """Validate the arrays of a model file and build the model (see :func:`load_model_file`)."""
-    if "format" not in arrays or _as_str(arrays["format"]) != FORMAT:
+    fmt = np.asarray(arrays.get("format", np.array(0)))
+    if fmt.shape != () or fmt.dtype.kind not in "US" or _as_str(fmt) != FORMAT:
         raise _fail(path, f"not a festvis model file (no '{FORMAT}' format marker)")
     fv = np.asarray(arrays.get("format_version", np.array(-1)))
     if fv.shape != () or fv.dtype.kind not in "iu":
@@ -258,7 +268,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     if missing:
         raise _fail(path, f"model file lacks {', '.join(missing)}")
     a = arrays
-    params = tuple(str(s) for s in a["params"])
+    params = tuple(str(s) for s in _names(a, "params", path))
     if params != PARAMS:
         raise _fail(path, f"parameters are {params}, expected {PARAMS}")
     for key in _NUMERIC:
@@ -270,7 +280,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     p = mean.shape[0]
     if basis.shape != (len(PARAMS), p, 3):
         raise _fail(path, f"basis must be ({len(PARAMS)}, {p}, 3), got {basis.shape}")
-    labels = tuple(str(s) for s in a["viseme_labels"])
+    labels = tuple(str(s) for s in _names(a, "viseme_labels", path))
     alpha = a["viseme_alpha"]
     if alpha.shape != (len(labels), len(PARAMS)):
         raise _fail(path, f"viseme_alpha must be ({len(labels)}, 6), got {alpha.shape}")
@@ -279,13 +289,13 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     if len(set(labels)) != len(labels):
         dup = sorted({x for x in labels if labels.count(x) > 1})
         raise _fail(path, f"duplicate viseme labels: {', '.join(dup)}")
-    names = tuple(str(s) for s in a["point_names"])
+    names = tuple(str(s) for s in _names(a, "point_names", path))
     if len(names) != p:
         raise _fail(path, f"{len(names)} point names for {p} points")
     for key in ("mean", "basis", "viseme_alpha", "uv", "bind_weights", "bind_offsets"):
         if not np.all(np.isfinite(a[key])):
             raise _fail(path, f"{key} has non-finite values")
-    gnames = [str(s) for s in a["group_names"]]
+    gnames = [str(s) for s in _names(a, "group_names", path)]
     goff, gmem = a["group_offsets"], a["group_members"]
     if goff.shape != (len(gnames) + 1,) or goff[0] != 0 or goff[-1] != len(gmem) or np.any(
             np.diff(goff) < 0):
@@ -293,11 +303,11 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     if gmem.size and (gmem.min() < 0 or gmem.max() >= p):
         raise _fail(path, f"a point group refers to a point outside 0..{p - 1}")
     groups = {g: gmem[goff[i]:goff[i + 1]].astype(np.int64) for i, g in enumerate(gnames)}
-    lnames = [str(s) for s in a["landmark_names"]]
+    lnames = [str(s) for s in _names(a, "landmark_names", path)]
     lidx = a["landmark_index"]
     if lidx.shape != (len(lnames),) or (lidx.size and (lidx.min() < 0 or lidx.max() >= p)):
         raise _fail(path, "landmark_index does not match landmark_names or is out of range")
-    guides_arr = [str(s) for s in a["guides"]]
+    guides_arr = [str(s) for s in _names(a, "guides", path)]
     if len(guides_arr) != len(PARAMS):
         raise _fail(path, f"guides must name {len(PARAMS)} groups")
     bi, bw, bo = a["bind_indices"], a["bind_weights"], a["bind_offsets"]
@@ -320,8 +330,11 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     ve, rms = a["variance_explained"], a["rms_error_mm"]
     if ve.shape != (len(PARAMS),) or rms.shape != (len(labels),):
         raise _fail(path, "variance_explained / rms_error_mm have the wrong length")
+    md = np.asarray(a["metadata"])
+    if md.shape != () or md.dtype.kind not in "US":
+        raise _fail(path, f"metadata must be a JSON text, got {md.dtype} {md.shape}")
     try:
-        meta: dict[str, Any] = json.loads(_as_str(a["metadata"]))
+        meta: dict[str, Any] = json.loads(_as_str(md))
     except json.JSONDecodeError as exc:
         raise _fail(path, f"metadata is not valid JSON: {exc.msg}") from None
     except RecursionError:
