@@ -23,6 +23,7 @@ import json
 import os
 import random
 import resource
+import shutil
 import sys
 import tempfile
 import time
@@ -38,7 +39,7 @@ sys.path[:0] = [str(REPO), str(REPO / "tests")]
 def run_format(name: str, n: int, seed: int, memory_mb: int,
                progress: str | None = None) -> dict:
     """Read ``n`` inputs of format ``name`` in this (child) process; return the figures."""
-    from fuzz_harness import consume, formats
+    from fuzz_harness import formats
 
     import festvis.coarticulation as coart
 
@@ -48,10 +49,29 @@ def run_format(name: str, n: int, seed: int, memory_mb: int,
     fmt = formats()[name]
     counts = {"ok": 0, "refused": 0}
     others: dict[str, dict] = {}
-    slowest = (0.0, -1)
     work = Path(tempfile.mkdtemp(prefix=f"festvis-fuzz-{name}-",
                                  dir="/dev/shm" if os.access("/dev/shm", os.W_OK) else None))
     start = time.perf_counter()
+    try:
+        _loop(fmt, n, seed, work, counts, others, progress, name, start)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return {"format": name, "inputs": n, **counts,
+            "other_exceptions": sum(e["count"] for e in others.values()), "others": others,
+            "seconds": round(time.perf_counter() - start, 1),
+            "slowest_s": round(_slowest[0], 3), "slowest_seed": _slowest[1],
+            "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+            "memory_limit_mib": memory_mb}
+
+
+_slowest = [0.0, -1]
+
+
+def _loop(fmt, n: int, seed: int, work: Path, counts: dict, others: dict,
+          progress: str | None, name: str, start: float) -> None:
+    """Read the ``n`` inputs, counting outcomes into ``counts`` and ``others``."""
+    from fuzz_harness import consume
+
     for i in range(n):
         case = seed * 1_000_003 + i
         data = fmt.generate(random.Random(case))
@@ -65,19 +85,13 @@ def run_format(name: str, n: int, seed: int, memory_mb: int,
                                             "where": traceback.format_exc().splitlines()[-3:]})
             entry["count"] += 1
         dt = time.perf_counter() - t
-        if dt > slowest[0]:
-            slowest = (dt, case)
+        if dt > _slowest[0]:
+            _slowest[:] = [dt, case]
         if progress and (i + 1) % 5000 == 0:  # figures so far, should the run be stopped
             Path(progress).write_text(json.dumps(
                 {"format": name, "inputs": i + 1, **counts, "others": others,
                  "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                  "seconds": round(time.perf_counter() - start, 1)}) + "\n")
-    return {"format": name, "inputs": n, **counts,
-            "other_exceptions": sum(e["count"] for e in others.values()), "others": others,
-            "seconds": round(time.perf_counter() - start, 1),
-            "slowest_s": round(slowest[0], 3), "slowest_seed": slowest[1],
-            "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
-            "memory_limit_mib": memory_mb}
 
 
 def main(argv: list[str] | None = None) -> int:
