@@ -653,6 +653,58 @@ def choose_phoneset(labels: Iterable[str], fmt: str | None) -> PhonesetChoice:
                                 f"set of {title} files, which does not know {shown}")
 
 
+def _map_unknown(seg: Segment, ps: PhoneSet, name: str, unknown: str,
+                 where: str | None) -> tuple[tuple[str, ...], str | None]:
+    """The phones of a label the set does not know, or :class:`UnknownPhoneError`.
+
+    A label as written in another set, or by its features (returns the phones and how
+    they were guessed); failing that, a sequence of phones (a cluster written as one
+    label; returns the phones and ``None``); never a first letter. With
+    ``unknown="error"`` the error says which of these would apply.
+    """
+    guess = explain_guess(seg.label, ps)
+    sequence = split_sequence(seg.label, ps) if guess is None else None
+    if unknown == "error":
+        others = [n for n in available_phonesets()
+                  if n != name and load_phoneset(n).lookup(seg.label) is not None]
+        hint = f" (known in: {', '.join(others[:4])})" if others else ""
+        how = (f"; it reads as the sequence {' '.join(sequence[0])!r}, which "
+               f"--unknown warn splits into its phones" if sequence is not None
+               else "; choose another set with --phoneset or map it by its "
+                    "features with --unknown warn")
+        raise UnknownPhoneError(
+            f"unknown phone {seg.label!r} in phone set {name}{hint}{how}",
+            file=where, line=seg.line)
+    if guess is not None:
+        return guess
+    if sequence is None:
+        raise UnknownPhoneError(
+            f"unknown phone {seg.label!r} in phone set {name}, and it resembles no "
+            f"known phone, so it cannot be mapped by its features; choose another "
+            f"set with --phoneset", file=where, line=seg.line)
+    return sequence[1], None
+
+
+def _mapping_notes(split: dict[str, tuple[str, ...]],
+                   guessed: dict[str, tuple[tuple[str, ...], str, list[int | None]]],
+                   noise: dict[str, int]) -> list[str]:
+    """The notes listing every unknown label and how it was read, and the non-speech."""
+    notes = []
+    for label, phones in split.items():
+        notes.append(f"unknown phone {label!r} read as the sequence {' '.join(phones)!r}, "
+                     f"its time shared evenly")
+    for label, (phones, how, lines) in guessed.items():
+        numbered = [f"line {ln}" for ln in lines if ln is not None]
+        where = ", ".join(numbered[:20]) or f"{len(lines)} segment(s)"
+        if len(numbered) > 20:
+            where += f" and {len(numbered) - 20} more"
+        notes.append(f"unknown phone {label!r} ({where}) mapped to {' '.join(phones)!r} "
+                     f"({how})")
+    for label, count in noise.items():
+        notes.append(f"non-speech label {label!r} ({count}x) shown as a pause")
+    return notes
+
+
 def canonicalize(utt: Utterance, phoneset: str | None = None,
                  unknown: str = "error") -> Utterance:
     """Fill every segment's ``phone`` with canonical German SAMPA.
@@ -706,46 +758,13 @@ def canonicalize(utt: Utterance, phoneset: str | None = None,
             if sequence is not None:
                 phones = sequence[1]
         if phones is None:
-            # a label as written in another set, or by its features; failing that, a
-            # sequence of phones (a cluster written as one label); never a first letter
-            guess = explain_guess(seg.label, ps)
-            sequence = split_sequence(seg.label, ps) if guess is None else None
-            if unknown == "error":
-                others = [n for n in available_phonesets()
-                          if n != name and load_phoneset(n).lookup(seg.label) is not None]
-                hint = f" (known in: {', '.join(others[:4])})" if others else ""
-                how = (f"; it reads as the sequence {' '.join(sequence[0])!r}, which "
-                       f"--unknown warn splits into its phones" if sequence is not None
-                       else "; choose another set with --phoneset or map it by its "
-                            "features with --unknown warn")
-                raise UnknownPhoneError(
-                    f"unknown phone {seg.label!r} in phone set {name}{hint}{how}",
-                    file=where, line=seg.line)
-            if guess is None and sequence is None:
-                raise UnknownPhoneError(
-                    f"unknown phone {seg.label!r} in phone set {name}, and it resembles no "
-                    f"known phone, so it cannot be mapped by its features; choose another "
-                    f"set with --phoneset", file=where, line=seg.line)
-            if guess is not None:
-                phones, how = guess
+            phones, how = _map_unknown(seg, ps, name, unknown, where)
+            if how is not None:
                 guessed.setdefault(seg.label, (phones, how, []))[2].append(seg.line)
             else:
-                assert sequence is not None
-                phones = sequence[1]
                 split.setdefault(seg.label, phones)
         out.extend(_split(seg, phones))
-    for label, phones in split.items():
-        notes.append(f"unknown phone {label!r} read as the sequence {' '.join(phones)!r}, "
-                     f"its time shared evenly")
-    for label, (phones, how, lines) in guessed.items():
-        numbered = [f"line {ln}" for ln in lines if ln is not None]
-        where = ", ".join(numbered[:20]) or f"{len(lines)} segment(s)"
-        if len(numbered) > 20:
-            where += f" and {len(numbered) - 20} more"
-        notes.append(f"unknown phone {label!r} ({where}) mapped to {' '.join(phones)!r} "
-                     f"({how})")
-    for label, count in noise.items():
-        notes.append(f"non-speech label {label!r} ({count}x) shown as a pause")
+    notes += _mapping_notes(split, guessed, noise)
     return replace(utt, segments=out, phoneset=name, notes=notes)
 
 

@@ -87,6 +87,33 @@ def _canonical(name: str) -> str | None:
     return None
 
 
+def _time_column(names: list[str], source: str, head_no: int) -> tuple[int, float]:
+    """The time column's index and its unit in seconds (1 for s, 0.001 for ms)."""
+    for k, h in enumerate(h.lower() for h in names):
+        if h in _TIME_S:
+            return k, 1.0
+        if h in _TIME_MS:
+            return k, 0.001
+    raise InputError("no time column in the header (expected 'time', 'time_s' or "
+                     "'time_ms')", file=source, line=head_no)
+
+
+def _value_columns(names: list[str], time_col: int, source: str, head_no: int
+                   ) -> dict[int, str]:
+    """The parameter and measure columns: index -> canonical name (each at most once)."""
+    cols: dict[int, str] = {}
+    for k, h in enumerate(names):
+        c = _canonical(h)
+        if c is not None and k != time_col:
+            if c in cols.values():
+                raise InputError(f"column {h!r} appears twice", file=source, line=head_no)
+            cols[k] = c
+    if not cols:
+        raise InputError("no parameter or measure column in the header (expected some of "
+                         + " ".join(PARAMS + MEASURES) + ")", file=source, line=head_no)
+    return cols
+
+
 def parse_reference(text: str, source: str = "<reference>") -> Reference:
     """Parse the text of a reference CSV (see the module docstring).
 
@@ -104,28 +131,8 @@ def parse_reference(text: str, source: str = "<reference>") -> Reference:
     head_no, head = lines[0]
     header = next(csv.reader(io.StringIO(head), dialect))
     names = [h.strip() for h in header]
-    lower = [h.lower() for h in names]
-    time_col, time_scale = None, 1.0
-    for k, h in enumerate(lower):
-        if h in _TIME_S:
-            time_col, time_scale = k, 1.0
-            break
-        if h in _TIME_MS:
-            time_col, time_scale = k, 0.001
-            break
-    if time_col is None:
-        raise InputError("no time column in the header (expected 'time', 'time_s' or "
-                         "'time_ms')", file=source, line=head_no)
-    cols: dict[int, str] = {}
-    for k, h in enumerate(names):
-        c = _canonical(h)
-        if c is not None and k != time_col:
-            if c in cols.values():
-                raise InputError(f"column {h!r} appears twice", file=source, line=head_no)
-            cols[k] = c
-    if not cols:
-        raise InputError("no parameter or measure column in the header (expected some of "
-                         + " ".join(PARAMS + MEASURES) + ")", file=source, line=head_no)
+    time_col, time_scale = _time_column(names, source, head_no)
+    cols = _value_columns(names, time_col, source, head_no)
     times: list[float] = []
     values: dict[str, list[float]] = {c: [] for c in cols.values()}
     for line_no, ln in lines[1:]:

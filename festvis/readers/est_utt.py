@@ -9,9 +9,8 @@ relation, timed by the segments below them in ``SylStructure``.
 
 from __future__ import annotations
 
-import math
-
 from ..errors import InputError
+from ..fields import parse_number
 from ..segments import Utterance, Word
 from ._text import Text
 from .validate import RawSegment, build_utterance
@@ -87,6 +86,81 @@ def _logical_lines(lines: list[str]) -> list[tuple[int, str]]:
     return out
 
 
+_Node = tuple[int, int, int, int, int, int]  # node item up down next prev
+
+
+def _relation_node(s: str, src: str, lineno: int) -> _Node:
+    fields = s.split()
+    try:
+        node, item, up, down, nxt, prev = (int(f) for f in fields[:6])
+        if len(fields) != 6:
+            raise ValueError
+    except ValueError:
+        raise InputError(f"expected relation node 'node item up down next prev', found "
+                         f"{s[:40]!r}", file=src, line=lineno) from None
+    return node, item, up, down, nxt, prev
+
+
+def _sections(lines: list[str], src: str
+              ) -> tuple[dict[int, tuple[dict[str, str], int]], dict[str, dict[int, _Node]]]:
+    """The items (features and line, by number) and the relations (nodes, by name)."""
+    items: dict[int, tuple[dict[str, str], int]] = {}
+    relations: dict[str, dict[int, _Node]] = {}
+    section = "header"
+    current: dict[int, _Node] | None = None
+    for lineno, line in _logical_lines(lines):
+        s = line.strip()
+        if not s or (section == "header" and s != "Stream_Items"):
+            continue
+        if section == "header":
+            section = "items"
+        elif section == "items" and s == "End_of_Stream_Items":
+            section = "relations"
+        elif section == "items":
+            num, _, body = s.partition(" ")
+            try:
+                items[int(num)] = (_features(body, src, lineno), lineno)
+            except ValueError:
+                raise InputError(f"expected 'number id ... ;' item line, found {s[:40]!r}",
+                                 file=src, line=lineno) from None
+        elif s.startswith("Relation "):
+            current = relations.setdefault(s.split()[1], {})
+        elif s == "End_of_Relation":
+            current = None
+        elif s not in ("Relations", "End_of_Relations", "End_of_Utterance") and current is not None:
+            node = _relation_node(s, src, lineno)
+            current[node[0]] = node
+    if section == "header":
+        raise InputError("no Stream_Items section", file=src)
+    return items, relations
+
+
+def _segments(seg_rel: dict[int, _Node], items: dict[int, tuple[dict[str, str], int]],
+              src: str) -> tuple[list[RawSegment], dict[int, tuple[float, float]]]:
+    """The segments in ``Segment`` relation order (start = previous end), and each item's
+    times."""
+    raw: list[RawSegment] = []
+    prev_end = 0.0
+    seg_times: dict[int, tuple[float, float]] = {}
+    for node in _chain(seg_rel, src):
+        item = seg_rel[node][1]
+        if item not in items:
+            raise InputError(f"Segment relation names item {item}, which is not listed",
+                             file=src)
+        feats, lineno = items[item]
+        if "end" not in feats:
+            raise InputError(f"segment {feats.get('name', '?')!r} has no end time", file=src,
+                             line=lineno)
+        end = parse_number(feats["end"], "end time", file=src, line=lineno)
+        if end < prev_end - 1e-6:
+            raise InputError(f"time not increasing: {end:g} s after {prev_end:g} s", file=src,
+                             line=lineno)
+        raw.append(RawSegment(feats.get("name", ""), prev_end, end, lineno))
+        seg_times[item] = (prev_end, end)
+        prev_end = max(prev_end, end)
+    return raw, seg_times
+
+
 def parse(text: Text, *, tier: str | None = None) -> Utterance:
     """Read a Festival EST utterance file.
 
@@ -100,79 +174,12 @@ def parse(text: Text, *, tier: str | None = None) -> Utterance:
     if not lines or not lines[0].strip().startswith("EST_File utterance"):
         raise InputError("not a Festival EST utterance file: expected 'EST_File utterance' "
                          "on the first line", file=src, line=1)
-    items: dict[int, tuple[dict[str, str], int]] = {}
-    relations: dict[str, dict[int, tuple[int, int, int, int, int, int]]] = {}
-    section = "header"
-    current: dict[int, tuple[int, int, int, int, int, int]] | None = None
-    for lineno, line in _logical_lines(lines):
-        s = line.strip()
-        if not s:
-            continue
-        if section == "header":
-            if s == "Stream_Items":
-                section = "items"
-            continue
-        if section == "items":
-            if s == "End_of_Stream_Items":
-                section = "relations"
-                continue
-            num, _, body = s.partition(" ")
-            try:
-                items[int(num)] = (_features(body, src, lineno), lineno)
-            except ValueError:
-                raise InputError(f"expected 'number id ... ;' item line, found {s[:40]!r}",
-                                 file=src, line=lineno) from None
-            continue
-        if s.startswith("Relation "):
-            name = s.split()[1]
-            current = relations.setdefault(name, {})
-            continue
-        if s == "End_of_Relation":
-            current = None
-            continue
-        if s in ("Relations", "End_of_Relations", "End_of_Utterance") or current is None:
-            continue
-        fields = s.split()
-        try:
-            node, item, up, down, nxt, prev = (int(f) for f in fields[:6])
-            if len(fields) != 6:
-                raise ValueError
-        except ValueError:
-            raise InputError(f"expected relation node 'node item up down next prev', found "
-                             f"{s[:40]!r}", file=src, line=lineno) from None
-        current[node] = (node, item, up, down, nxt, prev)
-    if section == "header":
-        raise InputError("no Stream_Items section", file=src)
+    items, relations = _sections(lines, src)
     seg_rel = relations.get("Segment")
     if not seg_rel:
         raise InputError("no Segment relation (the utterance has no timed segments; "
                          "synthesize it before saving)", file=src)
-    order = _chain(seg_rel, src)
-    raw: list[RawSegment] = []
-    prev_end = 0.0
-    seg_times: dict[int, tuple[float, float]] = {}
-    for node in order:
-        item = seg_rel[node][1]
-        if item not in items:
-            raise InputError(f"Segment relation names item {item}, which is not listed",
-                             file=src)
-        feats, lineno = items[item]
-        if "end" not in feats:
-            raise InputError(f"segment {feats.get('name', '?')!r} has no end time", file=src,
-                             line=lineno)
-        try:
-            end = float(feats["end"])
-        except ValueError:
-            raise InputError(f"end time {feats['end']!r} is not a number", file=src,
-                             line=lineno) from None
-        if not math.isfinite(end):
-            raise InputError(f"end time {feats['end']!r} is not finite", file=src, line=lineno)
-        if end < prev_end - 1e-6:
-            raise InputError(f"time not increasing: {end:g} s after {prev_end:g} s", file=src,
-                             line=lineno)
-        raw.append(RawSegment(feats.get("name", ""), prev_end, end, lineno))
-        seg_times[item] = (prev_end, end)
-        prev_end = max(prev_end, end)
+    raw, seg_times = _segments(seg_rel, items, src)
     words = _words(relations, items, seg_times, src)
     return build_utterance(raw, source=src, fmt=NAME, words=words)
 
