@@ -252,8 +252,8 @@ def read_npz(path: Path, limit: int) -> dict[str, np.ndarray]:
     return arrays
 
 
-def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> ArticulatoryModel:
-    """Validate the arrays of a model file and build the model (see :func:`load_model_file`)."""
+def _check_format(arrays: dict[str, np.ndarray], path: Path) -> None:
+    """The format marker, its version, the required arrays and their kinds."""
     fmt = np.asarray(arrays.get("format", np.array(0)))
     if fmt.shape != () or fmt.dtype.kind not in "US" or _as_str(fmt) != FORMAT:
         raise _fail(path, f"not a festvis model file (no '{FORMAT}' format marker)")
@@ -267,13 +267,18 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     missing = [k for k in _REQUIRED if k not in arrays]
     if missing:
         raise _fail(path, f"model file lacks {', '.join(missing)}")
-    a = arrays
-    params = tuple(str(s) for s in _names(a, "params", path))
+    params = tuple(str(s) for s in _names(arrays, "params", path))
     if params != PARAMS:
         raise _fail(path, f"parameters are {params}, expected {PARAMS}")
     for key in _NUMERIC:
-        if np.asarray(a[key]).dtype.kind not in "iufb":
-            raise _fail(path, f"{key} must be numbers, got {np.asarray(a[key]).dtype}")
+        if np.asarray(arrays[key]).dtype.kind not in "iufb":
+            raise _fail(path, f"{key} must be numbers, got {np.asarray(arrays[key]).dtype}")
+
+
+def _check_shape_and_visemes(a: dict[str, np.ndarray], path: Path
+                             ) -> tuple[int, tuple[str, ...], tuple[str, ...]]:
+    """Mean and basis shapes, the viseme labels and parameters, the point names, and
+    finiteness: the number of points, the labels and the names."""
     mean, basis = a["mean"], a["basis"]
     if mean.ndim != 2 or mean.shape[1] != 3 or mean.shape[0] < 1:
         raise _fail(path, f"mean must be (P, 3), got {mean.shape}")
@@ -295,6 +300,12 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     for key in ("mean", "basis", "viseme_alpha", "uv", "bind_weights", "bind_offsets"):
         if not np.all(np.isfinite(a[key])):
             raise _fail(path, f"{key} has non-finite values")
+    return p, labels, names
+
+
+def _groups_and_landmarks(a: dict[str, np.ndarray], p: int, path: Path
+                          ) -> tuple[dict[str, np.ndarray], dict[str, int], list[str]]:
+    """The point groups, the landmarks (name -> point) and the six guide groups."""
     gnames = [str(s) for s in _names(a, "group_names", path)]
     goff, gmem = a["group_offsets"], a["group_members"]
     if goff.shape != (len(gnames) + 1,) or goff[0] != 0 or goff[-1] != len(gmem) or np.any(
@@ -307,9 +318,14 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     lidx = a["landmark_index"]
     if lidx.shape != (len(lnames),) or (lidx.size and (lidx.min() < 0 or lidx.max() >= p)):
         raise _fail(path, "landmark_index does not match landmark_names or is out of range")
-    guides_arr = [str(s) for s in _names(a, "guides", path)]
-    if len(guides_arr) != len(PARAMS):
+    guides = [str(s) for s in _names(a, "guides", path)]
+    if len(guides) != len(PARAMS):
         raise _fail(path, f"guides must name {len(PARAMS)} groups")
+    return groups, {n: int(i) for n, i in zip(lnames, lidx, strict=True)}, guides
+
+
+def _render_binding(a: dict[str, np.ndarray], p: int, path: Path) -> RenderBinding:
+    """The render mesh's binding to the points, and its faces, UVs and texture shapes."""
     bi, bw, bo = a["bind_indices"], a["bind_weights"], a["bind_offsets"]
     if bi.ndim != 2 or bw.shape != bi.shape or bo.shape != (bi.shape[0], 3):
         raise _fail(path, f"render binding shapes disagree: indices {bi.shape}, weights "
@@ -327,8 +343,14 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
         raise _fail(path, f"uv must be ({v}, 2), got {uv.shape}")
     if tex.dtype != np.uint8 or tex.ndim != 3 or tex.shape[2] != 3 or tex.shape[0] < 1:
         raise _fail(path, f"texture must be an (H, W, 3) uint8 image, got {tex.shape} {tex.dtype}")
+    return RenderBinding(indices=bi.astype(np.int32), weights=bw.astype(np.float64),
+                         offsets=bo.astype(np.float64))
+
+
+def _metadata(a: dict[str, np.ndarray], n_labels: int, path: Path) -> dict[str, Any]:
+    """The quality figures' lengths, and the metadata JSON object (with ``path`` added)."""
     ve, rms = a["variance_explained"], a["rms_error_mm"]
-    if ve.shape != (len(PARAMS),) or rms.shape != (len(labels),):
+    if ve.shape != (len(PARAMS),) or rms.shape != (n_labels,):
         raise _fail(path, "variance_explained / rms_error_mm have the wrong length")
     md = np.asarray(a["metadata"])
     if md.shape != () or md.dtype.kind not in "US":
@@ -342,14 +364,27 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     if not isinstance(meta, dict):
         raise _fail(path, "metadata must be a JSON object")
     meta["path"] = str(path)
+    return meta
+
+
+def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> ArticulatoryModel:
+    """Validate the arrays of a model file and build the model (see :func:`load_model_file`).
+
+    The checks run in the file's order: format, shapes and visemes, groups and
+    landmarks, the render binding, then the metadata.
+    """
+    _check_format(arrays, path)
+    a = arrays
+    _, labels, names = _check_shape_and_visemes(a, path)
+    groups, landmarks, guides = _groups_and_landmarks(a, a["mean"].shape[0], path)
+    binding = _render_binding(a, a["mean"].shape[0], path)
+    meta = _metadata(a, len(labels), path)
     return ArticulatoryModel(
-        mean=mean.astype(np.float64), basis=basis.astype(np.float64), viseme_labels=labels,
-        viseme_alpha=alpha.astype(np.float64), point_names=names, groups=groups,
-        landmarks={n: int(i) for n, i in zip(lnames, lidx, strict=True)},
-        guides=dict(zip(PARAMS, guides_arr, strict=True)), faces=faces.astype(np.int32),
-        uv=uv.astype(np.float64), texture=tex, binding=RenderBinding(
-            indices=bi.astype(np.int32), weights=bw.astype(np.float64),
-            offsets=bo.astype(np.float64)),
-        variance_explained=ve.astype(np.float64), rms_error_mm=rms.astype(np.float64),
-        metadata=meta,
+        mean=a["mean"].astype(np.float64), basis=a["basis"].astype(np.float64),
+        viseme_labels=labels, viseme_alpha=a["viseme_alpha"].astype(np.float64),
+        point_names=names, groups=groups, landmarks=landmarks,
+        guides=dict(zip(PARAMS, guides, strict=True)), faces=a["faces"].astype(np.int32),
+        uv=a["uv"].astype(np.float64), texture=a["texture"], binding=binding,
+        variance_explained=a["variance_explained"].astype(np.float64),
+        rms_error_mm=a["rms_error_mm"].astype(np.float64), metadata=meta,
     )
