@@ -497,6 +497,7 @@ class _Resolver:
         return str(database), self.digest(database)
 
     def source(self, values: dict[str, Any]) -> SpeechSource:
+        """The row's speech: text for a TTS, or a file (segmentation, ``.txt``, ``.pho``)."""
         raw = str(values["input"]).strip() if "input" in values else ""
         if not raw:
             raise CellError("column 'input' is empty (expected text or a file)")
@@ -508,57 +509,71 @@ class _Resolver:
         looks_like_file = (Path(raw).suffix.lower() in INPUT_FILE_SUFFIXES
                            or ("/" in raw and not re.search(r"\s", raw)))
         audio = values.get("audio")
-        by_mbrola = tts.startswith("mbrola:")
         if forced == "text" or (forced is None and not looks_like_file):
-            if by_mbrola:
-                raise CellError(f"column 'tts': {tts} voices an MBROLA .pho input; a text "
-                                "input uses espeak or festival")
-            if audio is not None:
-                raise CellError("column 'audio' is only for segmentation-file inputs; "
-                                "a text input gets its audio from the TTS")
-            if not raw:
-                raise CellError("column 'input': the text is empty")
-            return SpeechSource(kind="text", text=raw, tts=tts)
+            return self._text_source(raw, tts, audio)
         path, digest = self.file("input", raw)
-        if by_mbrola:
-            if path.suffix.lower() != ".pho":
-                raise CellError(f"column 'tts': {tts} voices an MBROLA .pho input, not "
-                                f"{raw!r}")
-            if audio is not None:
-                raise CellError(f"column 'audio': the row's audio comes from {tts}; give "
-                                "one or the other")
-            voice_path, voice_digest = self.mbrola_voice(tts)
-            return SpeechSource(kind="file", path=str(path), written=raw, sha256=digest,
-                                tts=tts, voice_path=voice_path, voice_sha256=voice_digest)
+        if tts.startswith("mbrola:"):
+            return self._mbrola_source(path, raw, digest, tts, audio)
         if path.suffix.lower() == ".txt":
-            if audio is not None:
-                raise CellError("column 'audio' is only for segmentation-file inputs; "
-                                "a .txt input is synthesized")
-            try:
-                text = path.read_text(encoding="utf-8-sig").strip()
-            except UnicodeDecodeError:
-                raise CellError(f"column 'input': {raw!r} is not UTF-8 text") from None
-            if not text:
-                raise CellError(f"column 'input': {raw!r} is empty")
-            return SpeechSource(kind="text", text=" ".join(text.split()), tts=tts,
-                                written=raw, sha256=digest, path=str(path))
-        audio_path = audio_digest = None
-        if audio is not None:
-            audio_file, audio_digest = self.file("audio", str(audio), (".wav",))
-            audio_path = str(audio_file)
-        else:
-            # the recording the reader would find beside the input: its bytes decide the
-            # soundtrack as much as a given audio cell's, so they are hashed the same way
-            from ..readers import find_audio
-
-            beside = find_audio(path)
-            if beside is not None:
-                beside = beside.resolve()
-                audio_path, audio_digest = str(beside), self.digest(beside)
+            return self._txt_source(path, raw, digest, tts, audio)
+        audio_path, audio_digest = self._file_audio(path, audio)
         return SpeechSource(kind="file", path=str(path), written=raw, sha256=digest,
                             audio_path=audio_path,
                             audio_written=None if audio is None else str(audio),
                             audio_sha256=audio_digest)
+
+    @staticmethod
+    def _text_source(raw: str, tts: str, audio: Any) -> SpeechSource:
+        if tts.startswith("mbrola:"):
+            raise CellError(f"column 'tts': {tts} voices an MBROLA .pho input; a text "
+                            "input uses espeak or festival")
+        if audio is not None:
+            raise CellError("column 'audio' is only for segmentation-file inputs; "
+                            "a text input gets its audio from the TTS")
+        if not raw:
+            raise CellError("column 'input': the text is empty")
+        return SpeechSource(kind="text", text=raw, tts=tts)
+
+    def _mbrola_source(self, path: Path, raw: str, digest: str, tts: str,
+                       audio: Any) -> SpeechSource:
+        if path.suffix.lower() != ".pho":
+            raise CellError(f"column 'tts': {tts} voices an MBROLA .pho input, not "
+                            f"{raw!r}")
+        if audio is not None:
+            raise CellError(f"column 'audio': the row's audio comes from {tts}; give "
+                            "one or the other")
+        voice_path, voice_digest = self.mbrola_voice(tts)
+        return SpeechSource(kind="file", path=str(path), written=raw, sha256=digest,
+                            tts=tts, voice_path=voice_path, voice_sha256=voice_digest)
+
+    @staticmethod
+    def _txt_source(path: Path, raw: str, digest: str, tts: str, audio: Any) -> SpeechSource:
+        if audio is not None:
+            raise CellError("column 'audio' is only for segmentation-file inputs; "
+                            "a .txt input is synthesized")
+        try:
+            text = path.read_text(encoding="utf-8-sig").strip()
+        except UnicodeDecodeError:
+            raise CellError(f"column 'input': {raw!r} is not UTF-8 text") from None
+        if not text:
+            raise CellError(f"column 'input': {raw!r} is empty")
+        return SpeechSource(kind="text", text=" ".join(text.split()), tts=tts,
+                            written=raw, sha256=digest, path=str(path))
+
+    def _file_audio(self, path: Path, audio: Any) -> tuple[str | None, str | None]:
+        """The recording of a segmentation input and its hash: the audio cell, or the one
+        the reader would find beside the input (its bytes decide the soundtrack as much as
+        a given audio cell's, so they are hashed the same way)."""
+        if audio is not None:
+            audio_file, audio_digest = self.file("audio", str(audio), (".wav",))
+            return str(audio_file), audio_digest
+        from ..readers import find_audio
+
+        beside = find_audio(path)
+        if beside is None:
+            return None, None
+        beside = beside.resolve()
+        return str(beside), self.digest(beside)
 
     def viseme_map(self, value: str) -> tuple[str | None, str | None]:
         """The map's file (``None`` for a shipped map) and the hash of its contents."""
