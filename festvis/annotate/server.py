@@ -156,7 +156,7 @@ class AnnotationServer:
         self.shutdown()
 
     # ------------------------------------------------------------------ requests
-    def _handler_class(self) -> type[BaseHTTPRequestHandler]:
+    def _handler_class(self) -> type[BaseHTTPRequestHandler]:  # noqa: C901 - split pending (issue 12), after issue 18's edits
         server = self
 
         class Handler(BaseHTTPRequestHandler):

@@ -77,7 +77,7 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,
+def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,  # noqa: C901 - split pending (issue 12), after issue 18's edits
               scheduler: str | None = None, force: bool = False, lists: int = 0,
               lists_seed: int = 0, defaults: Defaults | None = None, check: bool = False,
               quiet: bool = False, debug: bool = False,

@@ -140,7 +140,7 @@ def corpus_toml_path(path: str | os.PathLike[str]) -> Path:
     return p
 
 
-def read_corpus(path: str | os.PathLike[str]) -> Corpus:
+def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split pending (issue 12), after issue 18's edits
     """Read a corpus in the text import format (see the module docstring).
 
     Raises
