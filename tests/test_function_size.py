@@ -38,7 +38,6 @@ NOT_YET_SPLIT = {
     ("model/guided_pca.py", "guided_pca"),  # 86 lines
     ("render/animate.py", "render_animation"),  # 86 lines
     ("render/moderngl_backend.py", "_setup"),  # 88 lines
-    ("tts/festival.py", "run_festival"),  # 115 lines
 }
 
 

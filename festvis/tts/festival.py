@@ -291,21 +291,59 @@ def run_festival(
             raise UsageError(f"not a Festival voice name: {voice!r}")
     work = Path(workdir).resolve()
     prepared = festival_text(text)
-    latin1_file = work / "festvis-text.latin1.txt"
-    ascii_file = work / "festvis-text.ascii.txt"
-    info_file = work / "festvis-festival.info"
-    latin1_file.write_bytes(prepared.latin1 + b"\n")
-    ascii_file.write_bytes(prepared.ascii + b"\n")
-    info_file.unlink(missing_ok=True)
+    files = _write_text_files(work, prepared)
     before = {p.name for p in work.glob(f"{PREFIX}[0-9][0-9][0-9][0-9]*.wav")}
+    stderr = _run_plugin(festival, work, files, voice, text, timeout)
+    info = _read_info(files["info"])
+    new = [p for p in numbered_parts_or_none(work) if p.with_suffix(".wav").name not in before]
+    if not new:
+        raise ToolError("Festival ran but no utterance was saved"
+                        + (f": {_tail(stderr)}" if stderr.strip() else
+                           " (the text has nothing Festival can say?)"))
+    bases = tuple(new)
+    silences = tuple(info.get("silences", "").split())
+    joined_wave = work / "festival.wav"
+    utt, notes = collect(bases, joined_wave, silences=silences or SILENCES)
+    encoding = info.get("text", "latin-1")
+    notes += _text_notes(prepared, encoding)
+    utt.notes.extend(notes)
+    return FestivalRun(
+        utterance=utt, wave=joined_wave, parts=bases, voice=info.get("voice", voice or "?"),
+        language=info.get("language", "unknown"), phoneset=info.get("phoneset", ""),
+        text_encoding=encoding, notes=notes, stderr=stderr,
+    )
 
+
+def _write_text_files(work: Path, prepared: FestivalText) -> dict[str, Path]:
+    """The text in Latin-1 and in ASCII for the plugin (it reads the one the voice
+    takes), and where it writes what it used (the info file, removed first)."""
+    files = {"latin1": work / "festvis-text.latin1.txt",
+             "ascii": work / "festvis-text.ascii.txt",
+             "info": work / "festvis-festival.info"}
+    files["latin1"].write_bytes(prepared.latin1 + b"\n")
+    files["ascii"].write_bytes(prepared.ascii + b"\n")
+    files["info"].unlink(missing_ok=True)
+    return files
+
+
+def _run_plugin(festival: str, work: Path, files: dict[str, Path], voice: str | None,
+                text: str, timeout: float | None) -> str:
+    """Run Festival with the festvis plugin in ``work``; return its standard error.
+
+    Raises
+    ------
+    UsageError
+        For a voice Festival does not have.
+    ToolError
+        If Festival times out, cannot start, crashes, fails or cannot save.
+    """
     env = dict(os.environ)
     env.update(
         FESTVIS_PLUGIN=str(plugin_path()),
         FESTVIS_OUT=str(work),
-        FESTVIS_TEXT_LATIN1=str(latin1_file),
-        FESTVIS_TEXT_ASCII=str(ascii_file),
-        FESTVIS_INFO=str(info_file),
+        FESTVIS_TEXT_LATIN1=str(files["latin1"]),
+        FESTVIS_TEXT_ASCII=str(files["ascii"]),
+        FESTVIS_INFO=str(files["info"]),
     )
     env.pop("FESTVIS_VOICE", None)
     if voice is not None:
@@ -329,21 +367,16 @@ def run_festival(
         said = _tail(stderr) or "(it wrote nothing on standard error)"
         raise ToolError(f"Festival failed (exit status {proc.returncode}) on the text "
                         f"{_excerpt(text)}: {said}")
-
     if "festvis.scm: could not save" in stderr or "festvis.scm: cannot create" in stderr:
         # An utterance whose files could not be written would be missing from the video.
         raise ToolError(f"Festival could not save every utterance in {work}: {_tail(stderr, 3)}")
-    info = _read_info(info_file)
-    new = [p for p in numbered_parts_or_none(work) if p.with_suffix(".wav").name not in before]
-    if not new:
-        raise ToolError("Festival ran but no utterance was saved"
-                        + (f": {_tail(stderr)}" if stderr.strip() else
-                           " (the text has nothing Festival can say?)"))
-    bases = tuple(new)
-    silences = tuple(info.get("silences", "").split())
-    joined_wave = work / "festival.wav"
-    utt, notes = collect(bases, joined_wave, silences=silences or SILENCES)
-    encoding = info.get("text", "latin-1")
+    return stderr
+
+
+def _text_notes(prepared: FestivalText, encoding: str) -> list[str]:
+    """What the user should know about the text Festival read (replaced characters,
+    transliteration for an English voice)."""
+    notes = []
     lost = prepared.replaced_ascii if encoding == "ascii" else prepared.replaced_latin1
     if lost:
         notes.append(f"{len(lost)} character(s) that Festival cannot read were replaced by "
@@ -351,12 +384,7 @@ def run_festival(
     if encoding == "ascii" and any(ord(c) > 0x7F for c in prepared.latin1.decode("latin-1")):
         notes.append("the voice is English: accented letters were transliterated to ASCII "
                      "(Festival's English voices spell out letters they do not know)")
-    utt.notes.extend(notes)
-    return FestivalRun(
-        utterance=utt, wave=joined_wave, parts=bases, voice=info.get("voice", voice or "?"),
-        language=info.get("language", "unknown"), phoneset=info.get("phoneset", ""),
-        text_encoding=encoding, notes=notes, stderr=stderr,
-    )
+    return notes
 
 
 def numbered_parts_or_none(directory: Path, prefix: str = PREFIX) -> tuple[Path, ...]:
