@@ -26,7 +26,7 @@ def test_antialias_and_size_agree_between_render_model_show_and_compare():
     compare = _defaults("compare", "x.pho", "-o", "r")
     assert render.antialias == show.antialias == "fxaa"
     assert render.size == "640x480"
-    assert tuple(compare.size) == (640, 480)     # each head of the side-by-side video
+    assert compare.size == render.size  # each head of the side-by-side video, one size rule
 
 
 def test_model_show_all_is_a_sheet_of_mouths(tmp_path):
