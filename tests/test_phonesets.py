@@ -347,3 +347,18 @@ def test_a_guess_says_what_it_was_made_from():
     sampa = load_phoneset("sampa_de")
     assert explain_guess("ɑː", sampa) == (("a:",), "by the features of IPA 'ɑː'")
     assert explain_guess("AA1", sampa) == (("a:",), "as in phone set arpabet")
+
+
+def test_a_few_sequences_among_many_phones_do_not_make_a_word_tier():
+    """The word-tier refusal needs half the distinct labels to be phone sequences.
+
+    Here 13 of 25 distinct labels are unknown to sampa_de (enough to look), but only 3
+    of them are sequences of phones: a phone tier with a few run-together labels, which
+    ``--unknown warn`` splits into their phones, rather than a tier of words.
+    """
+    known = ["a", "b", "m", "n", "t", "d", "s", "l", "i:", "u:", "o:", "e:"]
+    ipa = ["ɑː", "ɛ", "ɔ", "ʊ", "ɪ", "ʃ", "ç", "ŋ", "ʁ", "ɐ"]
+    words = ["mItvOx", "kOmt", "pas@nt"]
+    out = canonicalize(utt_of([*known, *ipa, *words]), "sampa_de", unknown="warn")
+    assert out.phones()[-10:] == ["k", "O", "m", "t", "p", "a", "s", "@", "n", "t"]
+    assert out.phones()[:len(known)] == known
