@@ -369,3 +369,14 @@ def test_context_reach_defaults_to_any_number_of_consonants():
     utt = canonicalize(read(DATA / "strumpf.pho"))
     default = [(t.viseme, t.time) for t in place_targets(utt, "default", 25.0)]
     assert [(t.viseme, t.time) for t in place_targets(utt, implicit, 25.0)] == default
+
+
+def test_a_zero_length_long_vowel_after_pauses_keeps_the_targets_in_time_order():
+    """Found by the property test above: with the paper map at 25 fps a hold that ends at
+    the key frame of a zero-length /a:/ reached back over the pause before it
+    (times 0.0, 0.04, 0.0)."""
+    utt = utt_of("_ 20 _ 40 a: 0")
+    targets = place_targets(utt, load_viseme_map("paper"), 25)
+    times = [t.time for t in targets]
+    assert times == sorted(times)
+    assert targets[-1].role == "long-vowel" and targets[-1].time == pytest.approx(0.04)

@@ -268,14 +268,20 @@ def _pause_targets(p: _Phone, kinds: list[str], grid: FrameGrid, vmap: VisemeMap
                    **where)]
 
 
-def _long_vowel_where(p: _Phone, grid: FrameGrid, pl: Placement) -> _Where:
-    """The hold of a long vowel around its key position, aligned as the map says."""
+def _long_vowel_where(p: _Phone, grid: FrameGrid, pl: Placement, not_before: float) -> _Where:
+    """The hold of a long vowel around its key position, aligned as the map says.
+
+    A snapped hold that ends at a very short vowel's key frame would reach back
+    over the key frame of the target before it; it starts at that key frame
+    instead (``not_before``, s), so the targets stay in time order.
+    """
     centre = p.at(pl.vowel)
     align = pl.long_vowel_hold_align
     if grid.snapped:
         h = pl.hold_frames(grid.fps)
         k = grid.frame(centre)
         k0 = {"end": k - h, "start": k, "centre": k - h // 2}[align]
+        k0 = max(k0, round(not_before * grid.fps))
         return grid.frame_span(k0, k0 + h)
     seg = p.seg
     h = min(pl.hold_seconds(grid.fps), seg.end - seg.start)
@@ -284,12 +290,16 @@ def _long_vowel_where(p: _Phone, grid: FrameGrid, pl: Placement) -> _Where:
     return grid.span(t0, t0 + h)
 
 
-def _vowel_targets(p: _Phone, grid: FrameGrid, vmap: VisemeMap) -> list[Target]:
-    """A vowel's sustained viseme: a key frame, or a short hold for a long vowel."""
+def _vowel_targets(p: _Phone, grid: FrameGrid, vmap: VisemeMap,
+                   not_before: float) -> list[Target]:
+    """A vowel's sustained viseme: a key frame, or a short hold for a long vowel.
+
+    ``not_before`` (s) is the time of the target before it; a hold never starts earlier.
+    """
     rule = vmap.vowels[p.phone]
     if rule.long:
         return [Target(viseme=rule.viseme, phone=p.phone, segment=p.index, role="long-vowel",
-                       **_long_vowel_where(p, grid, vmap.placement))]
+                       **_long_vowel_where(p, grid, vmap.placement, not_before))]
     t, fr = grid.point(p.at(vmap.placement.vowel))
     return [Target(time=t, viseme=rule.viseme, phone=p.phone, segment=p.index, role="vowel",
                    frames=fr)]
@@ -387,7 +397,7 @@ def place_targets(utt: Utterance, vmap: str | Path | VisemeMap = "default",
         if kinds[i] == "pause":
             targets += _pause_targets(p, kinds, grid, vmap)
         elif kinds[i] == "vowel":
-            targets += _vowel_targets(p, grid, vmap)
+            targets += _vowel_targets(p, grid, vmap, targets[-1].time if targets else 0.0)
         elif kinds[i] == "diphthong":
             targets += _diphthong_targets(p, grid, vmap)
         else:
