@@ -20,6 +20,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .coarticulation import PARAMS, CoarticulationModel, get_model
+from .coarticulation.kinematics import DEFAULT_KINEMATICS, KinematicLimits
+from .coarticulation.poststeps import shown_trajectory
+from .coarticulation.rounding import GERMAN_ROUNDING_LEAD_S
 from .errors import UsageError
 from .fileio import write_text_atomic
 from .frames import check_fps, frame_times
@@ -108,7 +111,9 @@ class Curves:
 def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
                    viseme_map: str | Path | VisemeMap = "default",
                    coarticulation: str | CoarticulationModel = "cohen-massaro",
-                   fps: float = 25.0, params: Mapping[str, Any] | None = None) -> Curves:
+                   fps: float = 25.0, params: Mapping[str, Any] | None = None,
+                   kinematics: KinematicLimits | None = DEFAULT_KINEMATICS,
+                   rounding_lead: float | None = GERMAN_ROUNDING_LEAD_S) -> Curves:
     """Compute the articulatory curves of an utterance at the video frame rate.
 
     Parameters
@@ -128,6 +133,15 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
         frames at times ``k / fps``.
     params
         Settings of the coarticulation model (its constructor's keyword arguments).
+    kinematics
+        Velocity and acceleration limits of the lips and jaw, enforced on every
+        model's trajectory (:func:`festvis.coarticulation.kinematics.limit_trajectory`);
+        ``None`` keeps the model's raw trajectory (to study the model itself).
+    rounding_lead
+        Seconds: no rounded vowel's lip rounding shows earlier than this before its
+        onset (:func:`festvis.coarticulation.rounding.limit_rounding_lead`; the
+        German default, 50 ms, is explained there); ``None`` leaves the model's
+        own anticipation.
 
     Returns
     -------
@@ -142,12 +156,8 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
     targets = select_targets(utt, vmap, fps, model)
     coart = get_model(coarticulation, **dict(params or {}))
     times = frame_times(utt.duration, fps)
-    alpha = np.asarray(coart.trajectory(utt.segments, targets, times), dtype=float)
-    if alpha.shape != (len(times), len(PARAMS)) or not np.all(np.isfinite(alpha)):
-        name = getattr(coart, "name", coarticulation)
-        raise UsageError(f"coarticulation model {name!r} returned an invalid trajectory "
-                         f"(shape {alpha.shape}, expected {(len(times), len(PARAMS))}, "
-                         "finite values)")
+    alpha = shown_trajectory(coart, utt, targets, times, model, vmap, fps,
+                             kinematics=kinematics, rounding_lead=rounding_lead)
     get_params = getattr(coart, "get_params", None)
     return Curves(times=times, alpha=alpha, targets=targets, utterance=utt, fps=float(fps),
                   coarticulation=str(getattr(coart, "name", coarticulation)),

@@ -311,6 +311,10 @@ class RefUtterance:
         (T,) reference frame times within the utterance, s.
     values
         (T, Q) reference values of the problem's quantities.
+    viseme_map, rate
+        The map and frame rate the key frames were placed with (the post-steps of
+        :func:`festvis.coarticulation.poststeps.shown_trajectory` place those of
+        the unrounded counterpart words the same way).
     """
 
     name: str
@@ -318,6 +322,8 @@ class RefUtterance:
     targets: list
     times: np.ndarray
     values: np.ndarray
+    viseme_map: Any = "default"
+    rate: float = 25.0
 
 
 @dataclass
@@ -358,13 +364,25 @@ class TrajectoryProblem:
     def predict(self, x: np.ndarray, utt: RefUtterance) -> np.ndarray:
         """The model's (T, Q) values at the reference frames for vector ``x``."""
         self.model.set_vector(x)
-        alpha = self.model.trajectory(utt.segments, utt.targets, utt.times)
+        alpha = self._trajectory(utt)
         if self._columns:
             return alpha[:, self._columns]
         from .model.measures import measure_alpha
 
         m = measure_alpha(self.head, alpha)
         return np.stack([m[q] for q in self.quantities], axis=1)
+
+    def _trajectory(self, utt: RefUtterance) -> np.ndarray:
+        """The model's alpha at the reference frames as festvis shows it (rounding
+        lead and kinematic limits, :func:`~festvis.coarticulation.poststeps.shown_trajectory`)
+        when the head is known, so that the fit is to the curves festvis shows."""
+        if self.head is None:
+            return self.model.trajectory(utt.segments, utt.targets, utt.times)
+        from .coarticulation.poststeps import shown_trajectory
+        from .segments import Utterance
+
+        return shown_trajectory(self.model, Utterance(segments=list(utt.segments)),
+                                utt.targets, utt.times, self.head, utt.viseme_map, utt.rate)
 
     def residuals(self, x: np.ndarray, utterances: Sequence[RefUtterance] | None = None
                   ) -> np.ndarray:
@@ -509,7 +527,7 @@ def load_reference_utterances(paths: Sequence[str], *, read_options: ReadOptions
                          "utterance left out")
         values = np.stack([ref.columns[q][inside] for q in quantities], axis=1)
         out.append(RefUtterance(pair.name, list(utt.segments), targets, ref.times[inside],
-                                values))
+                                values, vmap, rate))
     return out, quantities, notes
 
 

@@ -97,12 +97,22 @@ def reference_mask(reference: Reference, duration: float) -> np.ndarray:
     return (reference.times >= -eps) & (reference.times <= duration + eps)
 
 
-def evaluate_at(spec: ModelSpec, utt: Utterance, targets: Sequence, times: np.ndarray
-                ) -> np.ndarray:
-    """Model ``spec``'s alpha (T, 6) at arbitrary ``times`` (s), from the curves' targets."""
-    from ..coarticulation import get_model
+def evaluate_at(spec: ModelSpec, utt: Utterance, targets: Sequence, times: np.ndarray,
+                head=None, viseme_map="default", fps: float = 25.0) -> np.ndarray:
+    """Model ``spec``'s alpha (T, 6) at arbitrary ``times`` (s), from the curves' targets.
 
-    return get_model(spec.name, **spec.params).trajectory(utt.segments, targets, times)
+    With ``head`` the post-steps of :func:`festvis.curves.compute_curves` (rounding
+    lead, kinematic limits; ``targets`` placed with ``viseme_map`` at ``fps``) are
+    applied as there, so that a model is compared with a reference as it is shown.
+    """
+    from ..coarticulation import get_model
+    from ..coarticulation.poststeps import shown_trajectory
+
+    model = get_model(spec.name, **spec.params)
+    times = np.asarray(times, dtype=float)
+    if head is None:
+        return model.trajectory(utt.segments, targets, times)
+    return shown_trajectory(model, utt, targets, times, head, viseme_map, fps)
 
 
 def reference_targets(utt: Utterance, head, viseme_map: str, reference: Reference,
@@ -113,14 +123,21 @@ def reference_targets(utt: Utterance, head, viseme_map: str, reference: Referenc
     (as ``festvis fit`` does, so the two report the same errors for the same data;
     the placement of held targets depends on the rate), else at ``fps``.
     """
-    from ..frames import infer_fps
     from ..visemes import select_targets
 
-    return select_targets(utt, viseme_map, infer_fps(reference.times) or fps, head)
+    return select_targets(utt, viseme_map, _reference_rate(reference, fps), head)
+
+
+def _reference_rate(reference: Reference, fps: float) -> float:
+    """The rate :func:`reference_targets` places the key frames at."""
+    from ..frames import infer_fps
+
+    return infer_fps(reference.times) or fps
 
 
 def model_agreement(spec: ModelSpec, head, utt: Utterance, targets: Sequence,
-                    reference: Reference) -> list[Agreement]:
+                    reference: Reference, viseme_map="default",
+                    fps: float = 25.0) -> list[Agreement]:
     """RMSE and correlation of one model against the reference, per column.
 
     ``targets`` are the key frames (:func:`reference_targets`); the model is
@@ -131,7 +148,7 @@ def model_agreement(spec: ModelSpec, head, utt: Utterance, targets: Sequence,
     mask = reference_mask(reference, utt.duration)
     if not mask.any():
         return []
-    alpha = evaluate_at(spec, utt, targets, reference.times)
+    alpha = evaluate_at(spec, utt, targets, reference.times, head, viseme_map, fps)
     predicted: dict[str, np.ndarray] = {p: alpha[:, k] for k, p in enumerate(PARAMS)}
     if reference.measures:
         predicted.update(measure_alpha(head, alpha))
@@ -205,7 +222,8 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
         if vowel_targets is None:
             vowel_targets = [(t.segment, _scalar_measures(head, t.alpha))
                              for t in curves.targets if t.role in VOWEL_ROLES]
-        agree = (model_agreement(spec, head, utt, ref_targets, reference)
+        agree = (model_agreement(spec, head, utt, ref_targets, reference, viseme_map,
+                                 _reference_rate(reference, fps))
                  if reference is not None else [])
         result = analyse(spec.label, curves.times, curves.alpha, measures, events,
                          fps=analysis_fps, corpus_alpha=corpus_alpha,

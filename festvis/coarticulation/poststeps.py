@@ -1,0 +1,78 @@
+"""What every coarticulation model's trajectory goes through before it is shown.
+
+:func:`shown_trajectory` runs a model and applies, in order, the German rounding lead
+(:mod:`festvis.coarticulation.rounding`) and the kinematic limits
+(:mod:`festvis.coarticulation.kinematics`). :func:`festvis.curves.compute_curves`,
+``compare`` (against a reference) and ``fit`` all call it, so that a model is
+written, rendered, compared and fitted as the same motion.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..errors import UsageError
+from ..parameters import PARAMS
+from ..segments import Segment, Utterance
+from .kinematics import DEFAULT_KINEMATICS, KinematicLimits, limit_trajectory
+from .rounding import GERMAN_ROUNDING_LEAD_S, limit_rounding_lead
+
+
+def shown_trajectory(coart: Any, utt: Utterance, targets: Sequence, times: np.ndarray,
+                     head: Any, viseme_map: Any, fps: float, *,
+                     kinematics: KinematicLimits | None = DEFAULT_KINEMATICS,
+                     rounding_lead: float | None = GERMAN_ROUNDING_LEAD_S) -> np.ndarray:
+    """The model's alpha at ``times`` (s) as festvis shows it.
+
+    Parameters
+    ----------
+    coart
+        The coarticulation model (``trajectory(segments, targets, times)``).
+    utt
+        The canonical utterance; ``targets`` its key frames (at ``fps``, with
+        ``viseme_map`` and ``head``, which also place the key frames of the
+        unrounded counterpart words of the rounding lead).
+    times
+        Strictly increasing times in seconds.
+    kinematics, rounding_lead
+        The post-steps (``None``: off), as for :func:`festvis.curves.compute_curves`.
+
+    Raises
+    ------
+    UsageError
+        If the model returns anything but finite (T, 6) values.
+    """
+    from ..visemes import select_targets
+
+    name = getattr(coart, "name", type(coart).__name__)
+
+    def trajectory(grid: np.ndarray, segments: Sequence[Segment] = utt.segments,
+                   keys: Sequence = targets) -> np.ndarray:
+        out = np.asarray(coart.trajectory(segments, keys, grid), dtype=float)
+        if out.shape != (len(grid), len(PARAMS)) or not np.all(np.isfinite(out)):
+            raise UsageError(f"coarticulation model {name!r} returned an invalid trajectory "
+                             f"(shape {out.shape}, expected {(len(grid), len(PARAMS))}, "
+                             "finite values)")
+        return out
+
+    def shown(grid: np.ndarray) -> np.ndarray:
+        out = trajectory(grid)
+        if rounding_lead is None:
+            return out
+        return limit_rounding_lead(
+            out, grid, utt.segments,
+            lambda segs: trajectory(grid, segs, select_targets(
+                replace(utt, segments=list(segs)), viseme_map, fps, head)),
+            rounding_lead)
+
+    t = np.asarray(times, dtype=float)
+    if kinematics is None or len(t) < 2 or np.any(np.diff(t) <= 0):
+        return shown(t)
+    return limit_trajectory(shown, t, head, targets, kinematics, end=utt.duration)
+
+
+__all__ = ["shown_trajectory"]
