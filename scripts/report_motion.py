@@ -14,8 +14,8 @@ German rounding lead on) at 100 frames/s, and the table gives:
   protrusion departs from that of the same sentence with the vowel unrounded
   (:func:`festvis.coarticulation.rounding.rounding_lead`), the largest over the
   sentence's rounded vowels;
-- closure: bilabials (p b m pf) whose every frame (at 25, 30 and 100 frames/s)
-  has a lip aperture of at most 1 mm, of all bilabials; contact: the same for f v
+- closure: bilabials (p b m, and the first half of pf) whose every frame (at 25, 30
+  and 100 frames/s) has a lip aperture of at most 1 mm, of all bilabials; contact: the same for f v
   with the lower lip within 2 mm of the teeth.
 
 Usage::
@@ -53,8 +53,9 @@ CLOSURE_FPS = (25.0, 30.0, 100.0)
 
 def sentences() -> list[tuple[str, object]]:
     """(name, canonical utterance) of every test sentence that can be made here."""
-    paths = sorted(DATA.glob("*.pho")) + sorted((DATA / "pairs").glob("*.pho"))
-    out = [(p.stem, canonicalize(read(p))) for p in paths]
+    out = [(p.stem, canonicalize(read(p))) for p in sorted(DATA.glob("*.pho"))]
+    out += [(f"pairs/{p.stem}", canonicalize(read(p)))
+            for p in sorted((DATA / "pairs").glob("*.pho"))]
     from festvis.tts.espeak import synthesize
 
     for text in ESPEAK:
@@ -80,7 +81,10 @@ def kinematics(values: np.ndarray, fps: float) -> tuple[float, float, float]:
 
 
 def frames_in(times: np.ndarray, seg) -> np.ndarray:
-    return np.flatnonzero((times >= seg.start - 1e-9) & (times < seg.end - 1e-9))
+    """Frames in ``[start, end)``; for pf only its first half, the p closure (the
+    second half is the f constriction)."""
+    end = 0.5 * (seg.start + seg.end) if seg.phone == "pf" else seg.end
+    return np.flatnonzero((times >= seg.start - 1e-9) & (times < end - 1e-9))
 
 
 def held_count(utt, model, coart, options, phones, measure, limit) -> tuple[int, int]:

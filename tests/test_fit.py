@@ -308,7 +308,10 @@ def test_fit_with_measurement_noise_reaches_the_noise_floor(refdir, tmp_path, ca
     print(text)
     assert rc == 0
     before, after = _figures(text)["heldout"]
-    assert after < 0.6 * before and after < 1.2 * sd  # down to about the noise
+    # down to about the noise, removing at least half of the error above it (the
+    # rounding lead of the shown curves caps the anticipation, so the untrained
+    # model starts closer to the truth than the raw dominance functions would)
+    assert after < 1.2 * sd and before - after > 0.5 * (before - sd)
     for pattern, factor in {**TRUE_FACTORS, "labiodental.a.*": 1.0}.items():
         m = re.search(re.escape(pattern) + r" \(6 entries\): x ([\d.e+-]+)", text)
         assert m and float(m.group(1)) == pytest.approx(factor, rel=0.05), pattern
