@@ -15,7 +15,7 @@ import pytest
 from conftest import REPO
 
 from festvis.model import load_model, measure
-from festvis.model.generic.articulation import point_weights
+from festvis.model.generic.articulation import head_fields
 from festvis.model.generic.mesh import PARTS, build_mesh
 from festvis.model.generic.points import make_points
 from festvis.model.generic.synthetic import (
@@ -35,10 +35,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def corpus():
-    points = make_points()
-    weights = point_weights(points.rest, points.side,
-                            np.array([k != "tooth" for k in points.kind]))
-    labels, data, _ = generate_corpus(points, weights)
+    labels, data, _ = generate_corpus(make_points(), head_fields())
     return labels, data
 
 
@@ -76,6 +73,9 @@ def test_the_head_has_283_points_like_the_papers(model):
 def test_the_bundled_head_says_it_is_synthetic(model):
     assert model.synthetic is True
     assert "synthetic" in model.metadata["source"]
+    assert "MakeHuman" in model.metadata["source"] and "CC0" in model.metadata["source"]
+    assert "CC0" in model.metadata["licence"]["geometry"]
+    assert "CC0" in model.metadata["licence"]["face_units"]
     assert model.metadata["units"] == "cm"
     assert model.metadata["festvis_version"]
 
@@ -192,6 +192,57 @@ def test_an_open_mouth_shows_the_inside_and_a_closed_one_does_not(model):
         assert inside_fraction(closed) < 0.1, closed
 
 
+def _skin_normals(vertices, faces):
+    a, b, c = (vertices[..., faces[:, i], :] for i in range(3))
+    return np.cross(b - a, c - a)
+
+
+def test_no_skin_triangle_turns_over_between_rest_and_any_viseme(model):
+    """No fold: every skin triangle of the rendered head keeps its orientation in every viseme
+    (its normal turns by less than 90 degrees from the rest position)."""
+    part = build_mesh().part
+    faces = model.faces[np.all(part[model.faces] == PARTS.index("skin"), axis=1)]
+    v = model.render_vertices(model.viseme_alpha)
+    rest = _skin_normals(v[model.viseme_labels.index("_")], faces)
+    for i, label in enumerate(model.viseme_labels):
+        n = _skin_normals(v[i], faces)
+        turned = np.einsum("ij,ij->i", rest, n) <= 0
+        assert not turned.any(), (label, int(turned.sum()))
+
+
+def test_the_neck_moves_less_than_the_chin(model):
+    """Skin below the jaw line is not carried by the mandible: where the jaw opens (the chin
+    moves 8 mm or more) the neck moves at most a quarter as far as the chin. Why a quarter: the
+    neck skin follows only the larynx (its height varies by a few mm in speech) and is
+    stretched a little by the jaw; the chin moves 10-20 mm at the open vowels. The jaw alone
+    (jaw1, everything else at rest) moves the neck by less than a tenth of the chin."""
+    mesh = build_mesh()
+    v0 = mesh.vertices
+    neck = ((mesh.part == PARTS.index("skin")) & (v0[:, 1] < -12.5) & (v0[:, 2] > -9.5)
+            & (np.abs(v0[:, 0]) < 4.0))
+    assert neck.sum() >= 30
+    chin = model.landmark("pogonion")
+    rest = model.viseme_labels.index("_")
+
+    def moves(alpha):
+        v = model.render_vertices(np.stack([model.viseme_alpha[rest], alpha]))
+        p = model.points(np.stack([model.viseme_alpha[rest], alpha]))
+        return (np.linalg.norm(v[1, neck] - v[0, neck], axis=1).max(),
+                np.linalg.norm(p[1, chin] - p[0, chin]))
+
+    opened = 0
+    for i, label in enumerate(model.viseme_labels):
+        neck_mm, chin_mm = (10 * x for x in moves(model.viseme_alpha[i]))
+        if chin_mm >= 8.0:
+            opened += 1
+            assert neck_mm <= 0.25 * chin_mm, (label, neck_mm, chin_mm)
+    assert opened >= 10
+    jaw_only = model.viseme_alpha[rest].copy()
+    jaw_only[0] = model.alpha_of("a:")[0]
+    neck_mm, chin_mm = (10 * x for x in moves(jaw_only))
+    assert chin_mm >= 10.0 and neck_mm <= 0.1 * chin_mm, (neck_mm, chin_mm)
+
+
 def test_render_mesh_is_well_formed(model):
     assert model.faces.min() >= 0 and model.faces.max() < model.n_vertices
     assert model.uv.shape == (model.n_vertices, 2)
@@ -201,21 +252,26 @@ def test_render_mesh_is_well_formed(model):
     assert v.shape == (len(model.viseme_labels), model.n_vertices, 3)
     np.testing.assert_allclose(v, model.render_from_points(model.points(model.viseme_alpha)),
                                atol=1e-9)
-    # the face faces the camera: most front triangles are counter-clockwise seen from +z
+    # consistently wound: no directed edge is used twice (a flipped triangle would share an
+    # edge with a neighbour in the same direction) ...
+    f = model.faces
+    directed = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    assert len(np.unique(directed, axis=0)) == len(directed)
+    # ... and outwards: the forehead and cheeks are counter-clockwise seen from the front
     rest = v[0]
-    a, b, c = (rest[model.faces[:, i]] for i in range(3))
+    a, b, c = (rest[f[:, i]] for i in range(3))
     n = np.cross(b - a, c - a)
-    skin = np.all(build_mesh().part[model.faces] == PARTS.index("skin"), axis=1)
-    front = skin & (a[:, 2] > 0.5) & (np.abs(a[:, 0]) < 3)
-    assert front.sum() > 500
-    assert np.mean(n[front, 2] > 0) > 0.98
+    skin = np.all(build_mesh().part[f] == PARTS.index("skin"), axis=1)
+    ax = np.abs(a[:, 0])
+    forehead = (a[:, 1] > 1.5) & (a[:, 1] < 4.0) & (ax < 4.0)
+    cheeks = (a[:, 1] > -5.0) & (a[:, 1] < -2.0) & (ax > 2.5) & (ax < 5.5)
+    face = skin & (a[:, 2] > -4.0) & (forehead | cheeks)
+    assert face.sum() > 150
+    assert np.mean(n[face, 2] > 0) > 0.98
 
 
 def test_the_corpus_generator_is_deterministic(corpus):
-    points = make_points()
-    weights = point_weights(points.rest, points.side,
-                            np.array([k != "tooth" for k in points.kind]))
-    _, again, _ = generate_corpus(points, weights)
+    _, again, _ = generate_corpus(make_points(), head_fields())
     assert np.array_equal(again, corpus[1])
 
 

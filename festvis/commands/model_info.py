@@ -38,6 +38,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"source:     {md.get('source', '') or '(not given)'}")
     synthetic = "yes - generated, not measured on a speaker" if model.synthetic else "no"
     print(f"synthetic:  {synthetic}")
+    for part, text in sorted((md.get("licence") or {}).items()):
+        print(f"licence:    {part}: {text}")
     print(f"format:     festvis-model v{md.get('format_version')}, built by festvis "
           f"{md.get('festvis_version', '?')}; units {md.get('units', 'cm')}, origin nose root")
     groups = ", ".join(f"{g} {len(i)}" for g, i in sorted(model.groups.items()))

@@ -1,44 +1,37 @@
-"""The articulatory generator of the generic head: an articulatory state -> displaced points.
+"""The articulatory generator of the generic head: an articulatory state -> displaced vertices.
 
-Every point of the neutral head (model points and render vertices alike) moves by a smooth,
-physically motivated displacement field built from seven articulatory gestures:
+Every vertex of the MakeHuman head (the model points are some of them) moves by a sum of
+gesture fields, each in physical units:
 
-* jaw rotation (degrees) about the axis through the two condyles (x axis at ``CONDYLE``),
-  carrying the chin, the lower teeth, the lower lip and, partly, the cheeks;
-* jaw advance (mm, forward along z);
-* lip protrusion (mm, forward, less at the commissures);
-* lip spreading (mm per commissure, sideways; negative = rounding narrows the mouth);
-* lip closure independent of the jaw: upper lip lowering and lower lip raising (mm), zero at
-  the commissures;
-* lower-lip tuck for labiodentals (mm, the lower lip moves back and up under the upper teeth);
-* larynx height (mm, up).
-
-The field is linear in every gesture except the jaw rotation (a true rotation), so the corpus
-is close to, but not exactly, a linear model, like real data.
+* jaw rotation (degrees) about the condyle axis fitted to MakeHuman's ``jawOpen`` unit, each
+  vertex following it by its jaw weight (:mod:`anatomy`: fading over the cheeks and under the
+  chin, none on the neck); a true rotation, so the corpus is close to, but not exactly, linear;
+* jaw advance (mm, forward, with the same weights);
+* lip protrusion (mm): the face units ``mouthPucker`` + ``mouthFunnel`` (rounding: the lips
+  go forward and the mouth narrows), scaled so that the midline lips advance by 1 mm per mm;
+* lip spreading (mm per commissure): ``mouthStretchLeft`` + ``mouthStretchRight``, scaled by
+  the commissure's sideways movement (negative = the inverse, narrowing);
+* lip closure independent of the jaw (mm of midline aperture): ``mouthClose``;
+* lip press (0..1): ``mouthPressLeft`` + ``mouthPressRight`` (bilabials press the lips);
+* lower-lip tuck (mm): ``mouthRollLower`` (the lower lip rolls in under the upper teeth),
+  scaled by the midline lower lip's movement;
+* larynx height (mm, up): a smooth bump on the front of the neck (the face units have none).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from functools import cache
 
 import numpy as np
 
-from .surface import MOUTH_HALF_WIDTH, MOUTH_Y
+from .anatomy import UPPER_LIP_MID, LOWER_LIP_MID, Anatomy, anatomy, rigid_jaw
+from .makehuman import HeadSource, load_source
 
-#: The condyle axis (TMJ): y, z of the x-parallel rotation axis of the jaw, cm.
-CONDYLE = (-3.2, -8.2)
-#: Share of lip closure done by the upper lip (the rest by the lower lip).
-UPPER_CLOSURE_SHARE = 0.3
-#: Direction of the lower-lip tuck (back and somewhat up), unit vector (y, z).
-TUCK_DIR = np.array([0.15, -0.989])
-#: Vertical extent (cm) over which the jaw's pull fades beside the commissures.
-CORNER_SPREAD = 1.2
-#: Vertical lip thickening per cm of lip narrowing (rounding puckers the lips), 1/cm.
-PUCKER = 0.4
-#: Vertical extent (cm) of the lower-lip tuck below the lip edge (the lip rolls in).
-TUCK_ROLL = 0.55
-#: Larynx (thyroid prominence) rest height, cm.
-LARYNX_Y = -15.4
+#: Larynx (thyroid cartilage) rest position on the front of the neck, cm (y, z), and the
+#: extent of the skin that follows it (cm: across, along the neck).
+LARYNX = (-15.0, -8.1)
+LARYNX_EXTENT = (1.6, 2.2)
 
 
 @dataclass(frozen=True)
@@ -51,8 +44,9 @@ class ArticulatoryState:
     jaw_advance_mm : jaw translation forward, mm.
     protrusion_mm : lip protrusion, mm.
     spreading_mm : lateral movement of each commissure, mm (negative narrows).
-    closure_mm : total lip closure independent of the jaw (upper lowering + lower raising), mm;
-        negative opens the lips beyond what the jaw does.
+    closure_mm : lip closure independent of the jaw, mm of midline aperture; negative opens
+        the lips beyond what the jaw does.
+    press : lip press, 0..1 (the face units' weight).
     tuck_mm : lower-lip tuck under the upper incisors, mm.
     larynx_mm : larynx height, mm (positive up).
     """
@@ -62,102 +56,127 @@ class ArticulatoryState:
     protrusion_mm: float = 0.0
     spreading_mm: float = 0.0
     closure_mm: float = 0.0
+    press: float = 0.0
     tuck_mm: float = 0.0
     larynx_mm: float = 0.0
 
 
-def _smoothstep(t: np.ndarray) -> np.ndarray:
-    t = np.clip(t, 0.0, 1.0)
-    return t * t * (3 - 2 * t)
+GESTURES = tuple(f.name for f in fields(ArticulatoryState))
 
 
 @dataclass(frozen=True)
-class Weights:
-    """How strongly each point follows each articulator (from its neutral position)."""
+class Fields:
+    """Per-vertex gesture fields of a set of vertices (cm per unit of each gesture).
 
-    jaw: np.ndarray   # (P,) 0..1
-    lip: np.ndarray   # (P,) 0..1 lip-region weight
-    upper: np.ndarray  # (P,) 1 on the upper lip side, 0 lower, 0.5 at the commissures
-    central: np.ndarray  # (P,) 1 at the lip midline, 0 at and beyond the commissures
-    opening: np.ndarray  # (P,) the profile of the lip opening along the mouth (1 mid, 0 corner)
-    lateral: np.ndarray  # (P,) x / half mouth width, clipped to +-1.3
-    larynx: np.ndarray  # (P,) 0..1
-
-
-def point_weights(rest: np.ndarray, side: np.ndarray,
-                  soft: np.ndarray | None = None) -> Weights:
-    """Articulator weights of points at neutral positions ``rest`` (P, 3) with lip ``side``.
-
-    ``side`` is +1 for points above the mouth line, -1 below, 0 for the commissures (the
-    render mesh passes +1/-1 for the two copies of the vertices along the lip seam).
-    ``soft`` (P,) bool marks soft tissue; points that are not (the teeth) follow only the
-    skull or the jaw, never the lips or the larynx.
+    Attributes
+    ----------
+    rest : (V, 3) neutral positions, cm.
+    jaw : (V,) jaw weight.
+    condyle : (y, z) of the jaw axis.
+    protrusion, spreading, closure, press, tuck, larynx : (V, 3) displacement per mm (per unit
+        for ``press``), cm.
     """
-    x, y, z = rest[:, 0], rest[:, 1], rest[:, 2]
-    ax = np.abs(x)
-    xc = MOUTH_HALF_WIDTH
-    # --- jaw. Between the lips the two sides part: the lower lip follows the jaw, the upper
-    # lip does not, fully at the midline and less towards the commissures (``opening``, so the
-    # mouth opens as a lens, not a box); over the cheeks the jaw's pull fades smoothly.
-    central = np.sqrt(np.clip(1.0 - (x / xc) ** 2, 0.0, 1.0))
-    opening = central**0.7
-    lat = np.clip((ax - xc) / 2.9, 0.0, 1.0)
-    y_mand = MOUTH_Y - 0.8 * lat  # the line above which the cheek stops following the jaw
-    tau = CORNER_SPREAD + 0.8 * lat
-    jaw = _smoothstep((y_mand - y) / tau + 0.5)
-    inside = ax <= xc
-    lower_side = np.where(side < 0, 1.0, 0.0)
-    jaw = np.where(inside & (side != 0), opening * lower_side + (1 - opening) * jaw, jaw)
-    jaw = np.where(side == 0, 0.5, jaw)  # the commissures
-    jaw = jaw * np.clip(1.0 - (-11.6 - y) / 1.8, 0.0, 1.0)  # the neck does not follow
-    jaw = jaw * _smoothstep((z + 9.0) / 2.0)  # nor the back of the head
-    # --- lips
-    rho = np.sqrt((x / (xc + 0.2)) ** 2 + ((y - MOUTH_Y) / 1.1) ** 2)
-    lip = np.where(rho <= 1.0, 1.0, np.exp(-(((rho - 1.0) / 0.6) ** 2)))
-    lip = lip * _smoothstep((z + 3.0) / 1.5)
-    upper = np.where(side > 0, 1.0, np.where(side < 0, 0.0, 0.5))
-    lateral = np.clip(x / xc, -1.3, 1.3)
-    if soft is not None:
-        lip = np.where(soft, lip, 0.0)
-    larynx = np.exp(-((x / 2.2) ** 2) - ((y - LARYNX_Y) / 2.2) ** 2) * _smoothstep(z + 6.5)
-    if soft is not None:
-        larynx = np.where(soft, larynx, 0.0)
-    return Weights(jaw=jaw, lip=lip, upper=upper, central=central, opening=opening,
-                   lateral=lateral, larynx=larynx)
+
+    rest: np.ndarray
+    jaw: np.ndarray
+    condyle: tuple[float, float]
+    protrusion: np.ndarray
+    spreading: np.ndarray
+    closure: np.ndarray
+    press: np.ndarray
+    tuck: np.ndarray
+    larynx: np.ndarray
+
+    def rows(self, idx: np.ndarray) -> Fields:
+        """The fields of a subset of the vertices."""
+        return Fields(rest=self.rest[idx], jaw=self.jaw[idx], condyle=self.condyle,
+                      **{n: getattr(self, n)[idx] for n in
+                         ("protrusion", "spreading", "closure", "press", "tuck", "larynx")})
+
+    @property
+    def lip(self) -> np.ndarray:
+        """(V,) how much a vertex moves with the lip gestures, relative to the most moved."""
+        m = (np.linalg.norm(self.protrusion, axis=1) + np.linalg.norm(self.closure, axis=1)
+             + np.linalg.norm(self.tuck, axis=1))
+        return m / m.max()
+
+    @property
+    def larynx_weight(self) -> np.ndarray:
+        """(V,) the share of the larynx movement a vertex follows."""
+        return self.larynx[:, 1] * 10.0
 
 
-def jaw_motion(rest: np.ndarray, jaw_deg: float, advance_mm: float) -> np.ndarray:
-    """Displacement (P, 3) cm of points rigidly attached to the jaw."""
-    th = np.radians(jaw_deg)
-    yc, zc = CONDYLE
-    dy = rest[:, 1] - yc
-    dz = rest[:, 2] - zc
-    ny = dy * np.cos(th) - dz * np.sin(th)
-    nz = dz * np.cos(th) + dy * np.sin(th)
-    d = np.zeros_like(rest)
-    d[:, 1] = ny - dy
-    d[:, 2] = nz - dz + advance_mm / 10.0
-    return d
+def make_fields(src: HeadSource | None = None, anat: Anatomy | None = None) -> Fields:
+    """The gesture fields of every vertex of the MakeHuman head."""
+    src = load_source() if src is None else src
+    anat = anatomy() if anat is None else anat
+    u = src.units
+    idx = {int(k): i for i, k in enumerate(src.source_index)}
+    ul, ll = idx[UPPER_LIP_MID], idx[LOWER_LIP_MID]
+    cl = anat.commissures[1]
+    vv = src.vertices
+    nose_base = (src.part_mask("skin") & ~anat.cavity & (vv[:, 1] > anat.mouth_y + 1.2)
+                 & (vv[:, 1] < anat.mouth_y + 3.2) & (np.abs(vv[:, 0]) < 2.6))
+    prot = _smoothed(0.5 * (u["mouthPucker"] + u["mouthFunnel"]), src, nose_base)
+    prot = prot * (0.1 / (0.5 * (prot[ul, 2] + prot[ll, 2])))
+    spread = u["mouthStretchLeft"] + u["mouthStretchRight"]
+    spread = spread * (0.1 / spread[cl, 0])
+    close = u["mouthClose"]
+    close = close * (0.1 / (close[ll, 1] - close[ul, 1]))
+    press = u["mouthPressLeft"] + u["mouthPressRight"]
+    chin_fold = (src.part_mask("skin") & ~anat.cavity & (vv[:, 1] < anat.mouth_y - 0.9)
+                 & (vv[:, 1] > anat.mouth_y - 3.0) & (np.abs(vv[:, 0]) < 2.6))
+    tuck = _smoothed(u["mouthRollLower"], src, chin_fold)
+    tuck = tuck * (0.1 / float(np.linalg.norm(tuck[ll])))
+    v = src.vertices
+    skin = src.part_mask("skin") & ~anat.cavity
+    lar = np.exp(-((v[:, 0] / LARYNX_EXTENT[0]) ** 2) - ((v[:, 1] - LARYNX[0])
+                                                        / LARYNX_EXTENT[1]) ** 2)
+    lar = lar * np.clip((v[:, 2] - (LARYNX[1] - 2.5)) / 2.0, 0.0, 1.0) * skin
+    larynx = np.zeros_like(v)
+    larynx[:, 1] = 0.1 * lar
+    return Fields(rest=v.copy(), jaw=anat.jaw_weight.copy(), condyle=anat.condyle,
+                  protrusion=prot, spreading=spread, closure=close, press=press, tuck=tuck,
+                  larynx=larynx)
 
 
-def displace(rest: np.ndarray, w: Weights, s: ArticulatoryState) -> np.ndarray:
-    """The points (P, 3) cm of the neutral head ``rest`` in articulatory state ``s``."""
-    d = w.jaw[:, None] * jaw_motion(rest, s.jaw_deg, s.jaw_advance_mm)
-    lip = w.lip
-    # protrusion: forward, 60 % at the commissures
-    d[:, 2] += s.protrusion_mm / 10.0 * lip * (0.6 + 0.4 * w.central)
-    # spreading: commissures sideways; they slide back along the teeth when spread
-    d[:, 0] += s.spreading_mm / 10.0 * lip * w.lateral
-    d[:, 2] -= 0.35 * s.spreading_mm / 10.0 * lip * w.lateral**2
-    # rounding puckers the lips vertically, spreading thins them
-    d[:, 1] -= PUCKER * s.spreading_mm / 10.0 * lip * (rest[:, 1] - MOUTH_Y) * w.central
-    # closure independent of the jaw, with the profile of the jaw's opening
-    c = s.closure_mm / 10.0 * lip * w.opening
-    d[:, 1] += -UPPER_CLOSURE_SHARE * c * w.upper + (1 - UPPER_CLOSURE_SHARE) * c * (1 - w.upper)
-    # lower-lip tuck: the lip edge goes back and up most, the lip rolls in under the teeth
-    roll = np.exp(-(((rest[:, 1] - MOUTH_Y) / TUCK_ROLL) ** 2))
-    t = s.tuck_mm / 10.0 * lip * w.opening * (1 - w.upper) * roll
-    d[:, 1] += t * TUCK_DIR[0]
-    d[:, 2] += t * TUCK_DIR[1]
-    d[:, 1] += s.larynx_mm / 10.0 * w.larynx
-    return rest + d
+#: Smoothing of the rounding field between the lips and the nose and of the tuck field between
+#: the lower lip and the chin (iterations, step): at the protrusion of /u:/ and the tuck of
+#: /ufu/ the face units would fold the skin at the base of the nostrils and at the lower
+#: vermilion border otherwise.
+SMOOTHING = (40, 0.5)
+
+
+def _smoothed(d: np.ndarray, src: HeadSource, free: np.ndarray) -> np.ndarray:
+    """``d`` with its ``free`` rows replaced by Laplacian smoothing (the others held)."""
+    from scipy import sparse
+
+    from .anatomy import _edges
+
+    e = _edges(src.faces)
+    n = len(d)
+    a = sparse.coo_matrix((np.ones(2 * len(e)), (np.r_[e[:, 0], e[:, 1]],
+                                                 np.r_[e[:, 1], e[:, 0]])), shape=(n, n)).tocsr()
+    deg = np.asarray(a.sum(axis=1)).ravel()
+    out = d.copy()
+    it, step = SMOOTHING
+    for _ in range(it):
+        avg = (a @ out) / np.maximum(deg, 1)[:, None]
+        out[free] += step * (avg[free] - out[free])
+    return out
+
+
+@cache
+def head_fields() -> Fields:
+    """:func:`make_fields` of the stored head (computed once)."""
+    return make_fields()
+
+
+def displace(f: Fields, s: ArticulatoryState) -> np.ndarray:
+    """The vertices (V, 3) cm of ``f.rest`` in articulatory state ``s``."""
+    d = f.jaw[:, None] * rigid_jaw(f.rest, f.condyle, s.jaw_deg)
+    d[:, 2] += f.jaw * s.jaw_advance_mm / 10.0
+    d += (s.protrusion_mm * f.protrusion + s.spreading_mm * f.spreading
+          + s.closure_mm * f.closure + s.press * f.press + s.tuck_mm * f.tuck
+          + s.larynx_mm * f.larynx)
+    return f.rest + d

@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from .articulation import Weights
+from .articulation import Fields
 from .points import PointSet
 
 
-def make_groups(points: PointSet, weights: Weights) -> dict[str, np.ndarray]:
+def make_groups(points: PointSet, pf: Fields) -> dict[str, np.ndarray]:
     """Point groups: the guide groups of guided PCA and descriptive ones.
 
+    ``pf`` are the gesture fields of the points (``fields.rows(points.vertex)``).
     ``jaw``: points carried by the mandible and not by the lips (chin, jaw line, the lower
     incisor) — the jaw1/jaw2 guide points (the paper's Fig. 2). ``lips``: the 30 lip contour
     points (lips1-3). ``larynx``: the neck points (lar1).
     """
     names = points.names
+    jaw, lip, lar = pf.jaw, pf.lip, pf.larynx_weight
 
     def pick(pred) -> np.ndarray:
         return np.array([i for i, n in enumerate(names) if pred(i, n)], dtype=np.int64)
@@ -33,11 +35,11 @@ def make_groups(points: PointSet, weights: Weights) -> dict[str, np.ndarray]:
         "teeth": pick(lambda i, n: kind[i] == "tooth"),
         "larynx": pick(lambda i, n: kind[i] == "neck"),
         "jaw": pick(lambda i, n: n == "lower_incisor" or (
-            kind[i] == "bead" and weights.jaw[i] >= 0.95 and weights.lip[i] <= 0.25)),
+            kind[i] == "bead" and jaw[i] >= 0.9 and lip[i] <= 0.25)),
         "perioral": pick(lambda i, n: n.startswith("perioral")),
         "nose": pick(lambda i, n: n.startswith(("nose", "subnasale"))),
-        "skull": pick(lambda i, n: kind[i] in ("bead", "eye") and weights.jaw[i] < 0.01
-                      and weights.lip[i] < 0.01 and weights.larynx[i] < 0.01),
+        "skull": pick(lambda i, n: kind[i] in ("bead", "eye") and jaw[i] < 0.01
+                      and lip[i] < 0.01 and lar[i] < 0.01),
     }
     groups["flesh"] = pick(lambda i, n: kind[i] in ("bead", "neck"))
     return groups

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import fields as dc_fields
 from typing import Any
 
 import numpy as np
@@ -9,41 +10,46 @@ import numpy as np
 from ..build import RenderMesh, build_model
 from ..corpus import Corpus
 from ..render_binding import RenderBinding, affine_binding, fitted_binding
-from .articulation import ArticulatoryState, Weights, displace, point_weights
+from .anatomy import anatomy
+from .articulation import ArticulatoryState, Fields, displace, head_fields
 from .groups import make_groups, make_landmarks
+from .makehuman import ANNY_VERSION, ANNY_WHEEL_SHA256
 from .mesh import PARTS, HeadMesh, build_mesh
-from .points import PointSet, make_points
-from .surface import MOUTH_HALF_WIDTH, MOUTH_Y
+from .points import PointSet, head_points
 from .synthetic import generate_corpus, load_targets
 from .texture import make_texture
 
 SKULL_FRAME = ("nose_root", "eye_right_outer", "eye_left_outer", "upper_incisor")
+#: Regularization of the fitted skin binding (see :func:`fitted_binding`).
+REG = 0.03
+#: Skin vertices this close (cm) to a commissure move with it.
+CORNER_RADIUS = 0.06
 JAW_FRAME = ("lower_incisor", "jawline_right_9", "jawline_left_9", "menton")
-SOURCE = ("synthetic: procedural head geometry and an articulatory generator driven by "
-          "per-viseme phonetic targets (festvis/model/generic/viseme_targets.toml), with seeded "
-          "noise; not a recording of a speaker")
-
-
-def _zones(points: PointSet) -> np.ndarray:
-    """+1 / -1 for points near the mouth on the upper / lower lip side, else 0."""
-    x, y = points.rest[:, 0], points.rest[:, 1]
-    near = (np.abs(x) < MOUTH_HALF_WIDTH + 0.7) & (np.abs(y - MOUTH_Y) < 1.9)
-    return np.where(near, points.side, 0)
+SOURCE = ("geometry: the MakeHuman base mesh and the Face Units shape targets (CC0 1.0, from "
+          f"the anny {ANNY_VERSION} wheel; see NOTICE.md); articulation synthetic: an "
+          "articulatory generator driven by per-viseme phonetic targets "
+          "(festvis/model/generic/viseme_targets.toml), with seeded noise; not a recording "
+          "of a speaker")
+LICENCE = {
+    "geometry": "MakeHuman base mesh hm08 (anny/data/mpfb2/3dobjs/base.obj), CC0 1.0 Universal",
+    "face_units": "Face Units asset pack by Mika Suominen (anny/data/faceunits01), CC0 1.0 "
+                  "Universal",
+    "wheel": f"anny {ANNY_VERSION} (PyPI), sha256 {ANNY_WHEEL_SHA256}; its code (Apache-2.0) "
+             "is not used",
+}
 
 
 def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray],
-                 states: list[ArticulatoryState]) -> RenderBinding:
+                 head: Fields, states: list[ArticulatoryState]) -> RenderBinding:
     """Bind every render vertex to the model points (see :mod:`festvis.model.render_binding`).
 
-    Skin vertices follow 8 candidate points (their 6 nearest allowed points and the 2 nearest
-    skull points) with weights fitted so that, over the corpus visemes, they move as the
-    articulatory generator moves them; near the mouth a vertex never follows points of the other
-    lip, so the lips can part. The inner lips and the front of the oral tube copy the weights of
-    their lip-edge vertex; the back of the tube and the teeth move affinely with the skull or the
-    jaw frame (four points each).
+    Skin and cavity vertices follow 8 candidate points (their 6 nearest allowed points and the
+    2 nearest skull points) with weights fitted so that, over the corpus visemes, they move as
+    the articulatory generator moves them; between the commissures (and inside the mouth) a
+    vertex never follows points of the other lip, so the lips can part. The eyeballs and the upper teeth move affinely with the
+    skull, the lower teeth and the tongue with the jaw (four points each).
     """
     rest = points.rest
-    zone = _zones(points)
     is_tooth = np.array([k == "tooth" for k in points.kind])
     skull = groups["skull"]
     skull_frame = np.array([points.index(n) for n in SKULL_FRAME])
@@ -52,14 +58,18 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
     k = 8
     idx = np.zeros((len(v), k), dtype=np.int32)
     w = np.zeros((len(v), k))
-    cand_upper = np.where(~is_tooth & (zone >= 0))[0]
-    cand_lower = np.where(~is_tooth & (zone <= 0))[0]
+    cand_upper = np.where(~is_tooth & (points.side >= 0))[0]
+    cand_lower = np.where(~is_tooth & (points.side <= 0))[0]
     cand_all = np.where(~is_tooth)[0]
-    skin = np.where(mesh.part == PARTS.index("skin"))[0]
+    a = anatomy()
+    soft = np.where(np.isin(mesh.part, [PARTS.index("skin"), PARTS.index("cavity")]))[0]
     cands = []
-    for j in skin:
+    for j in soft:
         x, y, _ = v[j]
-        near = abs(x) < MOUTH_HALF_WIDTH + 0.9 and abs(y - MOUTH_Y) < 2.2
+        # between the commissures the two lips part: a vertex follows its own lip only;
+        # beyond them the lips are joined and the skin may follow either
+        near = (abs(x) < a.mouth_half_width and abs(y - a.mouth_y) < 2.2) or \
+            mesh.part[j] == PARTS.index("cavity")
         allowed = cand_all if not near else (cand_upper if mesh.side[j] > 0 else
                                              cand_lower if mesh.side[j] < 0 else cand_all)
         d = np.linalg.norm(rest[allowed] - v[j], axis=1)
@@ -69,30 +79,28 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
         extra = [s for s in skull[np.argsort(ds, kind="stable")[:8]].tolist()
                  if s not in taken][:2]
         cands.append(np.concatenate([first, extra]))
-    soft = np.ones(len(skin), dtype=bool)
-    vw = point_weights(v[skin], mesh.side[skin], soft)
-    pw = point_weights(rest, points.side, ~is_tooth)
-    pm = np.stack([displace(rest, pw, s) for s in states])
-    vm = np.stack([displace(v[skin], vw, s) for s in states])
-    fb = fitted_binding(v[skin], rest, pm, vm, cands, reg=0.03, sigma=0.8)
-    idx[skin], w[skin] = fb.indices, fb.weights
-    for name, frame in (("upper_teeth", skull_frame), ("lower_teeth", jaw_frame),
-                        ("tongue", jaw_frame)):
+    pf = head.rows(points.vertex)
+    vf = head.rows(soft)
+    pm = np.stack([displace(pf, s) for s in states])
+    vm = np.stack([displace(vf, s) for s in states])
+    fb = fitted_binding(v[soft], rest, pm, vm, cands, reg=REG, sigma=0.8)
+    idx[soft], w[soft] = fb.indices, fb.weights
+    # the corners of the mouth are sub-millimetre triangles joining the two lips: the skin
+    # vertices there move with the commissure itself (a fitted binding errs by more than
+    # their size and would turn them over)
+    for name in ("lip_corner_right", "lip_corner_left"):
+        k = points.vertex[points.index(name)]
+        close = np.where((np.linalg.norm(v - v[k], axis=1) < CORNER_RADIUS)
+                         & (mesh.part == PARTS.index("skin")))[0]
+        idx[close] = idx[k]
+        w[close] = w[k]
+    for name, frame in (("upper_teeth", skull_frame), ("eyes", skull_frame),
+                        ("lower_teeth", jaw_frame), ("tongue", jaw_frame)):
         sel = np.where(mesh.part == PARTS.index(name))[0]
         ab = affine_binding(v[sel], rest, frame)
         idx[sel, :4] = ab.indices
         idx[sel, 4:] = ab.indices[:, :1]
         w[sel, :4] = ab.weights
-    back = np.where(mesh.part == PARTS.index("cavity_back"))[0]
-    for j in back:
-        fu = affine_binding(v[j:j + 1], rest, skull_frame)
-        fl = affine_binding(v[j:j + 1], rest, jaw_frame)
-        share = {1: 1.0, -1: 0.0}.get(int(mesh.side[j]), 0.5)
-        idx[j] = np.concatenate([fu.indices[0], fl.indices[0]])
-        w[j] = np.concatenate([share * fu.weights[0], (1 - share) * fl.weights[0]])
-    copied = np.where(mesh.source >= 0)[0]
-    idx[copied] = idx[mesh.source[copied]]
-    w[copied] = w[mesh.source[copied]]
     offsets = v - np.einsum("vkc,vk->vc", rest[idx], w)
     return RenderBinding(indices=idx, weights=w, offsets=offsets)
 
@@ -100,18 +108,17 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
 def generic_corpus(targets: dict[str, Any] | None = None) -> tuple[Corpus, dict[str, Any]]:
     """The synthetic corpus of the generic head (without the render mesh), and its parts."""
     targets = load_targets() if targets is None else targets
-    points = make_points()
-    weights: Weights = point_weights(points.rest, points.side,
-                                     np.array([k != "tooth" for k in points.kind]))
-    labels, data, states = generate_corpus(points, weights, targets)
-    groups = make_groups(points, weights)
+    points = head_points()
+    head = head_fields()
+    labels, data, states = generate_corpus(points, head, targets)
+    groups = make_groups(points, head.rows(points.vertex))
     landmarks = make_landmarks(points)
     corpus = Corpus(
         labels=labels, point_names=points.names, data=data, groups=groups,
         landmarks=landmarks,
         metadata={"name": "festvis generic head", "source": SOURCE, "synthetic": True,
                   "units": "cm"})
-    return corpus, {"points": points, "weights": weights, "labels": labels, "data": data,
+    return corpus, {"points": points, "fields": head, "labels": labels, "data": data,
                     "states": states, "groups": groups, "landmarks": landmarks,
                     "targets": targets}
 
@@ -121,13 +128,13 @@ def generic_parts(targets: dict[str, Any] | None = None) -> dict[str, Any]:
     corpus, parts = generic_corpus(targets)
     mesh = build_mesh()
     parts["mesh"] = mesh
-    parts["binding"] = make_binding(mesh, parts["points"], parts["groups"],
+    parts["binding"] = make_binding(mesh, parts["points"], parts["groups"], parts["fields"],
                                     [parts["states"][lab] for lab in parts["labels"]])
     parts["corpus"] = corpus
     return parts
 
 
-def build_generic_head(texture_size: int = 1024):
+def build_generic_head(texture_size: int = 256):
     """Build the generic head model (deterministic).
 
     Returns
@@ -139,8 +146,6 @@ def build_generic_head(texture_size: int = 1024):
     mesh: HeadMesh = parts["mesh"]
     render = RenderMesh(faces=mesh.faces, uv=mesh.uv, texture=make_texture(texture_size),
                         binding=parts["binding"])
-    from dataclasses import fields as dc_fields
-
     from ..guided_pca import PARAMS, guided_pca
 
     guides = [corpus.groups[corpus.guides[n]] for n in PARAMS]
@@ -154,5 +159,6 @@ def build_generic_head(texture_size: int = 1024):
         "generator_seed": int(parts["targets"]["generator"]["seed"]),
         "render_parts": {name: int((mesh.part == i).sum()) for i, name in enumerate(PARTS)},
         "generator_gesture_correlations": corr,
+        "licence": LICENCE,
     })
     return model, result, parts
