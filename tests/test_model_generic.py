@@ -117,12 +117,13 @@ def test_consonants_inherit_the_rounding_of_their_context(measured):
 
 
 #: The README's figures for the bundled head ("98.8 % of the corpus variance", "within
-#: 0.49 mm RMS", "r = 1.00", "r = -0.97", "r = 0.49"), each with the margin of its last
-#: printed digit. A new head updates the README and these together.
+#: 0.80 mm RMS", "r = 1.00", "r = -0.92", "r = 0.46"), each with the margin of its last
+#: printed digit. A new head updates the README and these together (the MakeHuman head of
+#: issue 13 replaced the procedural one's 0.49 mm, -0.97 and 0.49).
 README_VARIANCE = 0.988
-README_RMS_MM = 0.49
-README_R = {("jaw1", "jaw_opening_mm"): 1.00, ("lips1", "lip_width_mm"): -0.97,
-            ("lar1", "larynx_height_mm"): 0.49}
+README_RMS_MM = 0.80
+README_R = {("jaw1", "jaw_opening_mm"): 1.00, ("lips1", "lip_width_mm"): -0.92,
+            ("lar1", "larynx_height_mm"): 0.46}
 
 
 def test_six_parameters_explain_the_corpus(model, corpus):

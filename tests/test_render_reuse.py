@@ -23,9 +23,13 @@ SIZE = (96, 72)
 
 
 def direct_bounds(model) -> np.ndarray:
-    """The head box computed from scratch, without any cache."""
+    """The head box computed from scratch, without any cache: every render vertex no lower
+    than 3 cm under the chin at rest (the shoulders are left out), at every viseme."""
     alphas = np.vstack([np.zeros((1, 6)), model.viseme_alpha])
-    v = model.render_vertices(alphas).reshape(-1, 3)
+    chin = model.points(np.zeros(6))[model.landmarks["menton"], 1]
+    head = model.render_vertices(np.zeros(6))[:, 1] >= chin - 3.0
+    assert 0 < head.sum() < model.n_vertices  # the bundled head has shoulders to leave out
+    v = model.render_vertices(alphas)[:, head].reshape(-1, 3)
     return np.array([v.min(axis=0), v.max(axis=0)])
 
 

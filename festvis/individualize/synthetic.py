@@ -109,7 +109,10 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     anchors = resolve(model, neutral)
     target = deformation(neutral)
     verts = deformation(model.render_from_points(neutral))
-    bounds = np.array([verts.min(axis=0), verts.max(axis=0)])
+    from ..render.animate import head_vertices
+
+    head = verts[head_vertices(model)]  # a portrait: the head, not the shoulders
+    bounds = np.array([head.min(axis=0), head.max(axis=0)])
     skin = person_texture(model.texture) if texture is None else np.asarray(texture, np.uint8)
     photos: dict[str, np.ndarray] = {}
     views: dict[str, ViewLandmarks] = {}

@@ -150,10 +150,11 @@ def _framing_bounds(model, framing: str) -> np.ndarray:
 
 
 def model_bounds(model) -> np.ndarray:
-    """(2, 3) min and max corner in cm of the render mesh over all corpus visemes.
+    """(2, 3) min and max corner in cm of the head's render mesh over all corpus visemes.
 
-    Framing on these bounds keeps the camera fixed for the whole video and still shows
-    the widest-open jaw. Computed once per model (see :func:`framing_bounds`).
+    The head is :func:`head_vertices` (a mesh that goes on to the shoulders is cut at the
+    top of the neck). Framing on these bounds keeps the camera fixed for the whole video and
+    still shows the widest-open jaw. Computed once per model (see :func:`framing_bounds`).
     """
     return _cached_bounds(model, "model", lambda m, _: _model_bounds(m))
 
@@ -161,7 +162,28 @@ def model_bounds(model) -> np.ndarray:
 def _model_bounds(model) -> np.ndarray:
     alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
     verts = model.render_vertices(alphas)
-    return np.array([verts.min(axis=(0, 1)), verts.max(axis=(0, 1))])
+    keep = head_vertices(model)
+    return np.array([verts[:, keep].min(axis=(0, 1)), verts[:, keep].max(axis=(0, 1))])
+
+
+#: How far (cm) below the chin (the ``menton`` landmark) the head framing reaches: the
+#: top of the neck. A render mesh that goes on to the shoulders is cut there.
+NECK_BELOW_CHIN = 3.0
+
+
+def head_vertices(model) -> np.ndarray:
+    """(V,) bool: the render vertices of the head proper (not the shoulders below the neck).
+
+    Those no lower than :data:`NECK_BELOW_CHIN` under the chin at rest, for a model with a
+    ``menton`` landmark; every vertex otherwise.
+    """
+    rest = model.render_vertices(np.zeros(6))
+    landmarks = getattr(model, "landmarks", {}) or {}
+    if "menton" not in landmarks:
+        return np.ones(len(rest), dtype=bool)
+    chin = float(model.points(np.zeros(6))[landmarks["menton"], 1])
+    keep = rest[:, 1] >= chin - NECK_BELOW_CHIN
+    return keep if keep.any() else np.ones(len(rest), dtype=bool)
 
 
 #: model -> {(what, viseme parameters as bytes): (2, 3) bounds}; weak, so a model that is

@@ -30,7 +30,7 @@ from .makehuman import HeadSource, load_source
 
 #: Larynx (thyroid cartilage) rest position on the front of the neck, cm (y, z), and the
 #: extent of the skin that follows it (cm: across, along the neck).
-LARYNX = (-15.0, -8.1)
+LARYNX = (-14.3, -8.0)
 LARYNX_EXTENT = (1.6, 2.2)
 
 

@@ -67,9 +67,9 @@ def make_landmarks(points: PointSet) -> dict[str, int]:
         for part in ("inner", "outer", "upper", "lower"):
             lm[f"eye_{side}_{part}"] = ix(f"eye_{side}_{part}")
     lm["chin"] = ix("pogonion")
-    lm["larynx_front"] = ix("neck_2_1")
-    lm["neck_left"] = ix("neck_2_2")
-    lm["neck_right"] = ix("neck_2_0")
+    lm["larynx_front"] = ix("neck_0_1")  # the most forward point of the throat
+    lm["neck_left"] = ix("neck_1_2")
+    lm["neck_right"] = ix("neck_1_0")
     for side, s in (("left", 1.0), ("right", -1.0)):  # the bead nearest the cheek centre
         target = np.array([s * 4.6, -4.2])
         beads = [i for i, n in enumerate(points.names) if n.startswith("bead_")]

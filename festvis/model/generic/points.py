@@ -25,8 +25,9 @@ LIP_X = np.array([-0.86, -0.6, -0.3, 0.0, 0.3, 0.6, 0.86])
 #: Height (cm) of the vermilion border above / below the mouth line at the midline.
 UPPER_VERMILION = 0.75
 LOWER_VERMILION = 0.9
-#: Heights (cm) of the rows of neck points (MakeHuman's rows of neck vertices) and columns.
-NECK_ROWS = (-12.6, -13.9, -15.4, -16.9, -18.4)
+#: Heights (cm) of the rows of neck points (MakeHuman's rows of neck vertices, from under
+#: the chin down past the larynx) and their number of columns.
+NECK_ROWS = (-12.6, -13.9, -15.4)
 N_NECK_COLS = 3
 
 
@@ -70,7 +71,8 @@ class _Placer:
         self.anat = anat
         n = vertex_normals(src.vertices, src.faces)
         self.outer = src.part_mask("skin") & ~anat.cavity
-        self.front = np.where(self.outer & (n[:, 2] > 0.25))[0]
+        # the face: facing forwards and in front of the ears (the beads are on the face)
+        self.front = np.where(self.outer & (n[:, 2] > 0.25) & (src.vertices[:, 2] > -5.0))[0]
         self.taken: set[int] = set()
 
     def take(self, k: int) -> int:
@@ -182,7 +184,9 @@ def _neck_points(pl: _Placer) -> list[tuple[str, int, int]]:
     out = []
     for r, y in enumerate(NECK_ROWS):
         for c, x in enumerate(np.linspace(-1.6, 1.6, N_NECK_COLS)):
-            out.append((f"neck_{r}_{c}", pl.front_vertex(x, y), -1))
+            cand = pl.free(np.where(pl.outer & (pl.v[:, 2] > -9.5))[0])
+            k = cand[np.argmin(np.hypot(pl.v[cand, 0] - x, pl.v[cand, 1] - y))]
+            out.append((f"neck_{r}_{c}", pl.take(k), -1))
     return out
 
 
