@@ -9,8 +9,9 @@ The one place that knows how each README image is made. It reads the README for 
 quotes) and refuses to run when one has no recipe here, so a new picture cannot be added
 without its generator. The recipes run the README's own commands and scripts:
 
-- ``docs/head.png``: the ``festvis model show ... -o docs/head.png`` command quoted in the
-  README, run as written (read from the README, so the two cannot drift apart);
+- ``docs/head_front.png``, ``docs/head_profile.png``, ``docs/head_three-quarter.png``: the
+  ``festvis model show ... -o docs/head_VIEW.png`` commands quoted in the README, run as
+  written (read from the README, so the two cannot drift apart);
 - ``individualize_photos.png``, ``individualize_renders.png``:
   ``scripts/individualize_example.py --docs``;
 - ``individualize_reference_points.png``: ``scripts/individualize_diagram.py``;
@@ -51,7 +52,9 @@ SHARE_TOL = 0.01
 
 #: Image -> the recipe that makes it (a key of RECIPES).
 IMAGES = {
-    "head.png": "model_show",
+    "head_front.png": "model_show",
+    "head_profile.png": "model_show",
+    "head_three-quarter.png": "model_show",
     "individualize_photos.png": "example",
     "individualize_renders.png": "example",
     "individualize_reference_points.png": "diagram",
@@ -72,12 +75,15 @@ def readme_images(text: str) -> list[str]:
     return seen
 
 
-def model_show_command(text: str) -> list[str]:
-    """The README's ``festvis model show ... -o docs/head.png`` command, as words."""
-    m = re.search(r"`(festvis model show [^`]*-o docs/head\.png[^`]*)`", text)
-    if m is None:
-        raise SystemExit("README: no `festvis model show ... -o docs/head.png` command")
-    return shlex.split(m.group(1))
+def model_show_commands(text: str) -> dict[str, list[str]]:
+    """The README's ``festvis model show ... -o docs/NAME.png`` commands, as words, by NAME."""
+    found = {}
+    for m in re.finditer(r"`(festvis model show [^`]*-o docs/([A-Za-z0-9_.-]+\.png)[^`]*)`",
+                         text):
+        found[m.group(2)] = shlex.split(m.group(1))
+    if not found:
+        raise SystemExit("README: no `festvis model show ... -o docs/NAME.png` command")
+    return found
 
 
 def _run(cmd: list[str]) -> None:
@@ -92,9 +98,12 @@ def make_all(out: Path, wanted: set[str]) -> None:
     recipes = {IMAGES[name] for name in wanted}
     work = out / "_work"
     if "model_show" in recipes:
-        words = model_show_command(text)
-        words = [str(out / "head.png") if w == "docs/head.png" else w for w in words]
-        _run([py, "-m", "festvis", "-q", *words[1:]])
+        commands = model_show_commands(text)
+        for name in sorted(n for n in wanted if IMAGES[n] == "model_show"):
+            if name not in commands:
+                raise SystemExit(f"README: no `festvis model show ... -o docs/{name}` command")
+            words = [str(out / name) if w == f"docs/{name}" else w for w in commands[name]]
+            _run([py, "-m", "festvis", "-q", *words[1:]])
     if "example" in recipes or "annotate" in recipes:
         _run([py, "scripts/individualize_example.py", "--work", str(work), "--docs", str(out)])
     if "diagram" in recipes:

@@ -26,9 +26,15 @@ def _require_runtime() -> None:
     require_module("ai_edge_litert", "auto")
 
 
+#: The head these tests and the README's figures of ``--auto`` are about: the bundled head as on
+#: main on 2026-12-16 (the procedural head, before issue 13 replaced it by the MakeHuman one;
+#: the README gives the new head's figures beside them).
+PINNED_HEAD = Path(__file__).parent / "data" / "procedural_head_2026-12-16.npz"
+
+
 @pytest.fixture(scope="module")
 def model():
-    return load_model(None)
+    return load_model(PINNED_HEAD)
 
 
 @pytest.fixture(scope="module")

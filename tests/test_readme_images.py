@@ -15,14 +15,22 @@ spec.loader.exec_module(readme_images)
 
 def test_every_image_the_readme_shows_has_a_recipe_and_exists():
     names = readme_images.readme_images((REPO / "README.md").read_text(encoding="utf-8"))
-    assert "head.png" in names and len(names) >= 7
+    views = {"head_front.png", "head_profile.png", "head_three-quarter.png"}
+    assert views <= set(names) and len(names) >= 9
     assert set(names) <= set(readme_images.IMAGES)
     assert all((REPO / "docs" / n).is_file() for n in names)
 
 
-def test_the_head_picture_is_made_by_the_readmes_own_command():
-    words = readme_images.model_show_command((REPO / "README.md").read_text(encoding="utf-8"))
-    assert words[:3] == ["festvis", "model", "show"] and "docs/head.png" in words
+def test_the_head_pictures_are_made_by_the_readmes_own_commands():
+    """Front, profile and three-quarter, each at rest, /a:/, /u:/, /ama/, /afa/, /ala/."""
+    commands = readme_images.model_show_commands(
+        (REPO / "README.md").read_text(encoding="utf-8"))
+    for view in ("front", "profile", "three-quarter"):
+        words = commands[f"head_{view}.png"]
+        assert words[:3] == ["festvis", "model", "show"] and f"docs/head_{view}.png" in words
+        assert words[words.index("--view") + 1] == view
+        visemes = words[words.index("--viseme") + 1:]
+        assert visemes[:6] == ["_", "a:", "u:", "ama", "afa", "ala"]
 
 
 def test_the_tolerance_passes_rounding_and_fails_a_changed_picture():

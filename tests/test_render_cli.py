@@ -218,13 +218,21 @@ def test_model_show_views_put_the_nose_where_the_camera_says(tmp_path, model, vi
     assert 0 < nose[0] < 160 and 0 < nose[1] < 160
     if view == "front":
         assert abs(nose[0] - 80) < 3  # the nose on the vertical midline
-    else:
+    elif view == "profile":
         # seen from the speaker's right the face looks right: at the nose tip's row the
         # head's rightmost pixel is the nose tip
         row = img[int(nose[1])]
         skin = np.nonzero(np.any(np.abs(row - 255) > 6, axis=1))[0]
         assert abs(skin.max() - nose[0]) <= 3
         assert nose[0] > root[0]
+    else:
+        # three-quarter: the face turns right (the nose tip right of the nose root), a head
+        # pixel lies just inside the projected tip, and the head reaches to the tip at its
+        # row (the far cheek of the MakeHuman head can reach a little beyond the nose)
+        assert nose[0] > root[0]
+        at = np.nonzero(np.any(np.abs(img[int(nose[1])] - 255) > 6, axis=1))[0]
+        assert at.max() >= nose[0] - 3
+        assert np.any(np.abs(img[int(nose[1]), int(round(nose[0])) - 1] - 255) > 6)
 
 
 def test_model_show_errors(tmp_path, capsys):

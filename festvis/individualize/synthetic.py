@@ -22,6 +22,10 @@ from .projections import neutral_points
 from .reference import load_reference_points, points_for, resolve
 
 
+#: How far (cm) below the chin the synthetic photos show the neck (where a longer mesh is cut).
+PORTRAIT_BELOW_CHIN = 3.0
+
+
 def smooth_deformation(points: np.ndarray) -> np.ndarray:
     """The known deformation (..., 3) -> (..., 3), cm; it keeps the nose root at the origin.
 
@@ -111,7 +115,11 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     verts = deformation(model.render_from_points(neutral))
     from ..render.animate import head_vertices
 
-    head = verts[head_vertices(model)]  # a portrait: the head, not the shoulders
+    # a portrait of the head and neck: a mesh that goes on to the shoulders is cut where the
+    # head framing ends (the outline rules of the neck assume a neck, not shoulders, below it)
+    keep = head_vertices(model, below_chin=PORTRAIT_BELOW_CHIN)
+    faces = model.faces[keep[model.faces].all(axis=1)]
+    head = verts[keep]
     bounds = np.array([head.min(axis=0), head.max(axis=0)])
     skin = person_texture(model.texture) if texture is None else np.asarray(texture, np.uint8)
     photos: dict[str, np.ndarray] = {}
@@ -119,7 +127,7 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     refs = load_reference_points()
     for view, camera_view in (("front", "front"), ("profile", "profile")):
         camera = frame_camera(bounds, camera_view, size, fov_y=fov_y, margin=0.1)
-        scene = Scene(faces=model.faces, n_vertices=len(verts), camera=camera, size=size,
+        scene = Scene(faces=faces, n_vertices=len(verts), camera=camera, size=size,
                       uv=model.uv, texture=skin, background=(0.85, 0.87, 0.9))
         with create_renderer(scene, backend) as renderer:
             photos[view] = renderer.render(verts)

@@ -171,19 +171,23 @@ def _model_bounds(model) -> np.ndarray:
 NECK_BELOW_CHIN = 3.0
 
 
-def head_vertices(model) -> np.ndarray:
+def head_vertices(model, below_chin: float = NECK_BELOW_CHIN) -> np.ndarray:
     """(V,) bool: the render vertices of the head proper (not the shoulders below the neck).
 
-    Those no lower than :data:`NECK_BELOW_CHIN` under the chin at rest, for a model with a
-    ``menton`` landmark; every vertex otherwise.
+    Those no lower than ``below_chin`` cm (default :data:`NECK_BELOW_CHIN`) under the chin
+    at rest, for a model with a ``menton`` landmark whose mesh widens below that into
+    shoulders (wider than the head); every vertex otherwise (a head that ends in a neck).
     """
     rest = model.render_vertices(np.zeros(6))
     landmarks = getattr(model, "landmarks", {}) or {}
     if "menton" not in landmarks:
         return np.ones(len(rest), dtype=bool)
     chin = float(model.points(np.zeros(6))[landmarks["menton"], 1])
-    keep = rest[:, 1] >= chin - NECK_BELOW_CHIN
-    return keep if keep.any() else np.ones(len(rest), dtype=bool)
+    keep = rest[:, 1] >= chin - below_chin
+    if not keep.any() or keep.all():
+        return np.ones(len(rest), dtype=bool)
+    shoulders = np.abs(rest[~keep, 0]).max() > np.abs(rest[keep, 0]).max()
+    return keep if shoulders else np.ones(len(rest), dtype=bool)
 
 
 #: model -> {(what, viseme parameters as bytes): (2, 3) bounds}; weak, so a model that is

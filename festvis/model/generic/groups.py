@@ -67,7 +67,7 @@ def make_landmarks(points: PointSet) -> dict[str, int]:
         for part in ("inner", "outer", "upper", "lower"):
             lm[f"eye_{side}_{part}"] = ix(f"eye_{side}_{part}")
     lm["chin"] = ix("pogonion")
-    lm["larynx_front"] = ix("neck_0_1")  # the most forward point of the throat
+    lm["larynx_front"] = ix("neck_0_1")  # MakeHuman's neck is most forward under the chin
     lm["neck_left"] = ix("neck_1_2")
     lm["neck_right"] = ix("neck_1_0")
     for side, s in (("left", 1.0), ("right", -1.0)):  # the bead nearest the cheek centre

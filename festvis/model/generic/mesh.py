@@ -18,6 +18,9 @@ from .makehuman import HeadSource, load_source
 from .texture import vertex_uv
 
 PARTS = ("skin", "cavity", "upper_teeth", "lower_teeth", "tongue", "eyes")
+#: The tongue's rest position, moved from MakeHuman's (against the palate) down onto the floor
+#: of the mouth behind the lower teeth (cm: y, z), as in the rest position and the open vowels.
+TONGUE_DROP = (-0.45, -0.1)
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,10 @@ def build_mesh(src: HeadSource | None = None, anat: Anatomy | None = None) -> He
     """The render mesh of the generic head (deterministic)."""
     src = load_source() if src is None else src
     anat = anatomy() if anat is None else anat
-    v = src.vertices
+    v = src.vertices.copy()
+    tongue = src.part_mask("tongue")
+    v[tongue, 1] += TONGUE_DROP[0]
+    v[tongue, 2] += TONGUE_DROP[1]
     part = np.full(len(v), PARTS.index("skin"), dtype=np.int64)
     part[anat.cavity] = PARTS.index("cavity")
     for name in ("upper_teeth", "lower_teeth", "tongue"):
@@ -64,5 +70,5 @@ def build_mesh(src: HeadSource | None = None, anat: Anatomy | None = None) -> He
     faces = src.faces
     for name in ("eye_left", "eye_right"):
         faces = _outward(v, faces, src.part_mask(name))
-    return HeadMesh(vertices=v.copy(), faces=faces.astype(np.int32),
+    return HeadMesh(vertices=v, faces=faces.astype(np.int32),
                     uv=vertex_uv(src, anat, part, PARTS), side=anat.side.copy(), part=part)

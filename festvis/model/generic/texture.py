@@ -4,7 +4,9 @@ MakeHuman ships no skin texture (the anny wheel has only greyscale region masks)
 are painted per vertex from the geometry and stored as texture coordinates into a palette
 image of bands: skin (one axis towards lip red, the other towards hair), the oral mucosa
 (lighter at the lips, darker deep inside), teeth (enamel to gum), tongue, and the eye (pupil,
-iris, sclera by the angle from the eye's axis). The renderer blends the coordinates across
+iris, sclera by the angle from the eye's axis). The inside of the mouth darkens with the
+distance from the lips (the mucosa over 4 mm, the tongue from its tip back over 1.5 cm), which
+stands in for the shadow the lips and cheeks cast into it. The renderer blends the coordinates across
 each triangle, so colours blend smoothly where the mesh is fine (lips, lids). Deterministic.
 """
 
@@ -23,10 +25,10 @@ IRIS = np.array([92, 70, 48], dtype=np.float64)
 PUPIL = np.array([14, 10, 10], dtype=np.float64)
 TOOTH = np.array([238, 234, 218], dtype=np.float64)
 GUM = np.array([200, 110, 112], dtype=np.float64)
-MUCOSA = np.array([150, 66, 74], dtype=np.float64)
-DARK = np.array([40, 14, 18], dtype=np.float64)
-TONGUE = np.array([184, 92, 98], dtype=np.float64)
-TONGUE_BACK = np.array([120, 52, 60], dtype=np.float64)
+MUCOSA = np.array([96, 36, 44], dtype=np.float64)
+DARK = np.array([26, 8, 11], dtype=np.float64)
+TONGUE = np.array([112, 46, 54], dtype=np.float64)
+TONGUE_BACK = np.array([36, 12, 16], dtype=np.float64)
 
 #: Bands of the palette (v ranges, v up): skin takes half, then mucosa, teeth, tongue, eye.
 BANDS = {"skin": (0.0, 0.5), "mucosa": (0.5, 0.625), "teeth": (0.625, 0.75),
@@ -111,7 +113,7 @@ def vertex_uv(src: HeadSource, anat: Anatomy, part: np.ndarray,
     e = _edges(src.faces)
     d = dijkstra(_graph(v, e[(cav | np.isin(np.arange(len(v)), line))[e].all(axis=1)]),
                  indices=line, min_only=True)
-    uv[cav, 0] = 0.02 + 0.96 * _smooth(np.nan_to_num(d[cav], posinf=9.0) / 1.2)
+    uv[cav, 0] = 0.02 + 0.96 * _smooth(np.nan_to_num(d[cav], posinf=9.0) / 0.4)
     uv[cav, 1] = _band_v("mucosa")
     for name, s in (("upper_teeth", 1.0), ("lower_teeth", -1.0)):
         sel = part == parts.index(name)
@@ -121,7 +123,7 @@ def vertex_uv(src: HeadSource, anat: Anatomy, part: np.ndarray,
         uv[sel, 1] = _band_v("teeth")
     tg = part == parts.index("tongue")
     zt = v[tg, 2]
-    uv[tg, 0] = 0.02 + 0.96 * _smooth((zt.max() - zt) / 4.0)
+    uv[tg, 0] = 0.02 + 0.96 * _smooth((zt.max() - zt) / 1.5)
     uv[tg, 1] = _band_v("tongue")
     for name in ("eye_left", "eye_right"):
         sel = src.part_mask(name)
