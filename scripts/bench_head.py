@@ -4,8 +4,9 @@ For each head: read a segmentation with its recording (espeak-ng's German senten
 once), compute the curves (default coarticulation model), render 640x480 at 25 fps and
 encode the MP4 with the audio muxed in -- what ``festvis render SEGMENTS --audio WAV -o
 out.mp4`` does. The heads run interleaved (A B A B A B) so that a machine shared with other
-work loads both alike; the median of the runs of each head is printed with the load average
-before and after. Nothing is asserted.
+work loads both alike; the median wall-clock time of the runs of each head is printed with
+the load average before and after, and the median CPU time (which depends far less on the
+other work). Nothing is asserted.
 
 Run::
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import sys
 import tempfile
@@ -52,26 +54,35 @@ def main(argv: list[str] | None = None) -> int:
     utt = canonicalize(utt)
     heads = {"old": args.old, "new": args.new}
     times: dict[str, list[float]] = {k: [] for k in heads}
+    cpu: dict[str, list[float]] = {k: [] for k in heads}
+
+    def cpu_now() -> float:
+        me = resource.getrusage(resource.RUSAGE_SELF)
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
     info = {}
     print(f"{utt.end:.2f} s of speech, {args.size} at {args.fps:g} fps; "
           f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     for run in range(args.runs):
         for key, path in heads.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), cpu_now()
             model = load_model(path)
             curves = compute_curves(utt, model, fps=args.fps)
             render_animation(model, curves.alpha, args.fps, tmp / f"{key}{run}.mp4",
                              segments_end=utt.end, audio=wav,
                              options=RenderOptions(size=(w, h)), quiet=True)
             times[key].append(time.perf_counter() - t0)
+            cpu[key].append(cpu_now() - c0)
             info[key] = f"{model.n_vertices} vertices, {len(model.faces)} triangles"
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     med = {k: statistics.median(v) for k, v in times.items()}
     for key in heads:
         print(f"{key}: {heads[key] or 'bundled head'} ({info[key]}): median {med[key]:.2f} s "
               f"of {args.runs} runs ({' '.join(f'{t:.2f}' for t in times[key])}); "
-              f"{utt.end / med[key]:.2f}x real time")
-    print(f"new / old: {med['new'] / med['old']:.3f}")
+              f"{utt.end / med[key]:.2f}x real time; CPU time (this process, its renderer "
+              f"threads and ffmpeg) median {statistics.median(cpu[key]):.2f} s")
+    print(f"new / old: wall {med['new'] / med['old']:.3f}, CPU "
+          f"{statistics.median(cpu['new']) / statistics.median(cpu['old']):.3f}")
     return 0
 
 

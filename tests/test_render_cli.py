@@ -232,7 +232,7 @@ def test_model_show_views_put_the_nose_where_the_camera_says(tmp_path, model, vi
         assert nose[0] > root[0]
         at = np.nonzero(np.any(np.abs(img[int(nose[1])] - 255) > 6, axis=1))[0]
         assert at.max() >= nose[0] - 3
-        assert np.any(np.abs(img[int(nose[1]), int(round(nose[0])) - 1] - 255) > 6)
+        assert np.any(np.abs(img[int(nose[1]), round(nose[0]) - 1] - 255) > 6)
 
 
 def test_model_show_errors(tmp_path, capsys):

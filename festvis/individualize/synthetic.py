@@ -21,7 +21,6 @@ from .landmarks import KnownDistance, Landmarks, ViewLandmarks, write_landmarks
 from .projections import neutral_points
 from .reference import load_reference_points, points_for, resolve
 
-
 #: How far (cm) below the chin the synthetic photos show the neck (where a longer mesh is cut).
 PORTRAIT_BELOW_CHIN = 3.0
 

@@ -25,7 +25,7 @@ from functools import cache
 
 import numpy as np
 
-from .anatomy import UPPER_LIP_MID, LOWER_LIP_MID, Anatomy, anatomy, rigid_jaw
+from .anatomy import LOWER_LIP_MID, UPPER_LIP_MID, Anatomy, anatomy, rigid_jaw
 from .makehuman import HeadSource, load_source
 
 #: Larynx (thyroid cartilage) rest position on the front of the neck, cm (y, z), and the

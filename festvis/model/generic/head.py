@@ -46,8 +46,10 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
     Skin and cavity vertices follow 8 candidate points (their 6 nearest allowed points and the
     2 nearest skull points) with weights fitted so that, over the corpus visemes, they move as
     the articulatory generator moves them; between the commissures (and inside the mouth) a
-    vertex never follows points of the other lip, so the lips can part. The eyeballs and the upper teeth move affinely with the
-    skull, the lower teeth and the tongue with the jaw (four points each).
+    vertex never follows points of the other lip, so the lips can part; the sub-millimetre
+    triangles at the mouth corners move with their commissure. The eyeballs and the upper
+    teeth move affinely with the skull, the lower teeth and the tongue with the jaw (four
+    points each).
     """
     rest = points.rest
     is_tooth = np.array([k == "tooth" for k in points.kind])

@@ -6,8 +6,9 @@ image of bands: skin (one axis towards lip red, the other towards hair), the ora
 (lighter at the lips, darker deep inside), teeth (enamel to gum), tongue, and the eye (pupil,
 iris, sclera by the angle from the eye's axis). The inside of the mouth darkens with the
 distance from the lips (the mucosa over 4 mm, the tongue from its tip back over 1.5 cm), which
-stands in for the shadow the lips and cheeks cast into it. The renderer blends the coordinates across
-each triangle, so colours blend smoothly where the mesh is fine (lips, lids). Deterministic.
+stands in for the shadow the lips and cheeks cast into it. The renderer blends the
+coordinates across each triangle, so colours blend smoothly where the mesh is fine (lips,
+lids). Deterministic.
 """
 
 from __future__ import annotations
