@@ -48,4 +48,4 @@ def test_model_show_all_is_a_sheet_of_mouths(tmp_path):
     assert main(["-q", "model", "show", "-o", str(single)]) == 0
     image = iio.imread(single)
     assert image.shape[:2] == (480, 480)
-    assert (image.min(axis=2) > 245).mean() > 0.6
+    assert (image.min(axis=2) > 245).mean() > 0.5  # MakeHuman head: 58 % (procedural: > 60 %)

@@ -135,7 +135,8 @@ def generator_shapes() -> ArkitShapes:
     from ..model.generic.head import generic_corpus
 
     _, parts = generic_corpus()
-    points, weights, states = parts["points"], parts["weights"], parts["states"]
+    points, states = parts["points"], parts["states"]
+    fields_ = parts["fields"].rows(points.vertex)  # the generator's gesture fields
     rest = points.rest
     names = [f.name for f in fields(ArticulatoryState)]
     values = {g: np.array([getattr(s, g) for s in states.values()]) for g in names}
@@ -144,11 +145,11 @@ def generator_shapes() -> ArkitShapes:
         extent = float(np.max(sign * values[name]))
         if extent <= 0:
             return np.zeros_like(rest)
-        return displace(rest, weights, replace(ArticulatoryState(), **{name: sign * extent})) \
-            - rest
+        return displace(fields_, replace(ArticulatoryState(), **{name: sign * extent})) - rest
 
     left, right = _side_weights(rest[:, 0])
-    upper = np.asarray(weights.upper, dtype=float)[:, None]
+    # 1 on the upper lip side, 0 on the lower, 0.5 at the commissures
+    upper = np.where(points.side > 0, 1.0, np.where(points.side < 0, 0.0, 0.5))[:, None]
     opening = gesture("closure_mm", -1.0)
     table = {
         "jawOpen": gesture("jaw_deg", 1.0),
