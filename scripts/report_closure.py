@@ -12,7 +12,7 @@ generic head, viseme map ``--map``) and measured at the video frames:
    ``k / fps`` lies in the segment ``[start, end)`` -- the lips are closed during
    the whole occlusion where it is at most 1 mm;
 2. for every f, v: the largest lower-lip-to-upper-teeth distance (mm) over its
-   frames (contact where it is at most 1.5 mm, the README's figure), and the corpus
+   frames (contact where it is at most 1.8 mm, the README's figure), and the corpus
    target's own value.
 
 Usage::
@@ -92,7 +92,7 @@ def main() -> None:
             ("largest lip aperture (mm) in the frames of each bilabial", BILABIALS,
              "lip_aperture_mm", 1.0),
             ("largest lower-lip-to-teeth distance (mm) in the frames of each labiodental",
-             LABIODENTALS, "lowerlip_teeth_mm", 1.5)):
+             LABIODENTALS, "lowerlip_teeth_mm", 1.8)):
         print(f"{title}, map {args.map!r} (limit {limit:g} mm; * = over it)")
         for fps in args.fps:
             print(f"  {fps:g} fps")

@@ -33,8 +33,6 @@ NOT_YET_SPLIT = {
     ("individualize/natural_neighbors.py", "_stolen_areas"),  # 85 lines
     ("individualize/texture.py", "cylindrical_texture"),  # 96 lines
     ("model/corpus_io.py", "read_corpus"),  # 168 lines
-    ("model/generic/mesh.py", "build_mesh"),  # 85 lines
-    ("model/generic/texture.py", "make_texture"),  # 86 lines
     ("model/guided_pca.py", "guided_pca"),  # 86 lines
     ("render/animate.py", "render_animation"),  # 86 lines
     ("render/moderngl_backend.py", "_setup"),  # 88 lines

@@ -81,16 +81,16 @@ def test_report_closure_prints_the_readme_figures(tmp_path):
     lips_max, teeth_max = _table_max(lips), _table_max(teeth.split("corpus target")[0])
     text = _readme()
     m = re.search(r"every bilabial frame is at most ([\d.]+) mm open \(cohen-massaro; ([\d.]+) "
-                  r"mm cosi, ([\d.]+) mm ohman, ([\d.]+) mm spline, pchip, linear\) and every "
-                  r"f, v frame within ([\d.]+) mm of the teeth", text)
+                  r"mm cosi, ([\d.]+) mm ohman, ([\d.]+) mm spline, ([\d.]+) mm pchip, linear\) "
+                  r"and every f, v frame within ([\d.]+) mm of the teeth", text)
     assert m, "the README's closure sentence changed: update this test with it"
-    readme = dict(zip(("cohen-massaro", "cosi", "ohman", "spline"),
-                      map(float, m.groups()[:4]), strict=True))
-    readme["pchip"] = readme["linear"] = readme["spline"]
+    readme = dict(zip(("cohen-massaro", "cosi", "ohman", "spline", "pchip"),
+                      map(float, m.groups()[:5]), strict=True))
+    readme["linear"] = readme["pchip"]
     assert set(lips_max) == set(readme)
     for model, figure in readme.items():
         assert lips_max[model] == pytest.approx(figure, abs=0.005), model
-    assert max(teeth_max.values()) <= float(m.group(5))
+    assert max(teeth_max.values()) <= float(m.group(6))
     assert not re.search(r"\d\*", out)  # nothing over its limit
 
 
