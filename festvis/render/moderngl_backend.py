@@ -427,6 +427,7 @@ class ModernGLRenderer(BaseRenderer):
         content = [c for c in content if c[2] in prog]
         self._vao = ctx.vertex_array(prog, content, index_buffer=self._ibo, index_element_size=4)
         self._frame_bytes = width * height * 3
+        self._readback = np.empty((height, width, 3), dtype=np.uint8)
         self._bg = tuple(float(c) for c in scene.background)
 
     @staticmethod
@@ -465,10 +466,10 @@ class ModernGLRenderer(BaseRenderer):
                 ctx.scissor = self._fxaa_rect
                 self._fxaa_vao.render(vertices=3)
                 ctx.scissor = None
-        width, height = self.scene.size
-        frame = np.empty((height, width, 3), dtype=np.uint8)
-        self._read_fbo.read_into(frame, components=3, alignment=1)
-        return np.ascontiguousarray(frame[::-1])  # GL rows start at the bottom
+        # read into the renderer's own buffer (allocated once), then one copy, flipped
+        # (GL rows start at the bottom), which is the caller's to keep
+        self._read_fbo.read_into(self._readback, components=3, alignment=1)
+        return np.ascontiguousarray(self._readback[::-1])
 
     def _pixel_rect(self, vertices: np.ndarray) -> tuple[int, int, int, int] | None:
         """GL scissor box (x, y from the bottom, w, h) around the projected vertices + 2 px.
