@@ -170,7 +170,8 @@ def main() -> int:
             cpu_median = statistics.median(x[1] for x in runs)
             print(f"{'':9s} end2end {name:8s} median {fps_median:7.1f} frames/s = "
                   f"{fps_median / args.fps:.2f}x real time; runs: {each} frames/s; "
-                  f"{cpu_median:.1f} ms CPU a frame (2 idle cores: at most "
+                  f"{cpu_median:.1f} ms CPU a frame, {cpu_median * fps_median / 1000:.2f} cores "
+                  f"busy on average (2 idle cores: at most "
                   f"{2000 / cpu_median:.0f} frames/s = {2000 / cpu_median / args.fps:.1f}x)")
         sys.stdout.flush()
     for seconds in args.memory_seconds:
