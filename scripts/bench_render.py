@@ -5,7 +5,8 @@ generic head with the default coarticulation model), cut or extended to 60 s, is
 rendered at 640x480, 25 fps:
 
 * render   -- alpha -> vertices (one matrix product) -> RGB frame, nothing written;
-* encode   -- the rendered frames -> H.264/AAC MP4 with the utterance's audio;
+* encode   -- rendered frames (the first 10 s, forwards and backwards again, so that a
+  long run does not hold every frame in memory) -> H.264/AAC MP4 with the audio;
 * end2end  -- ``render_animation``: render and encode together, audio muxed in, in two
   pipelines, each run ``--repeat`` times (median and every run printed, with the load
   average before each): ``serial`` (the renderer's thread writes each frame into
@@ -46,6 +47,10 @@ TEXT = ("Zwölf Boxkämpfer jagen Viktor quer über den großen Sylter Deich. "
         "Die Sonne scheint, und wir gehen heute Nachmittag spazieren.")
 
 
+#: Frames kept from the render-alone run for the encode-alone run (10 s at 25 fps).
+KEEP = 250
+
+
 def make_curves(seconds: float, fps: float):
     """Curves of an espeak-ng utterance, cut or extended (rest) to exactly ``seconds``."""
     from festvis.curves import compute_curves
@@ -75,17 +80,19 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
     # warm-up: context creation, shader compilation (not part of the per-frame cost)
     next(iter_frames(model, alpha[:1], options))
 
+    # the first KEEP frames are kept for the encoder (all of 60 s would be 1.4 GB)
     t0, c0 = time.perf_counter(), cpu()
-    frames = list(iter_frames(model, alpha, options))
+    frames = [f for k, f in enumerate(iter_frames(model, alpha, options)) if k < KEEP]
     t_render, c_render = time.perf_counter() - t0, cpu() - c0
 
     audio = fit_audio(read_audio(wav), n / fps)  # exactly as long as the video
     out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "out.mp4"
     t0, c0 = time.perf_counter(), cpu()
     with FrameWriter(out, fps=fps, size=size, audio=audio, n_frames=n,
-                     encoder=EncoderSettings()) as writer:
-        for f in frames:
-            writer.append(f)
+                     encoder=EncoderSettings(), overlap=False) as writer:
+        for k in range(n):  # the kept frames forwards and backwards, as often as needed
+            cycle, j = divmod(k, len(frames))
+            writer.append(frames[j if cycle % 2 == 0 else len(frames) - 1 - j], copy=False)
     t_encode, c_encode = time.perf_counter() - t0, cpu() - c0
     del frames
 
@@ -127,8 +134,20 @@ def memory_run(seconds: float, size: str, fps: float) -> None:
     render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps, audio=audio,
                      options=RenderOptions(size=(w, h)), quiet=True)
     elapsed = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"{peak:.1f} {elapsed:.1f} {out.stat().st_size}")
+    print(f"{peak_rss_mb():.1f} {elapsed:.1f} {out.stat().st_size}")
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory in MB: VmHWM, not ``ru_maxrss``.
+
+    Linux carries ``ru_maxrss`` over ``fork`` + ``exec`` (a child of a parent holding
+    1.4 GB of frames reported 1.5 GB), while VmHWM belongs to the process's own memory.
+    """
+    with open("/proc/self/status", encoding="ascii") as status:
+        for line in status:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # not Linux
 
 
 def main() -> int:
@@ -137,7 +156,8 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--fps", type=float, default=25.0)
     parser.add_argument("--repeat", type=int, default=3, help="end-to-end runs per pipeline")
-    parser.add_argument("--backends", nargs="+", default=["moderngl"])
+    parser.add_argument("--backends", nargs="*", default=["moderngl"],
+                        help="none: only the memory figures")
     parser.add_argument("--shading", default="vertex", choices=("vertex", "pixel"))
     parser.add_argument("--antialias", default="fxaa", choices=("fxaa", "msaa", "none"))
     parser.add_argument("--samples", type=int, default=4, help="with --antialias msaa")
