@@ -5,6 +5,20 @@ plan the timeline (frames against segments and audio, see
 :func:`festvis.render.video.plan_timeline`), frame the head with the chosen camera,
 turn each frame's six parameters into render vertices (one matrix product), render
 them, and stream the frames to the writer, which muxes in the audio.
+
+Where a frame's time goes (bundled head, 10,706 vertices / 20,984 triangles, 640x480,
+FXAA, Mesa llvmpipe on 2 cores; CPU time, measured with ``scripts/bench_render.py`` and
+by timing each GL call; issue 16): vertices and normals on the CPU about 1 ms (one
+matrix product per 64 frames, normals a quadratic form in alpha; a vertex shader would
+save part of that 5 %), llvmpipe's vertex processing and triangle set-up about 3 ms,
+fragments about 8 ms (of which the texture fetch about 3.5 and the sRGB decode about
+1), FXAA about 3.5 ms (4x multisampling instead: about 15 ms more), read-back and the
+row flip about 1 ms, uploads and state changes under 0.1 ms; ffmpeg about 4-5 ms
+(colour conversion to yuv420p about 1, x264 ``veryfast`` about 3, ``ultrafast`` saves
+1 ms but writes files 7 times larger). Rendering and encoding overlap: the writer hands
+frames to ffmpeg on its own thread (:class:`~festvis.render.video.FrameWriter`), so
+the end-to-end rate is bound by the sum of the CPU times, about 21 ms a frame, on the
+two cores together.
 """
 
 from __future__ import annotations
