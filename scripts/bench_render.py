@@ -111,6 +111,24 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
             "serial": runs[False], "overlap": runs[True], "bytes": out.stat().st_size}
 
 
+def short_video(model, alpha, wav, size, fps, backend: str) -> dict[bool, float]:
+    """Median wall seconds of a whole short video (render_animation) per pipeline."""
+    from festvis.render import RenderOptions, render_animation
+    from festvis.render.video import fit_audio, read_audio
+
+    audio = fit_audio(read_audio(wav), len(alpha) / fps)
+    out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "short.mp4"
+    options = RenderOptions(size=size, backend=backend)
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(5):
+        for overlap in (False, True):
+            t0 = time.perf_counter()
+            render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps,
+                             audio=audio, options=options, quiet=True, overlap=overlap)
+            times[overlap].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
 def cpu() -> float:
     """CPU seconds used so far by this process (all threads: llvmpipe's too) and by its
     finished child processes (ffmpeg)."""
@@ -193,6 +211,9 @@ def main() -> int:
                   f"{cpu_median:.1f} ms CPU a frame, {cpu_median * fps_median / 1000:.2f} cores "
                   f"busy on average (2 idle cores: at most "
                   f"{2000 / cpu_median:.0f} frames/s = {2000 / cpu_median / args.fps:.1f}x)")
+        short = short_video(model, alpha[:round(args.fps)], wav, (w, h), args.fps, backend)
+        print(f"{'':9s} a 1 s video end to end (median of 5, alternating): serial "
+              f"{short[False]:.3f} s, overlap {short[True]:.3f} s (load {load_text()})")
         sys.stdout.flush()
     for seconds in args.memory_seconds:
         load = load_text()
