@@ -39,7 +39,7 @@ def children_cpu() -> float:
 def run_once(pho: Path, extra: list[str]) -> tuple[float, float, float]:
     """(wall s, CPU s, load average before) of one ``festvis compare`` run."""
     out = Path(tempfile.mkdtemp(prefix="festvis-bench-compare-")) / "report"
-    cmd = [sys.executable, "-m", "festvis", "compare", str(pho), "--models", MODELS,
+    cmd = [sys.executable, "-m", "festvis", "compare", str(pho), "--coarticulation", MODELS,
            "--mbrola", "de1", "-o", str(out), *extra]
     load = os.getloadavg()[0]
     c0, t0 = children_cpu(), time.perf_counter()
