@@ -211,8 +211,10 @@ def main() -> int:
                   f"{cpu_median:.1f} ms CPU a frame, {cpu_median * fps_median / 1000:.2f} cores "
                   f"busy on average (2 idle cores: at most "
                   f"{2000 / cpu_median:.0f} frames/s = {2000 / cpu_median / args.fps:.1f}x)")
-        short = short_video(model, alpha[:round(args.fps)], wav, (w, h), args.fps, backend)
-        print(f"{'':9s} a 1 s video end to end (median of 5, alternating): serial "
+        first = alpha[:round(args.fps)]
+        short = short_video(model, first, wav, (w, h), args.fps, backend)
+        print(f"{'':9s} a {len(first) / args.fps:g} s video end to end (median of 5, "
+              f"alternating): serial "
               f"{short[False]:.3f} s, overlap {short[True]:.3f} s (load {load_text()})")
         sys.stdout.flush()
     for seconds in args.memory_seconds:
