@@ -105,9 +105,9 @@ def test_limit_rounding_lead_replaces_only_the_frames_before_the_lead():
     t = np.arange(50) / 100.0
     alpha = np.ones((50, 6))
     other = np.zeros((50, 6))
-    out = limit_rounding_lead(alpha, t, segs, lambda s: other, lead=0.05)
+    out = limit_rounding_lead(alpha, t, segs, lambda s, w: other[w], lead=0.05)
     assert np.all(out[t < 0.25 - 1e-9] == 0.0) and np.all(out[t >= 0.25 - 1e-9] == 1.0)
-    assert np.array_equal(limit_rounding_lead(alpha, t, segs, lambda s: other,
+    assert np.array_equal(limit_rounding_lead(alpha, t, segs, lambda s, w: other[w],
                                               lead=float("inf")), alpha)
 
 

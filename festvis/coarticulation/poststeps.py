@@ -17,9 +17,15 @@ import numpy as np
 
 from ..errors import UsageError
 from ..parameters import PARAMS
-from ..segments import Segment, Utterance
+from ..segments import PAUSE, Segment, Utterance
 from .kinematics import DEFAULT_KINEMATICS, KinematicLimits, limit_trajectory
 from .rounding import GERMAN_ROUNDING_LEAD_S, limit_rounding_lead
+
+#: Seconds of the utterance on each side of the frames a counterfactual (minimal-pair)
+#: trajectory replaces that go into computing it. Every built-in model's influence
+#: dies out well within that: Cohen-Massaro dominance decays exponentially over tens
+#: of ms, a cubic spline's by a factor of about 0.27 per key frame (~80 ms apart).
+COUNTERFACTUAL_CONTEXT_S = 1.5
 
 
 def shown_trajectory(coart: Any, utt: Utterance, targets: Sequence, times: np.ndarray,
@@ -59,15 +65,25 @@ def shown_trajectory(coart: Any, utt: Utterance, targets: Sequence, times: np.nd
                              "finite values)")
         return out
 
+    def counterfactual(grid: np.ndarray, segs: Sequence[Segment],
+                       window: np.ndarray) -> np.ndarray:
+        # The minimal-pair word around the window only: its segments within
+        # COUNTERFACTUAL_CONTEXT_S of it, after a pause from 0 (the time axis stays).
+        at = grid[window]
+        lo, hi = at[0] - COUNTERFACTUAL_CONTEXT_S, at[-1] + COUNTERFACTUAL_CONTEXT_S
+        near = [s for s in segs if s.end > lo and s.start < hi] or list(segs)
+        if near[0].start > 0:
+            near.insert(0, Segment(label=PAUSE, start=0.0, end=near[0].start, phone=PAUSE))
+        keys = select_targets(replace(utt, segments=near), viseme_map, fps, head)
+        return trajectory(at, near, keys)
+
     def shown(grid: np.ndarray) -> np.ndarray:
         out = trajectory(grid)
         if rounding_lead is None:
             return out
-        return limit_rounding_lead(
-            out, grid, utt.segments,
-            lambda segs: trajectory(grid, segs, select_targets(
-                replace(utt, segments=list(segs)), viseme_map, fps, head)),
-            rounding_lead)
+        return limit_rounding_lead(out, grid, utt.segments,
+                                   lambda segs, window: counterfactual(grid, segs, window),
+                                   rounding_lead)
 
     t = np.asarray(times, dtype=float)
     if kinematics is None or len(t) < 2 or np.any(np.diff(t) <= 0):

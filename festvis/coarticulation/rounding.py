@@ -70,8 +70,10 @@ def limit_rounding_lead(alpha: np.ndarray, times: np.ndarray, segments: Sequence
     segments
         The utterance's canonical segments.
     counterfactual
-        ``segments -> alpha`` (T, K) at the same times: the same model, map and
-        head run on other segments (the minimal-pair word).
+        ``(segments, window) -> alpha`` at the times ``times[window]`` (``window`` a
+        boolean mask): the same model, map and head run on other segments (the
+        minimal-pair word). Only the frames it replaces are asked for, so that the
+        cost grows with the utterance, not with its square.
     lead
         Seconds; ``inf`` leaves the trajectory alone.
 
@@ -89,8 +91,8 @@ def limit_rounding_lead(alpha: np.ndarray, times: np.ndarray, segments: Sequence
         cut = segments[i].start - lead
         window = (t >= previous) & (t < cut)
         if window.any():
-            other = np.asarray(counterfactual(unrounded(segments, vowels[j:])), dtype=float)
-            out[window] = other[window]
+            out[window] = np.asarray(counterfactual(unrounded(segments, vowels[j:]), window),
+                                     dtype=float)
         previous = max(previous, cut)
     return out
 
