@@ -32,7 +32,6 @@ NOT_YET_SPLIT = {
     ("individualize/build.py", "individualize"),  # 132 lines
     ("individualize/natural_neighbors.py", "_stolen_areas"),  # 85 lines
     ("individualize/texture.py", "cylindrical_texture"),  # 96 lines
-    ("model/corpus_io.py", "read_corpus"),  # 168 lines
     ("model/guided_pca.py", "guided_pca"),  # 86 lines
     ("render/animate.py", "render_animation"),  # 86 lines
     ("render/moderngl_backend.py", "_setup"),  # 88 lines

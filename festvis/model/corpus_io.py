@@ -140,19 +140,14 @@ def corpus_toml_path(path: str | os.PathLike[str]) -> Path:
     return p
 
 
-def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split pending (issue 12), after issue 18's edits
-    """Read a corpus in the text import format (see the module docstring).
+def _check_header(meta: dict[str, Any], text: str, toml_path: Path) -> float:
+    """Check ``format``, ``version`` and ``units`` of a ``corpus.toml``; the unit scale.
 
-    Raises
-    ------
-    InputError
-        For a malformed file (naming the file and line).
-    ModelError
-        For a corpus that is well-formed but unusable (e.g. a guide group that is missing).
+    Returns
+    -------
+    float
+        The factor that converts the corpus's coordinates to cm (1 for cm, 0.1 for mm).
     """
-    toml_path = corpus_toml_path(path)
-    text = _read_text(toml_path)
-    meta = parse_toml(text, toml_path)
     if meta.get("format") != FORMAT:
         raise InputError(f"not a festvis corpus: expected format = \"{FORMAT}\"",
                          file=toml_path, line=_line_of(text, "format"))
@@ -164,10 +159,19 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
     if units not in _UNITS:
         raise InputError(f"units must be \"cm\" or \"mm\", got {units!r}", file=toml_path,
                          line=_line_of(text, "units"))
-    scale = _UNITS[units]
-    base = toml_path.parent
-    # --- points
-    pts_path = base / str(meta.get("points", "points.csv"))
+    return _UNITS[units]
+
+
+def _read_points(pts_path: Path) -> tuple[list[str], list[tuple[float, float]] | None]:
+    """The point names of ``points.csv`` in model order, and their texture coordinates.
+
+    Returns
+    -------
+    names : list of str
+        Unique, non-empty point names.
+    uv : list of (u, v) or None
+        The texture coordinates, or None when the file has no ``u, v`` columns.
+    """
     head, rows = _csv_rows(pts_path, ("name",), ("u", "v"))
     names: list[str] = []
     seen: dict[str, int] = {}
@@ -188,14 +192,48 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
                        parse_number(rec["v"], "v", file=pts_path, line=line)))
     if not names:
         raise InputError("no points", file=pts_path)
-    index = {n: i for i, n in enumerate(names)}
-    # --- visemes
-    vis_path = base / str(meta.get("visemes", "visemes.csv"))
+    return names, (uv if has_uv else None)
+
+
+def _viseme_xyz(rec: dict[str, str], scale: float, vis_path: Path, line: int) -> list[float]:
+    """One row's coordinates in cm, refused beyond :data:`MAX_COORDINATE_CM`."""
+    xyz = [parse_number(rec[c], c, file=vis_path, line=line) * scale for c in ("x", "y", "z")]
+    if not all(abs(v) <= MAX_COORDINATE_CM for v in xyz):
+        raise InputError(f"point {rec['point']!r} lies {max(abs(v) for v in xyz):g} cm from "
+                         f"the origin; a head's coordinates are within "
+                         f"{MAX_COORDINATE_CM:g} cm", file=vis_path, line=line)
+    return xyz
+
+
+def _check_visemes_complete(lab_index: dict[str, int], filled: list[np.ndarray],
+                            names: list[str], vis_path: Path) -> None:
+    """Refuse a viseme that does not give every point (naming the first three it lacks)."""
+    for lab, k in lab_index.items():
+        missing = [names[i] for i in np.where(filled[k] == 0)[0]]
+        if missing:
+            more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+            raise InputError(f"viseme {lab!r} lacks point(s) {', '.join(missing[:3])}{more}",
+                             file=vis_path)
+
+
+def _read_visemes(vis_path: Path, pts_path: Path, names: list[str], index: dict[str, int],
+                  scale: float) -> tuple[list[str], np.ndarray]:
+    """The viseme labels of ``visemes.csv`` in first-seen order, and their point positions.
+
+    Every viseme must give every point exactly once; there must be at least two visemes.
+
+    Returns
+    -------
+    labels : list of str
+        The viseme labels.
+    data : np.ndarray
+        ``(len(labels), len(names), 3)`` positions in cm.
+    """
     head, rows = _csv_rows(vis_path, ("viseme", "point", "x", "y", "z"))
     labels: list[str] = []
     lab_index: dict[str, int] = {}
     blocks: list[np.ndarray] = []
-    filled: list[np.ndarray] = []
+    filled: list[np.ndarray] = []  # per viseme and point: the line that gave it (0: none)
     for line, f in rows:
         rec = dict(zip(head, f, strict=True))
         lab, pt = rec["viseme"], rec["point"]
@@ -214,25 +252,18 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
             raise InputError(f"viseme {lab!r} gives point {pt!r} twice (first on line "
                              f"{filled[k][i]})", file=vis_path, line=line)
         filled[k][i] = line
-        xyz = [parse_number(rec[c], c, file=vis_path, line=line) * scale
-               for c in ("x", "y", "z")]
-        if not all(abs(v) <= MAX_COORDINATE_CM for v in xyz):
-            raise InputError(f"point {pt!r} lies {max(abs(v) for v in xyz):g} cm from the "
-                             f"origin; a head's coordinates are within {MAX_COORDINATE_CM:g} cm",
-                             file=vis_path, line=line)
-        blocks[k][i] = xyz
+        blocks[k][i] = _viseme_xyz(rec, scale, vis_path, line)
     if not labels:
         raise InputError("no visemes", file=vis_path)
-    for lab, k in lab_index.items():
-        missing = [names[i] for i in np.where(filled[k] == 0)[0]]
-        if missing:
-            more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
-            raise InputError(f"viseme {lab!r} lacks point(s) {', '.join(missing[:3])}{more}",
-                             file=vis_path)
+    _check_visemes_complete(lab_index, filled, names, vis_path)
     if len(labels) < 2:
         raise ModelError("a corpus needs at least two visemes", file=vis_path)
-    data = np.stack(blocks)
-    # --- groups, guides, landmarks, directions
+    return labels, np.stack(blocks)
+
+
+def _read_groups(meta: dict[str, Any], text: str, toml_path: Path,
+                 index: dict[str, int]) -> dict[str, np.ndarray]:
+    """The ``[groups]`` table: group name -> sorted unique point indices."""
     groups: dict[str, np.ndarray] = {}
     raw_groups = meta.get("groups", {})
     if not isinstance(raw_groups, dict):
@@ -247,6 +278,16 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
             raise InputError(f"group {g!r} names unknown point {bad[0]!r}", file=toml_path,
                              line=_line_of(text, f'"{bad[0]}"') or _line_of(text, g))
         groups[g] = np.array(sorted({index[m] for m in members}), dtype=np.int64)
+    return groups
+
+
+def _read_guides(meta: dict[str, Any], text: str, toml_path: Path,
+                 groups: dict[str, np.ndarray]) -> dict[str, str]:
+    """The ``[guides]`` table over :data:`DEFAULT_GUIDES`: parameter -> group name.
+
+    Every parameter's guide group must exist in ``groups`` and be non-empty, since guided
+    PCA takes each parameter from its group's points.
+    """
     guides = dict(DEFAULT_GUIDES)
     for k, v in meta.get("guides", {}).items():
         if k not in PARAMS:
@@ -261,6 +302,12 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
         if len(groups[guides[k]]) == 0:
             raise ModelError(f"group {guides[k]!r} (guide of {k}) is empty", file=toml_path,
                              line=_line_of(text, guides[k]))
+    return guides
+
+
+def _read_directions(meta: dict[str, Any], text: str,
+                     toml_path: Path) -> dict[str, tuple[float, float, float]]:
+    """The ``[directions]`` table over :data:`DEFAULT_DIRECTIONS`: parameter -> (x, y, z)."""
     directions = dict(DEFAULT_DIRECTIONS)
     for k, v in meta.get("directions", {}).items():
         if k not in PARAMS or not (isinstance(v, list) and len(v) == 3 and all(
@@ -268,33 +315,72 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
             raise InputError(f"[directions] {k} must be a parameter name = [x, y, z]",
                              file=toml_path, line=_line_of(text, k))
         directions[k] = (float(v[0]), float(v[1]), float(v[2]))
+    return directions
+
+
+def _read_landmarks(meta: dict[str, Any], text: str, toml_path: Path,
+                    index: dict[str, int]) -> dict[str, int]:
+    """The ``[landmarks]`` table: landmark name -> point index."""
     landmarks: dict[str, int] = {}
     for k, v in meta.get("landmarks", {}).items():
         if v not in index:
             raise InputError(f"landmark {k!r} names unknown point {v!r}", file=toml_path,
                              line=_line_of(text, k))
         landmarks[k] = index[v]
-    # --- optional triangulation and texture
-    triangles = None
-    if "triangles" in meta:
-        tri_path = base / str(meta["triangles"])
-        head, rows = _csv_rows(tri_path, ("a", "b", "c"))
-        tris = []
-        for line, f in rows:
-            rec = dict(zip(head, f, strict=True))
-            for c in ("a", "b", "c"):
-                if rec[c] not in index:
-                    raise InputError(f"unknown point {rec[c]!r}", file=tri_path, line=line)
-            tri = [index[rec[c]] for c in ("a", "b", "c")]
-            if len(set(tri)) < 3:
-                raise InputError("a triangle needs three different points", file=tri_path,
-                                 line=line)
-            tris.append(tri)
-        triangles = np.array(tris, dtype=np.int32).reshape(-1, 3)
+    return landmarks
+
+
+def _read_triangles(tri_path: Path, index: dict[str, int]) -> np.ndarray:
+    """The triangles of ``triangles.csv`` as an ``(n, 3)`` int32 array of point indices."""
+    head, rows = _csv_rows(tri_path, ("a", "b", "c"))
+    tris = []
+    for line, f in rows:
+        rec = dict(zip(head, f, strict=True))
+        for c in ("a", "b", "c"):
+            if rec[c] not in index:
+                raise InputError(f"unknown point {rec[c]!r}", file=tri_path, line=line)
+        tri = [index[rec[c]] for c in ("a", "b", "c")]
+        if len(set(tri)) < 3:
+            raise InputError("a triangle needs three different points", file=tri_path,
+                             line=line)
+        tris.append(tri)
+    return np.array(tris, dtype=np.int32).reshape(-1, 3)
+
+
+def read_corpus(path: str | os.PathLike[str]) -> Corpus:
+    """Read a corpus in the text import format (see the module docstring).
+
+    The files are read and checked in a fixed order (``corpus.toml``'s header, points,
+    visemes, groups, guides, directions, landmarks, triangles, texture), so the first
+    problem found is the one reported.
+
+    Raises
+    ------
+    InputError
+        For a malformed file (naming the file and line).
+    ModelError
+        For a corpus that is well-formed but unusable (e.g. a guide group that is missing).
+    """
+    toml_path = corpus_toml_path(path)
+    text = _read_text(toml_path)
+    meta = parse_toml(text, toml_path)
+    scale = _check_header(meta, text, toml_path)
+    base = toml_path.parent
+    pts_path = base / str(meta.get("points", "points.csv"))
+    names, uv = _read_points(pts_path)
+    index = {n: i for i, n in enumerate(names)}
+    vis_path = base / str(meta.get("visemes", "visemes.csv"))
+    labels, data = _read_visemes(vis_path, pts_path, names, index, scale)
+    groups = _read_groups(meta, text, toml_path, index)
+    guides = _read_guides(meta, text, toml_path, groups)
+    directions = _read_directions(meta, text, toml_path)
+    landmarks = _read_landmarks(meta, text, toml_path, index)
+    triangles = (_read_triangles(base / str(meta["triangles"]), index)
+                 if "triangles" in meta else None)
     texture = None
     if "texture" in meta:
         tex_path = base / str(meta["texture"])
-        if not has_uv:
+        if uv is None:
             raise InputError("a texture needs u, v columns in the points file", file=pts_path)
         texture = read_image(tex_path, "texture image")
     info: dict[str, Any] = {
@@ -306,8 +392,8 @@ def read_corpus(path: str | os.PathLike[str]) -> Corpus:  # noqa: C901 - split p
     }
     return Corpus(labels=tuple(labels), point_names=tuple(names), data=data, groups=groups,
                   guides=guides, landmarks=landmarks, directions=directions,
-                  triangles=triangles, uv=np.array(uv) if has_uv else None, texture=texture,
-                  metadata=info)
+                  triangles=triangles, uv=np.array(uv) if uv is not None else None,
+                  texture=texture, metadata=info)
 
 
 def _toml_str(s: str) -> str:
