@@ -77,7 +77,101 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,  # noqa: C901 - split pending (issue 12), after issue 18's edits
+@dataclass
+class _Tally:
+    """The outcome of each manifest row, filled in as it becomes known.
+
+    Shared by the sorting of the rows and by the executors' result callback (which may be
+    called in any order), so both write into one list by manifest index.
+
+    Attributes
+    ----------
+    outcomes
+        One slot per manifest row (None until known).
+    on_failure
+        Called with ``(where, reason)`` as each row fails.
+    debug
+        Whether a failure's traceback is reported too.
+    index_of
+        Manifest index of each item id that was resolved.
+    """
+
+    outcomes: list[Outcome | None]
+    on_failure: Callable[[str, str], None] | None
+    debug: bool
+    index_of: dict[str, int] = field(default_factory=dict)
+
+    def fail(self, where: str, reason: str) -> None:
+        """Report a failing row to ``on_failure`` (if any)."""
+        if self.on_failure is not None:
+            self.on_failure(where, reason)
+
+    def on_result(self, config: ItemConfig, status: str, payload: Any) -> None:
+        """Record an executor's result: ``"made"`` with a record dict, else a failure text."""
+        i = self.index_of[config.id]
+        if status == "made":
+            self.outcomes[i] = Outcome(id=config.id, line=config.line, status="made",
+                                       record=ItemRecord.from_dict(payload),
+                                       extra=config.extra)
+        else:
+            self.outcomes[i] = Outcome(id=config.id, line=config.line, status="failed",
+                                       reason=str(payload), extra=config.extra)
+            self.fail(config.where, str(payload).splitlines()[0])
+            if self.debug and "\n" in str(payload):
+                self.fail(config.where, str(payload))
+
+
+def _check_arguments(outdir: Path, jobs: int, lists: int) -> None:
+    """Refuse an output directory that is a file, ``jobs < 1`` and ``lists < 0``."""
+    if outdir.exists() and not outdir.is_dir():
+        raise UsageError("the output directory is a file", file=outdir)
+    if jobs < 1:
+        raise UsageError(f"--jobs must be at least 1, got {jobs}")
+    if lists < 0:
+        raise UsageError(f"--lists must be 0 or more, got {lists}")
+
+
+def _sort_entries(entries: list[ItemConfig | RowFailure], tally: _Tally, outdir: Path, *,
+                  force: bool, check: bool) -> list[ItemConfig]:
+    """Record the rows that failed to resolve, are up to date or (in a check) pending.
+
+    Returns
+    -------
+    list of ItemConfig
+        The items still to make, in manifest order (none in a check).
+    """
+    todo: list[ItemConfig] = []
+    for i, entry in enumerate(entries):
+        if isinstance(entry, RowFailure):
+            tally.outcomes[i] = Outcome.failed(entry)
+            tally.fail(entry.where, entry.reason)
+            continue
+        tally.index_of[entry.id] = i
+        record = None if force else up_to_date(outdir, entry)
+        if record is not None:
+            tally.outcomes[i] = Outcome(id=entry.id, line=entry.line, status="up-to-date",
+                                        record=record, extra=entry.extra)
+        elif check:
+            tally.outcomes[i] = Outcome(id=entry.id, line=entry.line, status="pending",
+                                        extra=entry.extra)
+        else:
+            todo.append(entry)
+    return todo
+
+
+def _make(todo: list[ItemConfig], outdir: Path, on_result: Callable[[ItemConfig, str, Any], None],
+          *, scheduler: str | None, jobs: int, quiet: bool, debug: bool) -> None:
+    """Make ``todo`` on Dask (given a scheduler), on local processes, or in this process."""
+    if scheduler:
+        run_dask(todo, outdir, on_result, scheduler=scheduler, quiet=quiet, debug=debug)
+    elif jobs > 1 and len(todo) > 1:
+        run_local(todo, outdir, on_result, jobs=min(jobs, len(todo)), quiet=quiet,
+                  debug=debug)
+    else:
+        run_serial(todo, outdir, on_result, quiet=quiet, debug=debug)
+
+
+def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,
               scheduler: str | None = None, force: bool = False, lists: int = 0,
               lists_seed: int = 0, defaults: Defaults | None = None, check: bool = False,
               quiet: bool = False, debug: bool = False,
@@ -128,63 +222,19 @@ def run_batch(manifest_path: str | Path, outdir: str | Path, *, jobs: int = 1,  
         check_defaults(defaults)
     manifest = read_manifest(manifest_path)
     outdir = Path(outdir).absolute()
-    if outdir.exists() and not outdir.is_dir():
-        raise UsageError("the output directory is a file", file=outdir)
-    if jobs < 1:
-        raise UsageError(f"--jobs must be at least 1, got {jobs}")
-    if lists < 0:
-        raise UsageError(f"--lists must be 0 or more, got {lists}")
+    _check_arguments(outdir, jobs, lists)
     report = BatchReport(outcomes=[], notes=list(manifest.notes))
-
-    def fail(where: str, reason: str) -> None:
-        if on_failure is not None:
-            on_failure(where, reason)
-
     entries = resolve_manifest(manifest, outdir, defaults)
-    outcomes: list[Outcome | None] = [None] * len(entries)
-    index_of: dict[str, int] = {}
-    todo: list[ItemConfig] = []
+    tally = _Tally(outcomes=[None] * len(entries), on_failure=on_failure, debug=debug)
     lock = batch_lock(outdir) if not check else contextlib.nullcontext()
     with lock:
         if not check:
             report.removed_temporaries = remove_temporaries(outdir)
-        for i, entry in enumerate(entries):
-            if isinstance(entry, RowFailure):
-                outcomes[i] = Outcome.failed(entry)
-                fail(entry.where, entry.reason)
-                continue
-            index_of[entry.id] = i
-            record = None if force else up_to_date(outdir, entry)
-            if record is not None:
-                outcomes[i] = Outcome(id=entry.id, line=entry.line, status="up-to-date",
-                                      record=record, extra=entry.extra)
-            elif check:
-                outcomes[i] = Outcome(id=entry.id, line=entry.line, status="pending",
-                                      extra=entry.extra)
-            else:
-                todo.append(entry)
-
-        def on_result(config: ItemConfig, status: str, payload: Any) -> None:
-            i = index_of[config.id]
-            if status == "made":
-                outcomes[i] = Outcome(id=config.id, line=config.line, status="made",
-                                      record=ItemRecord.from_dict(payload), extra=config.extra)
-            else:
-                outcomes[i] = Outcome(id=config.id, line=config.line, status="failed",
-                                      reason=str(payload), extra=config.extra)
-                fail(config.where, str(payload).splitlines()[0])
-                if debug and "\n" in str(payload):
-                    fail(config.where, str(payload))
-
+        todo = _sort_entries(entries, tally, outdir, force=force, check=check)
         if todo:
-            if scheduler:
-                run_dask(todo, outdir, on_result, scheduler=scheduler, quiet=quiet, debug=debug)
-            elif jobs > 1 and len(todo) > 1:
-                run_local(todo, outdir, on_result, jobs=min(jobs, len(todo)), quiet=quiet,
-                          debug=debug)
-            else:
-                run_serial(todo, outdir, on_result, quiet=quiet, debug=debug)
-        report.outcomes = [o for o in outcomes if o is not None]
+            _make(todo, outdir, tally.on_result, scheduler=scheduler, jobs=jobs, quiet=quiet,
+                  debug=debug)
+        report.outcomes = [o for o in tally.outcomes if o is not None]
         if check:
             return report
         report.results = list(write_results(outdir, report.outcomes, manifest))
