@@ -22,8 +22,6 @@ MAX_LINES = 80
 
 #: Functions over MAX_LINES that are still to be split, by file under festvis/ and name.
 NOT_YET_SPLIT = {
-    ("annotate/server.py", "_handler_class"),  # 108 lines
-    ("batch/run.py", "run_batch"),  # 114 lines
     ("coarticulation/cohen_massaro.py", "dominance_average"),  # 87 lines
     ("compare/plots.py", "plot_series"),  # 88 lines
     ("export/gltf.py", "build_gltf"),  # 90 lines
