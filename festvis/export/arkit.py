@@ -9,34 +9,38 @@ combination of the ARKit shapes with every weight bounded to 0..1 (bounded least
 shapes cannot express is the fitting error, reported per frame (RMS and maximum over the
 points, mm).
 
-Which shapes. The bundled head is the synthetic generic head; festvis does not (yet) ship
-ARKit face units on its mesh. The shapes here are therefore made by the same articulatory
-generator that made the head's corpus (:mod:`festvis.model.generic.articulation`), each
-from one of its physical gestures, on the model's own points; a weight of 1 is the largest
-excursion of that gesture among the corpus visemes (so the corpus stays within 0..1):
+Which shapes. The bundled head is the MakeHuman head, and its extract carries 13 of
+MakeHuman's CC0 "Face Units", ARKit-named shape targets on the same mesh
+(:data:`festvis.model.generic.makehuman.UNITS`). Every model point is a vertex of that mesh,
+so these ARKit shapes are the face units' own displacements at the points (weight 1 = the
+face unit at full weight, as an ARKit rig's shape key would be), named as the face units and
+ARKit name them: ``jawOpen``, ``mouthClose``, ``mouthFunnel``, ``mouthPucker``,
+``mouthStretchLeft/Right``, ``mouthPressLeft/Right``, ``mouthRollLower``, ``mouthRollUpper``,
+``eyeBlinkLeft/Right`` and ``tongueOut`` (which moves only tongue vertices, none of them a
+model point, so it moves nothing here and stays 0). The ARKit shapes with no face unit fall
+back to a gesture of the articulatory generator that made the head's corpus
+(:mod:`festvis.model.generic.articulation`), on the same points, at weight 1 the largest
+excursion of that gesture among the corpus visemes:
 
 ==================  ===========================================================
-jawOpen             jaw rotation about the condyle axis (opening)
 jawForward          jaw advance
-mouthClose          lip closure independent of the jaw (lips together)
-mouthFunnel         lip protrusion
-mouthPucker         narrowing of the mouth (negative spreading: rounding)
-mouthStretchL/R     spreading of the commissures, the speaker's left / right half
-mouthRollLower      lower-lip tuck under the upper incisors (f, v)
 mouthUpperUpL/R     the upper lip's share of lip opening beyond the jaw, per half
 mouthLowerDownL/R   the lower lip's share of lip opening beyond the jaw, per half
 ==================  ===========================================================
 
-"Left" is the speaker's left (festvis's +x), as in ARKit, where ``eyeBlinkLeft`` closes
-the subject's left eye. The halves are split by a linear ramp 1.2 cm wide across the
-midline, so a left and right weight of the same value give the symmetric gesture. The
-other 39 names (eyes, brows, cheeks, nose, tongue, jaw and mouth sideways, smile, frown,
-dimple, press, shrug, upper roll) are regions or movements this head does not make: their
-curves are 0. The larynx moves in festvis and has no ARKit shape: it is part of the error.
+Which shape came from where is :attr:`ArkitShapes.origin` (written into the JSON as
+``shape_origin``). "Left" is the speaker's left (festvis's +x), as in ARKit, where
+``eyeBlinkLeft`` closes the subject's left eye (the face units agree: ``mouthStretchLeft``
+moves the +x commissure). The generator's halves are split by a linear ramp 1.2 cm wide
+across the midline, so a left and right weight of the same value give the symmetric
+gesture. The other 34 names (eye gaze, squint and wide, brows, cheeks, nose, jaw and mouth
+sideways, smile, frown, dimple, shrug) have neither a face unit nor a generator gesture:
+their curves are 0. The larynx moves in festvis and has no ARKit shape: it is part of the
+error.
 
-Only the bundled generic head itself can be fitted so (the shapes and the neutral face are
-its generator's); another model, individualized or built from a corpus, is refused with an
-error that says why.
+Only the bundled generic head itself can be fitted so (the shapes are on its points and
+its neutral face is the MakeHuman neutral); another model, individualized or built from a
+corpus, is refused with an error that says why.
 """
 
 from __future__ import annotations
@@ -71,11 +75,14 @@ ARKIT_NAMES: tuple[str, ...] = (
 
 #: Width (cm) of the ramp that splits a symmetric gesture into the speaker's two halves.
 SIDE_RAMP_CM = 1.2
-#: Ridge term (cm per unit weight): opposite shapes (mouthPucker against the two
-#: mouthStretch halves, mouthClose against the lip-opening shapes) cancel exactly, so the
-#: plain fit has directions of no error; a penalty of 0.1 mm per unit weight picks the
-#: smallest weights among the equally good fits (it adds at most ~0.01 mm to the error).
+#: Ridge term (cm per unit weight): some combinations of the shapes cancel (on the bundled
+#: head's points the 17 active shapes span only 16 directions, and 3 more are weak: singular
+#: values under 1 mm), so the plain fit has directions of (almost) no error; a penalty of
+#: 0.1 mm per unit weight picks the smallest weights among the equally good fits (on the test
+#: sentences it changes the mean per-frame RMS error by under 0.001 mm).
 RIDGE_CM = 0.01
+#: :attr:`ArkitShapes.origin` of a MakeHuman face unit, of a generator gesture, of no shape.
+FACE_UNIT, GENERATOR, NO_SHAPE = "makehuman-face-unit", "festvis-generator", "none"
 
 
 @dataclass(frozen=True)
@@ -93,12 +100,16 @@ class ArkitShapes:
         (52,) bool: which shapes move anything.
     source
         Where the shapes come from (one line, for notes and file headers).
+    origin
+        (52,) per name, :data:`FACE_UNIT`, :data:`GENERATOR` or :data:`NO_SHAPE`: where that
+        shape comes from.
     """
 
     neutral: np.ndarray
     shapes: np.ndarray
     active: np.ndarray
     source: str
+    origin: tuple[str, ...] = (NO_SHAPE,) * len(ARKIT_NAMES)
 
 
 @dataclass(frozen=True)
@@ -114,6 +125,8 @@ class ArkitCurves:
     rms_mm, max_mm
         Per frame, the RMS and the largest point distance (mm) between the head's points
         and the fitted ARKit face.
+    source, origin
+        As :class:`ArkitShapes`' (where the shapes came from).
     """
 
     times: np.ndarray
@@ -121,6 +134,7 @@ class ArkitCurves:
     rms_mm: np.ndarray
     max_mm: np.ndarray
     source: str
+    origin: tuple[str, ...] = (NO_SHAPE,) * len(ARKIT_NAMES)
 
 
 def _side_weights(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -130,7 +144,14 @@ def _side_weights(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @lru_cache(maxsize=1)
 def generator_shapes() -> ArkitShapes:
-    """The ARKit shapes of the bundled generic head, made by its articulatory generator."""
+    """ARKit shapes of the bundled generic head made by its articulatory generator alone.
+
+    Twelve shapes, each from one gesture (see the module docstring for the ones used as
+    fallbacks; ``jawOpen``, ``mouthClose``, ``mouthFunnel``, ``mouthPucker``,
+    ``mouthStretchLeft/Right`` and ``mouthRollLower`` are the jaw rotation, closure,
+    protrusion, narrowing, spreading and tuck gestures). :func:`bundled_shapes` replaces those
+    that have a MakeHuman face unit by the face unit.
+    """
     from ..model.generic.articulation import ArticulatoryState, displace
     from ..model.generic.head import generic_corpus
 
@@ -168,13 +189,45 @@ def generator_shapes() -> ArkitShapes:
     for name, d in table.items():
         shapes[ARKIT_NAMES.index(name)] = d
     active = np.abs(shapes).reshape(len(ARKIT_NAMES), -1).max(axis=1) > 1e-9
+    origin = tuple(GENERATOR if a else NO_SHAPE for a in active)
     return ArkitShapes(neutral=np.asarray(rest, dtype=float), shapes=shapes, active=active,
                        source="festvis's articulatory generator (the gestures that made the "
-                              "generic head's corpus); no ARKit face units on the mesh")
+                              "generic head's corpus)", origin=origin)
+
+
+@lru_cache(maxsize=1)
+def bundled_shapes() -> ArkitShapes:
+    """The ARKit shapes of the bundled generic head: its face units, else generator gestures.
+
+    A shape whose ARKit name is a MakeHuman face unit of the head's extract is that unit's
+    displacement (cm, at full weight) at the model points' vertices; a shape without one is
+    :func:`generator_shapes`' gesture, where it has one; the rest are zero.
+    """
+    from ..model.generic.makehuman import load_source
+    from ..model.generic.points import head_points
+
+    gen = generator_shapes()
+    points = head_points()
+    units = load_source().units
+    if not np.array_equal(points.rest, gen.neutral):
+        raise ModelError("the generic head's points are not its generator's rest points")
+    shapes = gen.shapes.copy()
+    origin = list(gen.origin)
+    for name, d in units.items():
+        k = ARKIT_NAMES.index(name)
+        shapes[k] = d[points.vertex]
+        origin[k] = FACE_UNIT
+    active = np.abs(shapes).reshape(len(ARKIT_NAMES), -1).max(axis=1) > 1e-9
+    origin = [o if a else NO_SHAPE for o, a in zip(origin, active, strict=True)]
+    n_unit, n_gen = origin.count(FACE_UNIT), origin.count(GENERATOR)
+    return ArkitShapes(neutral=gen.neutral, shapes=shapes, active=active,
+                       source=f"{n_unit} MakeHuman face units on the head's mesh (CC0, "
+                              f"ARKit-named) and {n_gen} festvis articulatory-generator "
+                              "gestures where no face unit exists", origin=tuple(origin))
 
 
 def shapes_for(model) -> ArkitShapes:
-    """The ARKit shapes for ``model``'s points.
+    """The ARKit shapes for ``model``'s points (:func:`bundled_shapes`).
 
     Raises
     ------
@@ -194,8 +247,9 @@ def shapes_for(model) -> ArkitShapes:
             why = "this model's points differ from it (an individualized or rebuilt head)"
     if why is not None:
         raise ModelError("ARKit curves are fitted on the bundled generic head (its ARKit "
-                         f"shapes are made by its own articulatory generator); {why}")
-    return generator_shapes()
+                         "shapes are its MakeHuman face units and generator gestures on its "
+                         f"own points); {why}")
+    return bundled_shapes()
 
 
 def fit_arkit(model, alpha: np.ndarray, times: np.ndarray,
@@ -235,7 +289,8 @@ def fit_arkit(model, alpha: np.ndarray, times: np.ndarray,
         rms[k] = float(np.sqrt(np.mean(dist**2)))
         worst[k] = float(dist.max())
     return ArkitCurves(times=np.asarray(times, dtype=float), weights=weights, rms_mm=rms,
-                       max_mm=worst, source=shapes.source)
+                       max_mm=worst, source=shapes.source,
+                       origin=shapes.origin)
 
 
 def arkit_csv(curves: ArkitCurves) -> str:
@@ -256,6 +311,7 @@ def arkit_json(curves: ArkitCurves, fps: float) -> str:
         "format": "festvis-arkit-curves", "version": 1, "fps": float(fps),
         "n_frames": len(curves.times), "names": list(ARKIT_NAMES),
         "shapes": curves.source,
+        "shape_origin": dict(zip(ARKIT_NAMES, curves.origin, strict=True)),
         "times": [round(float(t), 6) for t in curves.times],
         "weights": [[round(float(v), 6) for v in row] for row in curves.weights],
         "fit_rms_mm": [round(float(v), 4) for v in curves.rms_mm],
