@@ -27,7 +27,6 @@ NOT_YET_SPLIT = {
     ("export/gltf.py", "build_gltf"),  # 90 lines
     ("individualize/auto.py", "auto_landmarks"),  # 97 lines
     ("individualize/auto.py", "profile_from_silhouette"),  # 104 lines
-    ("individualize/build.py", "individualize"),  # 132 lines
     ("individualize/natural_neighbors.py", "_stolen_areas"),  # 85 lines
     ("individualize/texture.py", "cylindrical_texture"),  # 96 lines
     ("model/guided_pca.py", "guided_pca"),  # 86 lines

@@ -172,6 +172,149 @@ def _sign_directions(model) -> dict[str, tuple[float, float, float]]:
     return out
 
 
+def _check_photo_sizes(landmarks: Landmarks, front_photo: np.ndarray,
+                       profile_photo: np.ndarray) -> None:
+    """Refuse photos whose pixel size differs from the one the landmarks were marked on."""
+    for view, photo in (("front", front_photo), ("profile", profile_photo)):
+        h, w = np.asarray(photo).shape[:2]
+        if (w, h) != tuple(landmarks.view(view).size):
+            raise InputError(f"the {view} photo is {w}x{h} pixels but the landmarks were marked "
+                             f"on a {landmarks.view(view).size[0]}x"
+                             f"{landmarks.view(view).size[1]} image", file=landmarks.source)
+
+
+@dataclass(frozen=True)
+class _Moved:
+    """The base head moved in each view's 2D plane (by view: ``"front"``, ``"profile"``).
+
+    Attributes
+    ----------
+    points
+        The model's neutral points, (P, 2) per view.
+    render
+        The neutral render-mesh vertices, (V, 2) per view.
+    visemes
+        Every viseme's points, (N, P, 2) per view; only for ``transfer == "field"``.
+    fields
+        The 2D deformation of each view.
+    """
+
+    points: dict[str, np.ndarray]
+    render: dict[str, np.ndarray]
+    visemes: dict[str, np.ndarray]
+    fields: dict[str, Deformation2D]
+
+
+def _deform_views(neutral: np.ndarray, render_neutral: np.ndarray, visemes_base: np.ndarray,
+                  base_proj: dict[str, dict[str, np.ndarray]],
+                  target: dict[str, dict[str, np.ndarray]], opts: Options) -> _Moved:
+    """Deform each view so the base model's reference points land on the marked ones.
+
+    The deformation is fitted on the reference points and applied to the neutral points,
+    the render mesh and (for ``transfer == "field"``) every viseme, all in that view's
+    plane; ``around`` makes the field's margin cover all of them.
+    """
+    n_vis, n_pts = visemes_base.shape[:2]
+    moved = _Moved(points={}, render={}, visemes={}, fields={})
+    for view in VIEWS:
+        names = list(base_proj[view])
+        src = np.array([base_proj[view][n] for n in names])
+        dst = np.array([target[view][n] for n in names])
+        pts2 = project(neutral, view)
+        render2 = project(render_neutral, view)
+        visemes2 = project(visemes_base, view).reshape(-1, 2)
+        around = np.concatenate([render2, visemes2])
+        if opts.method == "incremental":
+            out, fld = deform_incremental(src, dst, pts2, order=opts.order, margin=opts.margin,
+                                          around=around)
+        else:
+            out, fld = deform_direct(src, dst, pts2, margin=opts.margin, around=around)
+        moved.points[view] = out
+        moved.fields[view] = fld
+        moved.render[view] = fld(render2)
+        if opts.transfer == "field":
+            moved.visemes[view] = fld(visemes2).reshape(n_vis, n_pts, 2)
+    return moved
+
+
+def _reference_fit(new_neutral: np.ndarray, new_render: np.ndarray,
+                   anchors: dict[str, Anchor], base_proj: dict[str, dict[str, np.ndarray]],
+                   target: dict[str, dict[str, np.ndarray]]) -> dict[str, float]:
+    """How well the merged 3D head reproduces each photo's points: RMS distance in mm."""
+    ref_fit: dict[str, float] = {}
+    for view in VIEWS:
+        got = np.array([project((new_neutral if anchors[n].kind == "point" else new_render)
+                                [anchors[n].index], view) for n in base_proj[view]])
+        dst = np.array([target[view][n] for n in base_proj[view]])
+        ref_fit[view] = float(np.sqrt(np.mean(np.sum((got - dst) ** 2, axis=1)))) * 10
+    return ref_fit
+
+
+def _texture(model, new_render: np.ndarray, front_photo: np.ndarray,
+             profile_photo: np.ndarray, scaled: ScaledLandmarks, opts: Options) -> Texture:
+    """The new head's texture from the photos (frontal or cylindrical, per ``opts``).
+
+    With ``opts.texture_alpha`` the mesh is first posed in the photo's expression, so the
+    photo is mapped onto the face as it was photographed.
+    """
+    tex_render = new_render
+    if opts.texture_alpha is not None:  # the photo's expression, for the texture only
+        from .projections import rest_alpha
+
+        tex_render = new_render + (model.render_vertices(np.asarray(opts.texture_alpha))
+                                   - model.render_vertices(rest_alpha(model)))
+    if opts.texture == "frontal":
+        return frontal_texture(tex_render, model.faces, front_photo, scaled, model.uv,
+                               model.texture)
+    return cylindrical_texture(tex_render, model.faces, front_photo, profile_photo, scaled,
+                               model.uv, model.texture, size=opts.texture_size)
+
+
+def _render_mesh(model, result, new_render: np.ndarray, tex: Texture):
+    """The new render mesh: the base binding weights, offsets that make its neutral exact.
+
+    Returns
+    -------
+    RenderMesh
+        Faces, uv and image of ``tex``; binding rows picked by ``tex.vertex_map``.
+    """
+    from ..model.build import RenderMesh
+    from ..model.render_binding import RenderBinding
+
+    b = model.binding
+    rest = result.alpha[list(model.viseme_labels).index("_")] if model.has_viseme("_") \
+        else np.zeros(len(model.PARAMS))
+    new_rest_points = result.reconstruct(rest)
+    offsets = new_render - np.einsum("vkc,vk->vc", new_rest_points[b.indices], b.weights)
+    vm = tex.vertex_map
+    binding = RenderBinding(indices=b.indices[vm], weights=b.weights[vm], offsets=offsets[vm])
+    return RenderMesh(faces=tex.faces, uv=tex.uv, texture=tex.image, binding=binding)
+
+
+def _report(model, landmarks: Landmarks, opts: Options, scaled: ScaledLandmarks,
+            ref_fit: dict[str, float], result, n_reference: dict[str, int],
+            tex: Texture) -> dict[str, Any]:
+    """The individualization report stored in the new model's metadata (JSON-able)."""
+    return {
+        "festvis_version": __version__,
+        "base_model": model.metadata.get("path") or "generic head",
+        "landmarks": landmarks.source,
+        "side": landmarks.side,
+        "method": opts.method,
+        "order": opts.order if opts.method == "incremental" else None,
+        "transfer": opts.transfer,
+        "texture": opts.texture,
+        "scale_cm_per_px": {v: scaled.scale[v] for v in VIEWS},
+        "scale_source": dict(scaled.scale_source),
+        "reference_fit_rms_mm": ref_fit,
+        "pca_rms_error_mm_mean": float(result.rms_error_mm.mean()),
+        "pca_rms_error_mm_max": float(result.rms_error_mm.max()),
+        "n_reference_points": n_reference,
+        "photo_textured_triangles": int(tex.outer.sum()),
+        "base_textured_triangles": int((~tex.outer).sum()),
+    }
+
+
 def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
                   profile_photo: np.ndarray, options: Options | None = None) -> Individualized:
     """Make a person's head model from a base model and the two photos' reference points.
@@ -196,62 +339,26 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
     InputError
         If the landmark file does not fit the photos or lacks reference points.
     """
-    from ..model.build import RenderMesh
     from ..model.corpus import Corpus
     from ..model.guided_pca import guided_pca
-    from ..model.render_binding import RenderBinding
 
     opts = options or Options()
-    for view, photo in (("front", front_photo), ("profile", profile_photo)):
-        h, w = np.asarray(photo).shape[:2]
-        if (w, h) != tuple(landmarks.view(view).size):
-            raise InputError(f"the {view} photo is {w}x{h} pixels but the landmarks were marked "
-                             f"on a {landmarks.view(view).size[0]}x"
-                             f"{landmarks.view(view).size[1]} image", file=landmarks.source)
-    side = landmarks.side
+    _check_photo_sizes(landmarks, front_photo, profile_photo)
     neutral = neutral_points(model)
-    anchors, base_proj = reference_positions(model, neutral, side)
+    anchors, base_proj = reference_positions(model, neutral, landmarks.side)
     _check_marked(landmarks, base_proj)
     scaled = to_model_units(landmarks, base_proj["front"], base_proj["profile"])
     _check_plausible(scaled, landmarks)
     target = {"front": scaled.front, "profile": scaled.profile}
 
     render_neutral = model.render_from_points(neutral)
-    alphas = model.viseme_alpha
-    visemes_base = model.points(alphas)  # (N, P, 3)
-    n_vis, n_pts = visemes_base.shape[:2]
-    moved: dict[str, np.ndarray] = {}
-    moved_render: dict[str, np.ndarray] = {}
-    moved_visemes: dict[str, np.ndarray] = {}
-    fields: dict[str, Deformation2D] = {}
-    ref_fit: dict[str, float] = {}
-    for view in VIEWS:
-        names = list(base_proj[view])
-        src = np.array([base_proj[view][n] for n in names])
-        dst = np.array([target[view][n] for n in names])
-        pts2 = project(neutral, view)
-        render2 = project(render_neutral, view)
-        visemes2 = project(visemes_base, view).reshape(-1, 2)
-        around = np.concatenate([render2, visemes2])
-        if opts.method == "incremental":
-            out, fld = deform_incremental(src, dst, pts2, order=opts.order, margin=opts.margin,
-                                          around=around)
-        else:
-            out, fld = deform_direct(src, dst, pts2, margin=opts.margin, around=around)
-        moved[view] = out
-        fields[view] = fld
-        moved_render[view] = fld(render2)
-        if opts.transfer == "field":
-            moved_visemes[view] = fld(visemes2).reshape(n_vis, n_pts, 2)
-    new_neutral = merge(moved["front"], moved["profile"], opts.y_weight)
-    new_render = merge(moved_render["front"], moved_render["profile"], opts.y_weight)
-    for view in VIEWS:  # how well the merged 3D head reproduces each photo's points
-        got = np.array([project((new_neutral if anchors[n].kind == "point" else new_render)
-                                [anchors[n].index], view) for n in base_proj[view]])
-        dst = np.array([target[view][n] for n in base_proj[view]])
-        ref_fit[view] = float(np.sqrt(np.mean(np.sum((got - dst) ** 2, axis=1)))) * 10
+    visemes_base = model.points(model.viseme_alpha)  # (N, P, 3)
+    moved = _deform_views(neutral, render_neutral, visemes_base, base_proj, target, opts)
+    new_neutral = merge(moved.points["front"], moved.points["profile"], opts.y_weight)
+    new_render = merge(moved.render["front"], moved.render["profile"], opts.y_weight)
+    ref_fit = _reference_fit(new_neutral, new_render, anchors, base_proj, target)
     if opts.transfer == "field":
-        new_visemes = merge(moved_visemes["front"], moved_visemes["profile"], opts.y_weight)
+        new_visemes = merge(moved.visemes["front"], moved.visemes["profile"], opts.y_weight)
     else:
         new_visemes = visemes_base + (new_neutral - neutral)[None]
 
@@ -262,48 +369,12 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
     guides = [corpus.groups[corpus.guides[name]] for name in model.PARAMS]
     result = guided_pca(corpus.data, guides, names=model.PARAMS, directions=corpus.directions)
 
-    # render mesh: same binding weights; offsets so that the deformed neutral mesh is exact
-    b = model.binding
-    rest = result.alpha[list(model.viseme_labels).index("_")] if model.has_viseme("_") \
-        else np.zeros(len(model.PARAMS))
-    new_rest_points = result.reconstruct(rest)
-    offsets = new_render - np.einsum("vkc,vk->vc", new_rest_points[b.indices], b.weights)
-    tex_render = new_render
-    if opts.texture_alpha is not None:  # the photo's expression, for the texture only
-        from .projections import rest_alpha
-
-        tex_render = new_render + (model.render_vertices(np.asarray(opts.texture_alpha))
-                                   - model.render_vertices(rest_alpha(model)))
-    if opts.texture == "frontal":
-        tex: Texture = frontal_texture(tex_render, model.faces, front_photo, scaled,
-                                       model.uv, model.texture)
-    else:
-        tex = cylindrical_texture(tex_render, model.faces, front_photo, profile_photo, scaled,
-                                  model.uv, model.texture, size=opts.texture_size)
-    vm = tex.vertex_map
-    binding = RenderBinding(indices=b.indices[vm], weights=b.weights[vm], offsets=offsets[vm])
-    render = RenderMesh(faces=tex.faces, uv=tex.uv, texture=tex.image, binding=binding)
-
-    report: dict[str, Any] = {
-        "festvis_version": __version__,
-        "base_model": model.metadata.get("path") or "generic head",
-        "landmarks": landmarks.source,
-        "side": side,
-        "method": opts.method,
-        "order": opts.order if opts.method == "incremental" else None,
-        "transfer": opts.transfer,
-        "texture": opts.texture,
-        "scale_cm_per_px": {v: scaled.scale[v] for v in VIEWS},
-        "scale_source": dict(scaled.scale_source),
-        "reference_fit_rms_mm": ref_fit,
-        "pca_rms_error_mm_mean": float(result.rms_error_mm.mean()),
-        "pca_rms_error_mm_max": float(result.rms_error_mm.max()),
-        "n_reference_points": {v: len(base_proj[v]) for v in VIEWS},
-        "photo_textured_triangles": int(tex.outer.sum()),
-        "base_textured_triangles": int((~tex.outer).sum()),
-    }
+    tex = _texture(model, new_render, front_photo, profile_photo, scaled, opts)
+    render = _render_mesh(model, result, new_render, tex)
+    report = _report(model, landmarks, opts, scaled, ref_fit, result,
+                     {v: len(base_proj[v]) for v in VIEWS}, tex)
     new_model = _assemble(model, result, render, report)
-    return Individualized(new_model, new_neutral, new_visemes, fields, scaled, report)
+    return Individualized(new_model, new_neutral, new_visemes, moved.fields, scaled, report)
 
 
 def _assemble(model, result, render, report: dict[str, Any]):
