@@ -25,8 +25,6 @@ NOT_YET_SPLIT = {
     ("coarticulation/cohen_massaro.py", "dominance_average"),  # 87 lines
     ("compare/plots.py", "plot_series"),  # 88 lines
     ("export/gltf.py", "build_gltf"),  # 90 lines
-    ("individualize/auto.py", "auto_landmarks"),  # 97 lines
-    ("individualize/auto.py", "profile_from_silhouette"),  # 104 lines
     ("individualize/natural_neighbors.py", "_stolen_areas"),  # 85 lines
     ("individualize/texture.py", "cylindrical_texture"),  # 96 lines
     ("model/guided_pca.py", "guided_pca"),  # 86 lines

@@ -455,6 +455,57 @@ def _to_cm(points: dict[str, np.ndarray], cm_per_px: float) -> dict[str, np.ndar
             for n, (x, y) in points.items()}
 
 
+def _frontal_scale(pts: dict[str, np.ndarray], base_front: dict[str, np.ndarray],
+                   known_distance: KnownDistance | None) -> float:
+    """The frontal photo's scale in cm per px, as :func:`to_model_units` finds it."""
+    from .landmarks import _scale_to
+
+    ox, oy = pts["nose_root"]
+    q = {n: np.array([x - ox, -(y - oy)]) for n, (x, y) in pts.items()}
+    if known_distance is not None:
+        return known_distance.cm / float(np.hypot(*(pts[known_distance.start]
+                                                    - pts[known_distance.end])))
+    return _scale_to(q, base_front, None)
+
+
+def _take_off_expression(model, pts: dict[str, np.ndarray], alpha: np.ndarray,
+                         cm_per_px: float, size: tuple[int, int]) -> list[str]:
+    """Move the mouth's points in ``pts`` (px) back by the base model's motion to ``alpha``.
+
+    Returns
+    -------
+    list of str
+        The names of the points moved.
+    """
+    from .build import reference_positions
+
+    w, h = size
+    anchors, _ = reference_positions(model, neutral_points(model), "right")
+    off = expression_offsets(model, alpha, anchors)
+    moved = []
+    for n in NEUTRALIZED:
+        if n in off and n in pts:
+            d = off[n] / cm_per_px
+            pts[n] = np.clip(pts[n] - np.array([d[0], -d[1]]), 0, [w, h])
+            moved.append(n)
+    return moved
+
+
+def _neutralized_note(state, what: str, moved: list[str], mesh: FaceMesh) -> str:
+    """The note that says the mouth was posed and its motion taken off (and the lips' risk)."""
+    red = lip_height_px(mesh)
+    lips = ("the lip texture is taken from the photo's lips through that pose"
+            if red >= MIN_LIP_PX else
+            f"the photo shows too little of the lips ({red:.1f} px of red lip above "
+            "and below the mouth) to take their texture from: the lips may show skin "
+            "or teeth colours")
+    return (f"the mouth is {what} (inner-lip gap {state.gap_cm * 10:.1f} mm, "
+            f"width {state.width_ratio:.2f} x rest, corners "
+            f"{state.lift_cm * 10:+.1f} mm): the base model was posed to it and "
+            f"its motion taken off {len(moved)} mouth points, so the head is "
+            f"built at rest; {lips}")
+
+
 def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | None = None,
                    *, known_distance: KnownDistance | None = None,
                    neutralize: bool = True, source: str | None = None,
@@ -483,22 +534,12 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
     NoFaceError, InputError
         No face in the photo; a profile photo on a busy background.
     """
-    from .build import reference_positions
-    from .landmarks import _scale_to
-
     img = np.asarray(front_photo)
     mesh = find_face_mesh(img, source=source)
     pts, sources, base_front = frontal_points(model, img, mesh)
     h, w = img.shape[:2]
     notes: list[str] = []
-    # the frontal scale: as to_model_units finds it
-    ox, oy = pts["nose_root"]
-    q = {n: np.array([x - ox, -(y - oy)]) for n, (x, y) in pts.items()}
-    if known_distance is not None:
-        cm_per_px = known_distance.cm / float(np.hypot(*(pts[known_distance.start]
-                                                          - pts[known_distance.end])))
-    else:
-        cm_per_px = _scale_to(q, base_front, None)
+    cm_per_px = _frontal_scale(pts, base_front, known_distance)
     front_cm = _to_cm(pts, cm_per_px)
     extra = {"lip_upper_inner_mid": mesh.points[INNER_LIPS[0], :2],
              "lip_lower_inner_mid": mesh.points[INNER_LIPS[1], :2]}
@@ -510,26 +551,9 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
         what = " and ".join(s for s, on in (("open", state.open), ("smiling", state.smiling))
                             if on)
         if neutralize:
-            anchors, _ = reference_positions(model, neutral_points(model), "right")
-            off = expression_offsets(model, alpha, anchors)
-            moved = []
-            for n in NEUTRALIZED:
-                if n in off and n in pts:
-                    d = off[n] / cm_per_px
-                    pts[n] = np.clip(pts[n] - np.array([d[0], -d[1]]), 0, [w, h])
-                    moved.append(n)
+            moved = _take_off_expression(model, pts, alpha, cm_per_px, (w, h))
             front_cm = _to_cm(pts, cm_per_px)
-            red = lip_height_px(mesh)
-            lips = ("the lip texture is taken from the photo's lips through that pose"
-                    if red >= MIN_LIP_PX else
-                    f"the photo shows too little of the lips ({red:.1f} px of red lip above "
-                    "and below the mouth) to take their texture from: the lips may show skin "
-                    "or teeth colours")
-            notes.append(f"the mouth is {what} (inner-lip gap {state.gap_cm * 10:.1f} mm, "
-                         f"width {state.width_ratio:.2f} x rest, corners "
-                         f"{state.lift_cm * 10:+.1f} mm): the base model was posed to it and "
-                         f"its motion taken off {len(moved)} mouth points, so the head is "
-                         f"built at rest; {lips}")
+            notes.append(_neutralized_note(state, what, moved, mesh))
         else:
             notes.append(f"the mouth is {what}; not neutralized (--no-neutralize)")
     front_view = ViewLandmarks((int(w), int(h)), {n: (float(x), float(y))
@@ -552,6 +576,122 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
     notes.append("profile points from the profile photo's silhouette")
     lm = Landmarks(front_view, prof_view, "right", known_distance, source)
     return AutoLandmarks(lm, mesh, state, alpha, prof, True, sources, notes)
+
+
+@dataclass(frozen=True)
+class _Outline:
+    """A profile silhouette's outline, row by row, for finding points along it.
+
+    Attributes
+    ----------
+    mask
+        (H, W) bool, the foreground (the person).
+    front
+        (H,) the column just past each row's rightmost foreground pixel (NaN: empty row).
+    back
+        (H,) each row's leftmost foreground column (NaN: empty row).
+    top, bottom
+        The first and last foreground rows.
+    source
+        The photo's file name, for messages.
+    """
+
+    mask: np.ndarray
+    front: np.ndarray
+    back: np.ndarray
+    top: int
+    bottom: int
+    source: str | None
+
+    @classmethod
+    def of(cls, mask: np.ndarray, source: str | None) -> _Outline:
+        """The outline of a non-empty silhouette ``mask``."""
+        h = mask.shape[0]
+        rows = np.flatnonzero(mask.any(axis=1))
+        front = np.full(h, np.nan)
+        back = np.full(h, np.nan)
+        for r in rows:
+            cols = np.flatnonzero(mask[r])
+            front[r] = cols[-1] + 1.0
+            back[r] = float(cols[0])
+        return cls(mask, front, back, int(rows[0]), int(rows[-1]), source)
+
+    def pick(self, lo: float, hi: float, fn, side: np.ndarray | None = None) -> int:
+        """The row in ``[lo, hi)`` (clipped to the silhouette) where ``fn`` of the outline
+        (``front``, or ``side``) is reached, e.g. ``np.nanargmax`` for the most forward."""
+        a = side if side is not None else self.front
+        seg = np.arange(int(np.clip(lo, self.top, self.bottom)),
+                        int(np.clip(hi, self.top + 1, self.bottom + 1)))
+        if len(seg) == 0:
+            raise InputError("cannot follow the profile photo's outline (is it a right "
+                             "profile on a plain background?)", file=self.source)
+        return int(seg[fn(a[seg])])
+
+
+def _front_outline_points(o: _Outline, tip_r: int, ppc: float) -> dict[str, tuple[float, float]]:
+    """The points of the face's front outline, (x, y) in px, at the scale ``ppc`` (px/cm).
+
+    Each is searched for in a height band below the previous one, in cm of the person's
+    face; the chin is where the outline leaves the lower lip's 2.5 cm depth band.
+    """
+    front = o.front
+    root = o.pick(tip_r - 4.0 * ppc, tip_r - 0.5 * ppc, np.nanargmin)
+    sub = o.pick(tip_r + 0.3 * ppc, tip_r + 2.0 * ppc, np.nanargmin)
+    up = o.pick(sub + 1, sub + 1.5 * ppc, np.nanargmax)
+    lo = o.pick(up + 0.6 * ppc, up + 2.5 * ppc, np.nanargmax)
+    pog = o.pick(lo + 0.5 * ppc, lo + 4.0 * ppc, np.nanargmax)
+    limit = front[lo] - 2.5 * ppc
+    chin = pog
+    while chin + 1 <= o.bottom and front[chin + 1] >= limit:
+        chin += 1
+    top_cols = np.flatnonzero(o.mask[o.top])
+    return {"nose_root": (front[root], root + 0.5), "nose_tip": (front[tip_r], tip_r + 0.5),
+            "subnasale": (front[sub], sub + 0.5), "upper_lip": (front[up], up + 0.5),
+            "lower_lip": (front[lo], lo + 0.5), "chin": (front[chin], chin + 0.5),
+            "head_top": (float(top_cols.mean()) + 0.5, float(o.top))}
+
+
+def _fit_outline(o: _Outline, tip_r: int, ppc: float, front_cm: dict[str, np.ndarray]) -> tuple[
+        dict[str, tuple[float, float]], float, float]:
+    """Find the outline points and refit the scale on the frontal photo's heights (twice).
+
+    Returns
+    -------
+    pts : dict
+        The front outline's points, (x, y) in px (the nose root's height not yet refitted).
+    ppc : float
+        The scale, px per cm.
+    oy : float
+        The nose root's row, fitted from all the outline's points.
+    """
+    for _ in range(2):  # refit scale and height on the frontal heights, find the points again
+        pts = _front_outline_points(o, tip_r, ppc)
+        names = [n for n in pts if n in front_cm and n != "nose_root"]
+        rows_px = np.array([pts[n][1] for n in names])
+        ycm = np.array([front_cm[n][1] for n in names])
+        # rows = oy - ppc * y_cm: the nose root's height from all the outline's points
+        # (its own row, at a shallow dip of the outline, is the least certain of them)
+        (oy_fit, neg_ppc), *_ = np.linalg.lstsq(np.stack([np.ones_like(ycm), ycm], 1),
+                                                rows_px, rcond=None)
+        ppc = float(-neg_ppc)
+    return pts, ppc, float(oy_fit)
+
+
+def _band(centre: float, half_cm: float, ppc: float) -> tuple[float, float]:
+    """The rows within ``half_cm`` cm of ``centre`` at ``ppc`` px per cm."""
+    return centre - half_cm * ppc, centre + half_cm * ppc
+
+
+def _neck_and_back_points(o: _Outline, pts: dict[str, tuple[float, float]], oy: float,
+                          ppc: float) -> None:
+    """Add the throat, the back of the head and the nape to ``pts`` (the rules' extremes)."""
+    front, back = o.front, o.back
+    throat = o.pick(*_band(pts["chin"][1] + 4.5 * ppc, 1.5, ppc), np.nanargmax)
+    pts["throat"] = (front[throat], throat + 0.5)
+    hb = o.pick(*_band(oy, 1.0, ppc), np.nanargmin, back)
+    pts["head_back"] = (back[hb], hb + 0.5)
+    nape = o.pick(*_band(throat + 0.5, 0.5, ppc), np.nanargmin, back)
+    pts["nape"] = (back[nape], throat + 0.5)
 
 
 def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.ndarray],
@@ -583,74 +723,20 @@ def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.nda
                          "FRONT PROFILE --auto -o LANDMARKS.json, then individualize with "
                          "--landmarks", file=source)
     h, w = mask.shape
-    rows = np.flatnonzero(mask.any(axis=1))
-    front = np.full(h, np.nan)
-    back = np.full(h, np.nan)
-    for r in rows:
-        cols = np.flatnonzero(mask[r])
-        front[r] = cols[-1] + 1.0
-        back[r] = float(cols[0])
+    o = _Outline.of(mask, source)
     neutral = neutral_points(model)
     _, base_proj = reference_positions(model, neutral, "right")
     bp = base_proj["profile"]
-    top, bottom = int(rows[0]), int(rows[-1])
+    top, bottom = o.top, o.bottom
     upper = np.arange(top, top + int(0.75 * (bottom - top)))
-    tip_r = int(upper[np.nanargmax(front[upper])])
-
-    def pick(lo: float, hi: float, fn, side=None) -> int:
-        a = side if side is not None else front
-        seg = np.arange(int(np.clip(lo, top, bottom)), int(np.clip(hi, top + 1, bottom + 1)))
-        if len(seg) == 0:
-            raise InputError("cannot follow the profile photo's outline (is it a right "
-                             "profile on a plain background?)", file=source)
-        return int(seg[fn(a[seg])])
-
-    def outline(ppc: float) -> dict[str, tuple[float, float]]:
-        root = pick(tip_r - 4.0 * ppc, tip_r - 0.5 * ppc, np.nanargmin)
-        sub = pick(tip_r + 0.3 * ppc, tip_r + 2.0 * ppc, np.nanargmin)
-        up = pick(sub + 1, sub + 1.5 * ppc, np.nanargmax)
-        lo = pick(up + 0.6 * ppc, up + 2.5 * ppc, np.nanargmax)
-        pog = pick(lo + 0.5 * ppc, lo + 4.0 * ppc, np.nanargmax)
-        limit = front[lo] - 2.5 * ppc
-        chin = pog
-        while chin + 1 <= bottom and front[chin + 1] >= limit:
-            chin += 1
-        top_cols = np.flatnonzero(mask[top])
-        return {"nose_root": (front[root], root + 0.5), "nose_tip": (front[tip_r], tip_r + 0.5),
-                "subnasale": (front[sub], sub + 0.5), "upper_lip": (front[up], up + 0.5),
-                "lower_lip": (front[lo], lo + 0.5), "chin": (front[chin], chin + 0.5),
-                "head_top": (float(top_cols.mean()) + 0.5, float(top))}
-
+    tip_r = int(upper[np.nanargmax(o.front[upper])])
     # a first scale from the base head's height of the nose tip below the head top
     ppc = (tip_r - top) / (bp["head_top"][1] - bp["nose_tip"][1])
-    for _ in range(2):  # refit scale and height on the frontal heights, find the points again
-        pts = outline(ppc)
-        names = [n for n in pts if n in front_cm and n != "nose_root"]
-        rows_px = np.array([pts[n][1] for n in names])
-        ycm = np.array([front_cm[n][1] for n in names])
-        # rows = oy - ppc * y_cm: the nose root's height from all the outline's points
-        # (its own row, at a shallow dip of the outline, is the least certain of them)
-        (oy_fit, neg_ppc), *_ = np.linalg.lstsq(np.stack([np.ones_like(ycm), ycm], 1),
-                                                rows_px, rcond=None)
-        ppc = float(-neg_ppc)
-    oy = float(oy_fit)
+    pts, ppc, oy = _fit_outline(o, tip_r, ppc, front_cm)
     root_r = int(np.clip(oy, top, bottom))
-    pts["nose_root"] = (float(front[root_r]), oy)
+    pts["nose_root"] = (float(o.front[root_r]), oy)
     ox = pts["nose_root"][0]
-
-    def band(centre: float, half_cm: float) -> tuple[float, float]:
-        return centre - half_cm * ppc, centre + half_cm * ppc
-
-    y_throat_c = pts["chin"][1] + 4.5 * ppc
-    lo_b, hi_b = band(y_throat_c, 1.5)
-    throat = pick(lo_b, hi_b, np.nanargmax)
-    pts["throat"] = (front[throat], throat + 0.5)
-    lo_b, hi_b = band(oy, 1.0)
-    hb = pick(lo_b, hi_b, np.nanargmin, back)
-    pts["head_back"] = (back[hb], hb + 0.5)
-    lo_b, hi_b = band(throat + 0.5, 0.5)
-    nape = pick(lo_b, hi_b, np.nanargmin, back)
-    pts["nape"] = (back[nape], throat + 0.5)
+    _neck_and_back_points(o, pts, oy, ppc)
     # the corners: heights from the front photo, depth from the base head (scaled)
     k = (pts["nose_tip"][0] - ox) / ppc / bp["nose_tip"][0]
     for n in ("eye_outer_right", "lip_corner_right"):
