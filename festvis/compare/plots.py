@@ -170,6 +170,46 @@ def _draw_segments(ax, spans: Sequence[Span], keyframes: Sequence[KeyFrame],
     ax.set_xlabel("time (s)")
 
 
+def _draw_panel(ax, q: str, series: Sequence[Series], spans: Sequence[Span],
+                keyframes: Sequence[KeyFrame], reference: Series | None, unit: str) -> None:
+    """One quantity's panel: phone boundaries, every series, the reference, key frames.
+
+    The y label is the quantity's name without its unit suffix, with the unit below.
+    """
+    _boundaries(ax, spans, "0.85", 0.5)
+    for j, s in enumerate(series):
+        if q in s.values:
+            ax.plot(s.times, s.values[q], color=COLOURS[j % len(COLOURS)], lw=1.3,
+                    label=s.label)
+    if reference is not None and q in reference.values:
+        ax.plot(reference.times, reference.values[q], color="black", lw=1.0, ls="--",
+                label=reference.label)
+    kt = [k.time for k in keyframes if q in k.values]
+    kv = [k.values[q] for k in keyframes if q in k.values]
+    if kt:
+        ax.plot(kt, kv, ls="none", marker="o", ms=3.5, mfc="white", mec="0.2", mew=0.8,
+                label="key frames", zorder=5)
+    name = q.removesuffix(f"_{unit}") if unit else q
+    ax.set_ylabel(f"{name}\n({unit})" if unit else name, fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(axis="y", color="0.92", lw=0.5)
+
+
+def _save_png_and_svg(fig, stem: Path) -> list[Path]:
+    """Write ``fig`` to ``<stem>.png`` and ``<stem>.svg`` atomically, without dates.
+
+    The PNG's ``Software`` and the SVG's ``Date`` metadata are left out so that the same
+    plot gives the same bytes.
+    """
+    out = []
+    for fmt, meta in (("png", {"Software": None}), ("svg", {"Date": None})):
+        path = stem.with_suffix(f".{fmt}")
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
+        out.append(path)
+    return out
+
+
 def plot_series(target_stem: str | os.PathLike[str], quantities: Sequence[str],
                 series: Sequence[Series], spans: Sequence[Span], *,
                 keyframes: Sequence[KeyFrame] = (), reference: Series | None = None,
@@ -217,24 +257,7 @@ def plot_series(target_stem: str | os.PathLike[str], quantities: Sequence[str],
         _draw_wave(axes[0], wave, spans, width)
         axes = axes[1:]
     for ax, q in zip(axes[:-1], quantities, strict=False):
-        _boundaries(ax, spans, "0.85", 0.5)
-        for j, s in enumerate(series):
-            if q in s.values:
-                ax.plot(s.times, s.values[q], color=COLOURS[j % len(COLOURS)], lw=1.3,
-                        label=s.label)
-        if reference is not None and q in reference.values:
-            ax.plot(reference.times, reference.values[q], color="black", lw=1.0, ls="--",
-                    label=reference.label)
-        kt = [k.time for k in keyframes if q in k.values]
-        kv = [k.values[q] for k in keyframes if q in k.values]
-        if kt:
-            ax.plot(kt, kv, ls="none", marker="o", ms=3.5, mfc="white", mec="0.2", mew=0.8,
-                    label="key frames", zorder=5)
-        unit = units.get(q, "")
-        name = q.removesuffix(f"_{unit}") if unit else q
-        ax.set_ylabel(f"{name}\n({unit})" if unit else name, fontsize=8)
-        ax.tick_params(labelsize=7)
-        ax.grid(axis="y", color="0.92", lw=0.5)
+        _draw_panel(ax, q, series, spans, keyframes, reference, units.get(q, ""))
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
         top = fig.axes[0]
@@ -250,11 +273,4 @@ def plot_series(target_stem: str | os.PathLike[str], quantities: Sequence[str],
                                                  steps=[1, 2, 2.5, 5, 10]))
     if title:
         fig.suptitle(title, fontsize=10)
-    stem = Path(target_stem)
-    out = []
-    for fmt, meta in (("png", {"Software": None}), ("svg", {"Date": None})):
-        path = stem.with_suffix(f".{fmt}")
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=110, metadata=meta)
-        out.append(path)
-    return out
+    return _save_png_and_svg(fig, Path(target_stem))

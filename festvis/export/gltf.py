@@ -170,6 +170,50 @@ def _png(texture: np.ndarray) -> bytes:
     return out.getvalue()
 
 
+def _add_texture(doc: dict[str, Any], material: dict[str, Any], buf: _Buffer,
+                 texture: np.ndarray) -> None:
+    """Put ``texture`` into ``buf`` as a PNG and make it ``material``'s base colour.
+
+    Adds the document's ``images``, ``samplers`` (linear, mipmapped, clamped) and
+    ``textures``.
+    """
+    image = buf.view(_png(texture))
+    doc["images"] = [{"bufferView": image, "mimeType": "image/png", "name": "texture"}]
+    doc["samplers"] = [{"magFilter": _LINEAR, "minFilter": _LINEAR_MIPMAP_LINEAR,
+                        "wrapS": _CLAMP, "wrapT": _CLAMP}]
+    doc["textures"] = [{"sampler": 0, "source": 0}]
+    material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0, "texCoord": 0}
+
+
+def _animation(buf: _Buffer, track: Track, n_targets: int) -> dict[str, Any]:
+    """One track as a glTF animation of the head node's morph weights (linear keys).
+
+    Its key times (s) and weights go into ``buf``; a single key is held for 1 ms, since a
+    one-key animation would not play.
+
+    Raises
+    ------
+    ValueError
+        If the weights are not (keys, ``n_targets``) or the key times do not increase.
+    """
+    times = np.asarray(track.times, dtype=np.float64)
+    weights = np.asarray(track.weights, dtype=np.float64)
+    if weights.shape != (len(times), n_targets):
+        raise ValueError(f"track {track.name!r}: weights of shape {weights.shape}, "
+                         f"expected {(len(times), n_targets)}")
+    if len(times) and np.any(np.diff(times) <= 0):
+        raise ValueError(f"track {track.name!r}: key times must increase")
+    if len(times) == 1:  # a single key still animates: hold it for one frame
+        times = np.array([times[0], times[0] + 1e-3])
+        weights = np.vstack([weights, weights])
+    sampler = {"input": buf.accessor(times.astype(np.float32), "SCALAR"),
+               "output": buf.accessor(weights.astype(np.float32).reshape(-1), "SCALAR",
+                                      bounds=False),
+               "interpolation": "LINEAR"}
+    return {"name": track.name, "samplers": [sampler],
+            "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}]}
+
+
 def build_gltf(mesh: HeadMesh, tracks: Sequence[Track], *,
                extras: dict[str, Any] | None = None) -> tuple[dict[str, Any], bytes]:
     """Assemble the glTF document and its binary buffer.
@@ -217,12 +261,7 @@ def build_gltf(mesh: HeadMesh, tracks: Sequence[Track], *,
                                 "pbrMetallicRoughness": {"metallicFactor": 0.0,
                                                          "roughnessFactor": 0.7}}
     if mesh.texture is not None and mesh.uv is not None:
-        image = buf.view(_png(np.asarray(mesh.texture)))
-        doc["images"] = [{"bufferView": image, "mimeType": "image/png", "name": "texture"}]
-        doc["samplers"] = [{"magFilter": _LINEAR, "minFilter": _LINEAR_MIPMAP_LINEAR,
-                            "wrapS": _CLAMP, "wrapT": _CLAMP}]
-        doc["textures"] = [{"sampler": 0, "source": 0}]
-        material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0, "texCoord": 0}
+        _add_texture(doc, material, buf, np.asarray(mesh.texture))
     primitive["material"] = 0
     doc["materials"] = [material]
     doc["meshes"] = [{"name": mesh.name, "primitives": [primitive],
@@ -231,25 +270,7 @@ def build_gltf(mesh: HeadMesh, tracks: Sequence[Track], *,
     doc["nodes"] = [{"name": "head", "mesh": 0}]
     doc["scenes"] = [{"name": "festvis", "nodes": [0]}]
     doc["scene"] = 0
-    animations = []
-    for track in tracks:
-        times = np.asarray(track.times, dtype=np.float64)
-        weights = np.asarray(track.weights, dtype=np.float64)
-        if weights.shape != (len(times), n_targets):
-            raise ValueError(f"track {track.name!r}: weights of shape {weights.shape}, "
-                             f"expected {(len(times), n_targets)}")
-        if len(times) and np.any(np.diff(times) <= 0):
-            raise ValueError(f"track {track.name!r}: key times must increase")
-        if len(times) == 1:  # a single key still animates: hold it for one frame
-            times = np.array([times[0], times[0] + 1e-3])
-            weights = np.vstack([weights, weights])
-        sampler = {"input": buf.accessor(times.astype(np.float32), "SCALAR"),
-                   "output": buf.accessor(weights.astype(np.float32).reshape(-1), "SCALAR",
-                                          bounds=False),
-                   "interpolation": "LINEAR"}
-        animations.append({"name": track.name, "samplers": [sampler],
-                           "channels": [{"sampler": 0,
-                                         "target": {"node": 0, "path": "weights"}}]})
+    animations = [_animation(buf, track, n_targets) for track in tracks]
     if animations:
         doc["animations"] = animations
     while len(buf.data) % 4:

@@ -264,6 +264,71 @@ def _sample(photo: np.ndarray, px: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out, inside
 
 
+def _unwrap_seam(f: np.ndarray, outer: np.ndarray, vertex_map: np.ndarray,
+                 th: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Give the outer triangles that cross the cylinder's seam their own vertex copies.
+
+    A triangle at the back of the head spans theta = +-pi; its vertices at theta < 0 are
+    copied with theta + 2 pi, so in texture space it does not stretch across the image.
+    ``f`` is changed in place.
+
+    Returns
+    -------
+    f, vertex_map, th
+        The triangles, the render-vertex index of every texture vertex, and their angles.
+    """
+    seam = outer & (np.ptp(th[f], axis=1) > np.pi)
+    if seam.any():
+        idx = f[seam]
+        need = np.unique(idx[th[idx] < 0])
+        copies = len(vertex_map) + np.arange(len(need))
+        lookup = np.full(len(vertex_map), -1)
+        lookup[need] = copies
+        f[seam] = np.where(th[idx] < 0, lookup[idx], idx)
+        vertex_map = np.concatenate([vertex_map, vertex_map[need]])
+        th = np.concatenate([th, th[need] + 2 * np.pi])
+    return f, vertex_map, th
+
+
+def _blend_photos(p: np.ndarray, n: np.ndarray, front_photo: np.ndarray,
+                  profile_photo: np.ndarray, scaled: ScaledLandmarks,
+                  sharpness: float) -> np.ndarray:
+    """The colour of surface points ``p`` (cm) with unit normals ``n``, from both photos.
+
+    Each photo is weighted by how squarely the surface faces it (``n_z`` for the front,
+    ``|n_x|`` for the profile, to the power ``sharpness``), and only where the point falls
+    inside it; a point inside neither takes the profile's (edge) colour.
+    """
+    front_rgb, front_in = _sample(_rgb(front_photo), scaled.to_pixels(
+        "front", project(p, "front")))
+    prof_rgb, prof_in = _sample(_rgb(profile_photo), scaled.to_pixels(
+        "profile", project(p, "profile")))
+    wf = np.clip(n[:, 2], 0.0, 1.0) ** sharpness * front_in
+    wp = (np.abs(n[:, 0]) ** sharpness + 1e-3) * prof_in
+    total = wf + wp
+    return np.where(total[:, None] > 0,
+                    (wf[:, None] * front_rgb + wp[:, None] * prof_rgb)
+                    / np.maximum(total, 1e-12)[:, None], prof_rgb)
+
+
+def _paint(texels: np.ndarray, rgb: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """The (h, w, 3) uint8 image of coloured texels, each empty texel given its nearest's.
+
+    Later texels overwrite earlier ones (the caller sorts them outermost last).
+    """
+    w, h = size
+    image = np.zeros((h, w, 3), dtype=float)
+    covered = np.zeros((h, w), dtype=bool)
+    image[texels[:, 0], texels[:, 1]] = rgb  # later (outer) texels overwrite earlier ones
+    covered[texels[:, 0], texels[:, 1]] = True
+    if covered.any() and not covered.all():
+        from scipy.ndimage import distance_transform_edt
+
+        _, (ri, ci) = distance_transform_edt(~covered, return_indices=True)
+        image = image[ri, ci]
+    return np.clip(np.rint(image), 0, 255).astype(np.uint8)
+
+
 def cylindrical_texture(vertices: np.ndarray, faces: np.ndarray, front_photo: np.ndarray,
                         profile_photo: np.ndarray, scaled: ScaledLandmarks,
                         base_uv: np.ndarray, base_texture: np.ndarray, *,
@@ -310,17 +375,7 @@ def cylindrical_texture(vertices: np.ndarray, faces: np.ndarray, front_photo: np
     outer[ok] = outer_faces(c_px, radius, f0[ok], coarse)
     f, vertex_map = _split(f0, outer, len(v))
     # outer triangles crossing the seam at the back: copy their vertices at theta < 0
-    th = theta[vertex_map]
-    seam = outer & (np.ptp(th[f], axis=1) > np.pi)
-    if seam.any():
-        idx = f[seam]
-        need = np.unique(idx[th[idx] < 0])
-        copies = len(vertex_map) + np.arange(len(need))
-        lookup = np.full(len(vertex_map), -1)
-        lookup[need] = copies
-        f[seam] = np.where(th[idx] < 0, lookup[idx], idx)
-        vertex_map = np.concatenate([vertex_map, vertex_map[need]])
-        th = np.concatenate([th, th[need] + 2 * np.pi])
+    f, vertex_map, th = _unwrap_seam(f, outer, vertex_map, theta[vertex_map])
     t_hi = max(np.pi, float(th.max()))
     pad_t = 0.005 * (t_hi + np.pi)
     u = (th + np.pi + pad_t) / (t_hi + np.pi + 2 * pad_t)
@@ -339,24 +394,6 @@ def cylindrical_texture(vertices: np.ndarray, faces: np.ndarray, front_photo: np
     normals = vertex_normals(v, f0)[vertex_map]
     n = np.einsum("mk,mkc->mc", bary, normals[corners])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    front_rgb, front_in = _sample(_rgb(front_photo), scaled.to_pixels(
-        "front", project(p, "front")))
-    prof_rgb, prof_in = _sample(_rgb(profile_photo), scaled.to_pixels(
-        "profile", project(p, "profile")))
-    wf = np.clip(n[:, 2], 0.0, 1.0) ** sharpness * front_in
-    wp = (np.abs(n[:, 0]) ** sharpness + 1e-3) * prof_in
-    total = wf + wp
-    rgb = np.where(total[:, None] > 0,
-                   (wf[:, None] * front_rgb + wp[:, None] * prof_rgb)
-                   / np.maximum(total, 1e-12)[:, None], prof_rgb)
-    image = np.zeros((h, w, 3), dtype=float)
-    covered = np.zeros((h, w), dtype=bool)
-    image[texels[:, 0], texels[:, 1]] = rgb  # later (outer) texels overwrite earlier ones
-    covered[texels[:, 0], texels[:, 1]] = True
-    if covered.any() and not covered.all():
-        from scipy.ndimage import distance_transform_edt
-
-        _, (ri, ci) = distance_transform_edt(~covered, return_indices=True)
-        image = image[ri, ci]
-    top = np.clip(np.rint(image), 0, 255).astype(np.uint8)
+    rgb = _blend_photos(p, n, front_photo, profile_photo, scaled, sharpness)
+    top = _paint(texels, rgb, size)
     return _compose(f, outer, uv_cyl, base_uv, vertex_map, top, base_texture)
