@@ -15,14 +15,13 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from .coarticulation import PARAMS, CoarticulationModel, get_model
 from .coarticulation.kinematics import DEFAULT_KINEMATICS, KinematicLimits
 from .coarticulation.poststeps import shown_trajectory
-from .coarticulation.rounding import GERMAN_ROUNDING_LEAD_S
 from .errors import UsageError
 from .fileio import write_text_atomic
 from .frames import check_fps, frame_times
@@ -113,7 +112,7 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
                    coarticulation: str | CoarticulationModel = "cohen-massaro",
                    fps: float = 25.0, params: Mapping[str, Any] | None = None,
                    kinematics: KinematicLimits | None = DEFAULT_KINEMATICS,
-                   rounding_lead: float | None = GERMAN_ROUNDING_LEAD_S) -> Curves:
+                   rounding_lead: float | Literal["map"] | None = "map") -> Curves:
     """Compute the articulatory curves of an utterance at the video frame rate.
 
     Parameters
@@ -141,7 +140,9 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
         Seconds: no rounded vowel's lip rounding shows earlier than this before its
         onset (:func:`festvis.coarticulation.rounding.limit_rounding_lead`; the
         German default, 50 ms, is explained there); ``None`` leaves the model's
-        own anticipation.
+        own anticipation. ``"map"`` (the default) takes the viseme map's
+        ``context.rounding_lead_ms`` (missing: the German default; ``"off"``: none);
+        a number or ``None`` overrides the map.
 
     Returns
     -------

@@ -71,7 +71,12 @@ LIMITS: dict[str, Limit] = {
     "crf": Limit(0, 51, "", integer=True),
     "threads": Limit(1, 64, "", integer=True),
     "samples": Limit(1, 16, "", integer=True),
+    # the German rounding lead (festvis.coarticulation.rounding); "off" is also allowed
+    "rounding_lead_ms": Limit(0, 1000, "ms"),
 }
+
+#: The spellings of "no rounding-lead limit" (the model's own anticipation), besides inf.
+ROUNDING_LEAD_OFF = ("off", "inf")
 
 _SIZE_TEXT = re.compile(r"\s*(\d+)\s*[xX×*]\s*(\d+)\s*")
 
@@ -103,19 +108,48 @@ def limit_problem(field: str, value: Any) -> str | None:
     return f"expected {kind} {lim.describe()}, not {value!r}"
 
 
+def rounding_lead_problem(value: Any) -> tuple[float | None, str | None]:
+    """Parse a rounding lead: ``(ms, None)`` or ``(None, why)``.
+
+    A number of milliseconds from 0 to 1000 (as a number or as text, ``"30"``), or
+    ``inf``, ``"inf"`` or ``"off"``: no limit (the coarticulation model's own
+    anticipation), returned as ``inf``.
+    """
+    ms: Any = value
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text in ROUNDING_LEAD_OFF:
+            return float("inf"), None
+        try:
+            ms = float(text)
+        except ValueError:
+            ms = value
+        else:
+            if not np.isfinite(ms):
+                ms = value
+    if isinstance(ms, float) and ms == float("inf"):
+        return ms, None
+    problem = limit_problem("rounding_lead_ms", ms)
+    if problem is not None:
+        return None, f"{problem.removesuffix(f', not {ms!r}')}, or off, not {value!r}"
+    return float(ms), None
+
+
 def check_limits(**values: Any) -> None:
     """Raise :class:`LimitError` for the first of ``field=value`` outside :data:`LIMITS`."""
     for field, value in values.items():
         if value is None:
             continue
-        problem = limit_problem(field, value)
+        problem = (rounding_lead_problem(value)[1] if field == "rounding_lead_ms"
+                   else limit_problem(field, value))
         if problem is not None:
             raise LimitError(field, problem)
 
 
 #: The command line's names of the limited fields.
 CLI_NAMES = {"fps": "--fps", "analysis_fps": "--analysis-fps", "size": "--size",
-             "crf": "--crf", "threads": "--threads", "samples": "--samples"}
+             "crf": "--crf", "threads": "--threads", "samples": "--samples",
+             "rounding_lead_ms": "--rounding-lead"}
 
 
 def manifest_names(fields: Sequence[str]) -> dict[str, str]:
@@ -217,6 +251,10 @@ class CurveOptions:
         A viseme map name (``default``, ``paper``) or a ``.toml`` file.
     fps
         Frame rate in frames/s (the one rule: :func:`festvis.frames.check_fps`).
+    rounding_lead_ms
+        The German rounding lead in ms (:mod:`festvis.coarticulation.rounding`), ``inf``
+        for none (``"off"`` is read as ``inf``); ``None`` keeps the viseme map's
+        ``context.rounding_lead_ms`` (50 ms in the shipped maps).
 
     Examples
     --------
@@ -235,19 +273,24 @@ class CurveOptions:
     params: dict[str, Any] | None = None
     viseme_map: str = "default"
     fps: float = 25.0
+    rounding_lead_ms: float | None = None
 
     def __post_init__(self) -> None:
-        check_limits(fps=self.fps)
+        check_limits(fps=self.fps, rounding_lead_ms=self.rounding_lead_ms)
         object.__setattr__(self, "fps", float(self.fps))
+        if self.rounding_lead_ms is not None:
+            object.__setattr__(self, "rounding_lead_ms",
+                               rounding_lead_problem(self.rounding_lead_ms)[0])
 
     @classmethod
     def from_args(cls, args: argparse.Namespace,
                   params: dict[str, Any] | None = None) -> CurveOptions:
-        """From ``--coarticulation``, ``--map`` and ``--fps``; ``params`` are the parsed
-        ``--param`` settings (:func:`festvis.coarticulation.parse_params`)."""
+        """From ``--coarticulation``, ``--map``, ``--fps`` and ``--rounding-lead``; ``params``
+        are the parsed ``--param`` settings (:func:`festvis.coarticulation.parse_params`)."""
         try:
             return cls(coarticulation=args.coarticulation, params=params or None,
-                       viseme_map=args.map, fps=args.fps)
+                       viseme_map=args.map, fps=args.fps,
+                       rounding_lead_ms=getattr(args, "rounding_lead", None))
         except LimitError as exc:
             raise exc.named(CLI_NAMES) from None
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from ..errors import UsageError
 from ..parameters import PARAMS
 from ..segments import PAUSE, Segment, Utterance
 from .kinematics import DEFAULT_KINEMATICS, KinematicLimits, limit_trajectory
-from .rounding import GERMAN_ROUNDING_LEAD_S, limit_rounding_lead
+from .rounding import lead_seconds, limit_rounding_lead
 
 #: Seconds of the utterance on each side of the frames a counterfactual (minimal-pair)
 #: trajectory replaces that go into computing it. Every built-in model's influence
@@ -31,7 +31,7 @@ COUNTERFACTUAL_CONTEXT_S = 1.5
 def shown_trajectory(coart: Any, utt: Utterance, targets: Sequence, times: np.ndarray,
                      head: Any, viseme_map: Any, fps: float, *,
                      kinematics: KinematicLimits | None = DEFAULT_KINEMATICS,
-                     rounding_lead: float | None = GERMAN_ROUNDING_LEAD_S) -> np.ndarray:
+                     rounding_lead: float | Literal["map"] | None = "map") -> np.ndarray:
     """The model's alpha at ``times`` (s) as festvis shows it.
 
     Parameters
@@ -45,15 +45,19 @@ def shown_trajectory(coart: Any, utt: Utterance, targets: Sequence, times: np.nd
     times
         Strictly increasing times in seconds.
     kinematics, rounding_lead
-        The post-steps (``None``: off), as for :func:`festvis.curves.compute_curves`.
+        The post-steps (``None``: off), as for :func:`festvis.curves.compute_curves`;
+        ``rounding_lead="map"`` takes the lead of ``viseme_map``
+        (``context.rounding_lead_ms``, :func:`festvis.coarticulation.rounding.lead_seconds`).
 
     Raises
     ------
     UsageError
         If the model returns anything but finite (T, 6) values.
     """
-    from ..visemes import select_targets
+    from ..visemes import load_viseme_map, select_targets
 
+    if rounding_lead == "map":
+        rounding_lead = lead_seconds(load_viseme_map(viseme_map).context.rounding_lead_ms)
     name = getattr(coart, "name", type(coart).__name__)
 
     def trajectory(grid: np.ndarray, segments: Sequence[Segment] = utt.segments,

@@ -13,7 +13,10 @@ aspiration of a fortis stop, which segmentations give to the stop: German /p t k
 have voice onset times of the order of 50 ms, Jessen 1998, "Phonetics and phonology
 of tense and lax obstruents in German"). festvis's default lead is therefore
 :data:`GERMAN_ROUNDING_LEAD_S` = 50 ms: no rounding of a vowel shows more than 50 ms
-before its onset, whatever the coarticulation model.
+before its onset, whatever the coarticulation model. It is a setting of the viseme
+map, ``rounding_lead_ms`` in its ``[context]`` (50 in the shipped maps; no key: this
+default; ``"off"``: the model's own anticipation), which ``--rounding-lead MS``
+overrides for one run (:func:`lead_seconds` turns it into the ``lead`` below).
 
 How (:func:`limit_rounding_lead`)
 ----------------------------------
@@ -42,6 +45,15 @@ GERMAN_ROUNDING_LEAD_S = 0.050
 #: Each rounded German vowel and its unrounded counterpart (same height and length).
 UNROUNDED: dict[str, str] = {"u:": "i:", "y:": "i:", "U": "I", "Y": "I", "o:": "e:",
                              "2:": "e:", "O": "E", "9": "E", "OY": "aI"}
+
+
+def lead_seconds(ms: float | None) -> float | None:
+    """A viseme map's ``context.rounding_lead_ms`` as the ``lead`` of
+    :func:`limit_rounding_lead` in seconds: ``None`` (not given) is the German
+    default, ``inf`` (``"off"`` in the map) is ``None`` (no limit)."""
+    if ms is None:
+        return GERMAN_ROUNDING_LEAD_S
+    return None if not np.isfinite(ms) else float(ms) / 1000.0
 
 
 def rounded_vowels(segments: Sequence[Segment]) -> list[int]:

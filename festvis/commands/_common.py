@@ -101,8 +101,38 @@ def add_head_argument(parser: argparse.ArgumentParser, help_text: str | None = N
         add_renamed(parser, "--model", "--head", "a head model file")
 
 
+def add_rounding_lead_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--rounding-lead MS`` (read by :func:`viseme_map_from_args`)."""
+    parser.add_argument("--rounding-lead", default=None, metavar="MS",
+                        help="how far ahead of a rounded vowel (u: y: o: ...) its lip rounding "
+                             "may show, in ms from 0 to 1000, or 'off' for the coarticulation "
+                             "model's own anticipation (default: the viseme map's "
+                             "context.rounding_lead_ms, 50 ms in the shipped maps, after "
+                             "Moosmüller's measurements of German)")
+
+
+def viseme_map_from_args(args: argparse.Namespace):
+    """The viseme map ``--map`` names, with ``--rounding-lead`` in place of its own lead.
+
+    Raises
+    ------
+    UsageError
+        ``--rounding-lead: ...`` for a value outside :data:`festvis.options.LIMITS`.
+    """
+    from ..options import CLI_NAMES, LimitError, check_limits, rounding_lead_problem
+    from ..visemes import load_viseme_map
+
+    lead = getattr(args, "rounding_lead", None)
+    try:
+        check_limits(rounding_lead_ms=lead)
+    except LimitError as exc:
+        raise exc.named(CLI_NAMES) from None
+    vmap = load_viseme_map(args.map)
+    return vmap if lead is None else vmap.with_rounding_lead(rounding_lead_problem(lead)[0])
+
+
 def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--coarticulation``, ``--param``, ``--map`` and ``--head``.
+    """Add ``--coarticulation``, ``--param``, ``--map``, ``--rounding-lead`` and ``--head``.
 
     The options every command that computes articulatory curves shares (``curves``,
     ``render``, ``say``, ``festival``).
@@ -118,4 +148,5 @@ def add_curve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="default", metavar="MAP",
                         help="viseme map: a name in viseme_maps/ (default, paper) or a .toml "
                              "file (default: %(default)s)")
+    add_rounding_lead_argument(parser)
     add_head_argument(parser)

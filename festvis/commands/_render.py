@@ -141,7 +141,10 @@ def curves_from_args(utt, model, args: argparse.Namespace):
     from ..visemes import load_viseme_map
 
     opts = CurveOptions.from_args(args, parse_params(args.param))
-    return compute_curves(utt, head=model, viseme_map=load_viseme_map(opts.viseme_map),
+    vmap = load_viseme_map(opts.viseme_map)
+    if opts.rounding_lead_ms is not None:  # --rounding-lead in place of the map's lead
+        vmap = vmap.with_rounding_lead(opts.rounding_lead_ms)
+    return compute_curves(utt, head=model, viseme_map=vmap,
                           coarticulation=opts.coarticulation, fps=opts.fps,
                           params=opts.params or {})
 

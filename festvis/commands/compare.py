@@ -10,7 +10,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_head_argument, add_input_arguments, add_renamed, fps_type, load_input
+from ._common import (
+    add_head_argument,
+    add_input_arguments,
+    add_renamed,
+    add_rounding_lead_argument,
+    fps_type,
+    load_input,
+    viseme_map_from_args,
+)
 
 NAME = ("compare",)
 HELP = "compare coarticulation models on one utterance: plots, measures, side-by-side video"
@@ -41,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="default", metavar="M",
                         help="viseme map: a name in viseme_maps/ or a TOML file "
                              "(default: default)")
+    add_rounding_lead_argument(parser)
     add_renamed(parser, "--models", "--coarticulation", "the comma-separated coarticulation "
                 "models to compare")
     add_head_argument(parser)
@@ -106,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
     if args.video and video_size_problem(cell):
         raise UsageError(f"--size: {video_size_problem(cell)}")
     specs = parse_models(args.coarticulation)
+    vmap = viseme_map_from_args(args)
     head = load_model(args.head)
     reference = read_reference(args.reference) if args.reference else None
     with private_temporary_directory("compare") as tmp:
@@ -126,19 +136,19 @@ def run(args: argparse.Namespace) -> int:
                                  f"{'standard input' if args.input == '-' else args.input}")
         else:
             utt = load_input(args)
-        return _compare(args, utt, head, specs, reference, audio, fps=fps,
+        return _compare(args, utt, head, specs, reference, audio, vmap, fps=fps,
                         analysis_fps=analysis_fps, cell=cell)
 
 
-def _compare(args, utt, head, specs, reference, audio, *, fps: float, analysis_fps: float,
-             cell: tuple[int, int]) -> int:
+def _compare(args, utt, head, specs, reference, audio, vmap, *, fps: float,
+             analysis_fps: float, cell: tuple[int, int]) -> int:
     from ..compare.comparison import compare
     from ..compare.metrics import Thresholds
     from ..compare.report import write_report
 
     thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
                             target_mm=args.target_mm, rest_mm=args.rest_mm)
-    comp = compare(utt, head, specs, viseme_map=args.map, fps=fps,
+    comp = compare(utt, head, specs, viseme_map=vmap, fps=fps,
                    analysis_fps=analysis_fps, reference=reference, thresholds=thresholds)
     out = write_report(comp, args.output, video=args.video, cell=cell, audio=audio,
                        backend=args.backend, view=args.view, framing=args.framing,

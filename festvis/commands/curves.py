@@ -11,7 +11,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, fps_type, load_input
+from ._common import (
+    add_curve_arguments,
+    add_input_arguments,
+    fps_type,
+    load_input,
+    viseme_map_from_args,
+)
 
 NAME = ("curves",)
 HELP = "compute articulatory curves (alpha and measures per frame) with a coarticulation model"
@@ -44,7 +50,6 @@ def run(args: argparse.Namespace) -> int:
     from ..fileio import atomic_path
     from ..frames import check_fps
     from ..model import load_model
-    from ..visemes import load_viseme_map
 
     if args.output != "-" and Path(args.output).suffix.lower() not in (".csv", ".json"):
         raise UsageError(f"{args.output}: curves are written as .csv or .json")
@@ -52,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.textgrid}: the viseme tiers are written as a .TextGrid")
     check_fps(args.fps, "--fps")
     params = parse_params(args.param)
-    vmap = load_viseme_map(args.map)
+    vmap = viseme_map_from_args(args)
     model = load_model(args.head)
     utt = load_input(args)
     curves = compute_curves(utt, model, viseme_map=vmap, coarticulation=args.coarticulation,

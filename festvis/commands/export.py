@@ -10,7 +10,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, add_renamed, fps_type, load_input
+from ._common import (
+    add_curve_arguments,
+    add_input_arguments,
+    add_renamed,
+    fps_type,
+    load_input,
+    viseme_map_from_args,
+)
 
 NAME = ("export",)
 HELP = "export an utterance's animated head as glTF (.glb, .gltf) with its audio beside it"
@@ -116,10 +123,9 @@ def curves_for(utt, model, args: argparse.Namespace, names: list[str]) -> list:
     from ..coarticulation import parse_params
     from ..curves import compute_curves
     from ..frames import check_fps
-    from ..visemes import load_viseme_map
 
     fps = check_fps(args.fps, "--fps")
-    vmap = load_viseme_map(args.map)
+    vmap = viseme_map_from_args(args)
     params = parse_params(args.param)
     if len(names) > 1 and params:
         from ..errors import UsageError

@@ -232,5 +232,5 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
                          video=video, video_fps=fps)
         runs.append(ModelRun(spec, curves, measures, result, video_curves))
     return Comparison(utt, head, runs, events, float(fps), float(analysis_fps),
-                      str(viseme_map), thresholds, reference, notes)
+                      str(getattr(viseme_map, "name", viseme_map)), thresholds, reference, notes)
 

@@ -25,7 +25,7 @@ Examples
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from itertools import pairwise
 from pathlib import Path
@@ -33,6 +33,7 @@ from typing import Any
 
 from ..errors import InputError, UsageError
 from ..fileio import read_toml
+from ..options import rounding_lead_problem
 from ..resources import available, data_dir
 
 #: The vowel context classes of the corpus (/a_a/, /i_i/, /u_u/, /œ_œ/).
@@ -168,12 +169,19 @@ class ContextPolicy:
         ``"preceding"`` vowel between the surrounding pauses, ignoring reach.
     isolated
         Class for a consonant with no vowel between the pauses around it.
+    rounding_lead_ms
+        How far ahead of a rounded vowel's onset its lip rounding may show, in ms
+        (``inf``: as far as the coarticulation model carries it; ``None``: the German
+        default, :data:`festvis.coarticulation.rounding.GERMAN_ROUNDING_LEAD_S`).
+        The context class says *which* vowel's shape a consonant anticipates; this
+        says how early a rounded vowel's rounding is let through to the curves.
     """
 
     policy: str = "following"
     reach: int = -1
     fallback: str = "preceding"
     isolated: str = "a"
+    rounding_lead_ms: float | None = None
 
 
 @dataclass(frozen=True)
@@ -205,6 +213,10 @@ class VisemeMap:
     def phones(self) -> list[str]:
         """Every phone the map has a rule for."""
         return [*self.pauses, *self.vowels, *self.diphthongs, *self.consonants]
+
+    def with_rounding_lead(self, ms: float | None) -> VisemeMap:
+        """The same map with ``context.rounding_lead_ms = ms`` (``--rounding-lead``)."""
+        return replace(self, context=replace(self.context, rounding_lead_ms=ms))
 
     def visemes(self) -> set[str]:
         """Every corpus viseme label the map can call for."""
@@ -277,6 +289,11 @@ def _parse_placement(raw: dict[str, Any], where: str) -> Placement:
 
 def _parse_context(raw: dict[str, Any], where: str) -> ContextPolicy:
     c = ContextPolicy()
+    known = {f for f in ContextPolicy.__dataclass_fields__}
+    for key in raw:
+        if key not in known:
+            raise InputError(f"unknown context setting {key!r}; expected one of "
+                             + ", ".join(sorted(known)), file=where)
     policy = raw.get("policy", c.policy)
     if policy not in POLICIES:
         raise InputError(f"context.policy must be one of {POLICIES}, not {policy!r}", file=where)
@@ -291,7 +308,13 @@ def _parse_context(raw: dict[str, Any], where: str) -> ContextPolicy:
     if isolated not in CONTEXT_CLASSES:
         raise InputError(f"context.isolated must be one of {CONTEXT_CLASSES}, not {isolated!r}",
                          file=where)
-    return ContextPolicy(policy=policy, reach=reach, fallback=fallback, isolated=isolated)
+    lead = raw.get("rounding_lead_ms")
+    if lead is not None:
+        lead, problem = rounding_lead_problem(lead)
+        if problem is not None:
+            raise InputError(f"context.rounding_lead_ms: {problem}", file=where)
+    return ContextPolicy(policy=policy, reach=reach, fallback=fallback, isolated=isolated,
+                         rounding_lead_ms=lead)
 
 
 def _check_class(value: Any, phone: str, where: str) -> str:
