@@ -22,10 +22,6 @@ MAX_LINES = 80
 
 #: Functions over MAX_LINES that are still to be split, by file under festvis/ and name.
 NOT_YET_SPLIT = {
-    ("coarticulation/cohen_massaro.py", "dominance_average"),  # 87 lines
-    ("individualize/natural_neighbors.py", "_stolen_areas"),  # 85 lines
-    ("model/guided_pca.py", "guided_pca"),  # 86 lines
-    ("render/animate.py", "render_animation"),  # 86 lines
     ("render/moderngl_backend.py", "_setup"),  # 88 lines
 }
 

@@ -52,6 +52,7 @@ in Computer Animation*, pp. 139-156. Springer, Tokyo.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +80,71 @@ def _pairs(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     starts = np.cumsum(counts) - counts
     j = np.arange(total) - np.repeat(starts - lo, counts)
     return j, k
+
+
+@dataclass(frozen=True)
+class _Dominance:
+    """The targets' dominance functions over sorted times, evaluated a block at a time.
+
+    Attributes
+    ----------
+    times
+        Sorted times (s), ``(T,)``.
+    t0, t1
+        Each target's key span (s), ``(K,)``.
+    a, theta_ant, theta_car, c
+        Dominance coefficients, ``(K, P)``.
+    eps
+        :math:`e^{-L}`, subtracted from every dominance (so tails end at 0).
+    shift
+        ``(K, P)`` seconds added to each key span, or None.
+    lo, hi
+        ``(K,)`` the range of time indices each target's dominance reaches.
+    """
+
+    times: np.ndarray
+    t0: np.ndarray
+    t1: np.ndarray
+    a: np.ndarray
+    theta_ant: np.ndarray
+    theta_car: np.ndarray
+    c: np.ndarray
+    eps: float
+    shift: np.ndarray | None
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def block_pairs(self, b0: int, b1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Pairs and dominance of targets b0..b1-1 (local time indices from their first).
+
+        Returns
+        -------
+        jl, k, d, first
+            Local time index (from ``first``) and target of each pair, and its dominance
+            ``(pairs, P)``.
+        """
+        lo, hi = self.lo, self.hi
+        j, k = _pairs(lo[b0:b1], hi[b0:b1])
+        k = k + b0
+        t = self.times[j][:, None]
+        begin, finish = self.t0[k][:, None], self.t1[k][:, None]
+        if self.shift is not None:
+            begin, finish = begin + self.shift[k], finish + self.shift[k]
+        before = t < begin
+        tau = np.where(before, begin - t, np.maximum(t - finish, 0.0))
+        theta = np.where(before, self.theta_ant[k], self.theta_car[k])
+        d = np.maximum(self.a[k] * np.exp(-theta * tau ** self.c[k]) - self.eps, 0.0)
+        first = int(lo[b0:b1].min()) if b1 > b0 else 0
+        return j - first, k, d, first
+
+
+def _scatter(out: np.ndarray, first: int, jl: np.ndarray, w: np.ndarray) -> None:
+    """Add each pair's ``w`` (pairs, P) into ``out`` at row ``first + jl`` (summed per row)."""
+    if not len(jl):
+        return
+    n = int(jl.max()) + 1
+    for p in range(out.shape[1]):
+        out[first:first + n, p] += np.bincount(jl, weights=w[:, p], minlength=n)
 
 
 def dominance_average(times: np.ndarray, t0: np.ndarray, t1: np.ndarray, values: np.ndarray,
@@ -124,28 +190,7 @@ def dominance_average(times: np.ndarray, t0: np.ndarray, t1: np.ndarray, values:
     num = np.zeros((T, P))
     den = np.zeros((T, P))
     use_res = resistance is not None and bool(np.any(resistance > 0))
-
-    def block_pairs(b0: int, b1: int):
-        """Pairs and dominance of targets b0..b1-1 (local time indices from their first)."""
-        j, k = _pairs(lo[b0:b1], hi[b0:b1])
-        k = k + b0
-        t = times[j][:, None]
-        begin, finish = t0[k][:, None], t1[k][:, None]
-        if shift is not None:
-            begin, finish = begin + shift[k], finish + shift[k]
-        before = t < begin
-        tau = np.where(before, begin - t, np.maximum(t - finish, 0.0))
-        theta = np.where(before, theta_ant[k], theta_car[k])
-        d = np.maximum(a[k] * np.exp(-theta * tau ** c[k]) - eps, 0.0)
-        first = int(lo[b0:b1].min()) if b1 > b0 else 0
-        return j - first, k, d, first
-
-    def scatter(out: np.ndarray, first: int, jl: np.ndarray, w: np.ndarray) -> None:
-        if not len(jl):
-            return
-        n = int(jl.max()) + 1
-        for p in range(P):
-            out[first:first + n, p] += np.bincount(jl, weights=w[:, p], minlength=n)
+    dom = _Dominance(times, t0, t1, a, theta_ant, theta_car, c, eps, shift, lo, hi)
 
     # Targets are processed in blocks so that the working set stays small and the cost
     # per target is the same for any length of utterance.
@@ -154,16 +199,16 @@ def dominance_average(times: np.ndarray, t0: np.ndarray, t1: np.ndarray, values:
         # R = rho * (normalised dominance shape); each dominance * prod over the others (1 - R)
         total = np.zeros((T, P))
         for b0, b1 in blocks:
-            jl, k, d, first = block_pairs(b0, b1)
-            scatter(total, first, jl, np.log1p(-resistance[k] * d / np.maximum(a[k] - eps,
+            jl, k, d, first = dom.block_pairs(b0, b1)
+            _scatter(total, first, jl, np.log1p(-resistance[k] * d / np.maximum(a[k] - eps,
                                                                                1e-300)))
     for b0, b1 in blocks:
-        jl, k, d, first = block_pairs(b0, b1)
+        jl, k, d, first = dom.block_pairs(b0, b1)
         if use_res:
             log_keep = np.log1p(-resistance[k] * d / np.maximum(a[k] - eps, 1e-300))
             d = d * np.exp(total[jl + first] - log_keep)
-        scatter(num, first, jl, d * values[k])
-        scatter(den, first, jl, d)
+        _scatter(num, first, jl, d * values[k])
+        _scatter(den, first, jl, d)
     if background is not None:
         num += eps * background
         den += eps

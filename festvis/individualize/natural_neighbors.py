@@ -277,20 +277,22 @@ class NaturalNeighborInterpolator:
             start[missing] = self.tri.find_simplex(q[missing])
         return start
 
-    def _stolen_areas(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Stolen (twice-signed-area) contributions for queries strictly inside the hull.
+    def _cavity(self, q: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Bowyer-Watson cavity of each query: the triangles its point would destroy.
 
-        Returns (query row, data point, area contribution) triples; summed per
-        (row, point) they are twice the area of V_new(x) ∩ V_old(point).
+        ``test[m, t]`` says whether query ``m`` lies strictly inside triangle ``t``'s
+        circumcircle. The cavity is the connected set of such triangles around the one
+        holding the query (a flood fill over triangle neighbours, so that a far triangle
+        whose circle passes through the point by round-off cannot join it); the holding
+        triangle always belongs, even if it failed the strict test by round-off.
+
+        Returns
+        -------
+        qi, ti : ndarray
+            (query row, triangle) pairs, sorted by ``qi * len(simplices) + ti``.
         """
-        pts, simp, centers = self.points, self.simplices, self._centers
-        d = q[:, None, :] - centers[None, :, :]
-        test = np.einsum("mtk,mtk->mt", d, d) < self._radius2[None, :] * (1 - 1e-12)
-        # The cavity is the connected set of such triangles around the one holding x
-        # (flood fill, so that a far triangle whose circle passes through x by
-        # round-off cannot join it).
         start = self._locate(q, test)
-        ntri = len(simp)
+        ntri = len(self.simplices)
         cq, ct = np.nonzero(test)
         cand = cq * ntri + ct  # candidate (query, triangle) pairs, sorted
         seed = np.arange(len(q)) * ntri + start
@@ -317,6 +319,19 @@ class NaturalNeighborInterpolator:
             ti = np.concatenate([ti, start[miss]])
             order = np.argsort(qi * ntri + ti, kind="stable")
             qi, ti = qi[order], ti[order]
+        return qi, ti
+
+    def _stolen_areas(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Stolen (twice-signed-area) contributions for queries strictly inside the hull.
+
+        Returns (query row, data point, area contribution) triples; summed per
+        (row, point) they are twice the area of V_new(x) ∩ V_old(point).
+        """
+        pts, simp, centers = self.points, self.simplices, self._centers
+        d = q[:, None, :] - centers[None, :, :]
+        test = np.einsum("mtk,mtk->mt", d, d) < self._radius2[None, :] * (1 - 1e-12)
+        qi, ti = self._cavity(q, test)
+        ntri = len(simp)
         key = qi * ntri + ti  # sorted
         rows, cols, vals = [], [], []
         x = q[qi]

@@ -84,6 +84,36 @@ def _fix_sign(e: np.ndarray, direction: np.ndarray | None) -> np.ndarray:
     return e if e[k] >= 0 else -e
 
 
+def _checked_corpus(data: np.ndarray, guides: Sequence[np.ndarray],
+                    names: Sequence[str]) -> np.ndarray:
+    """``data`` as float64 (N, P, 3), refused unless N >= 2 and one guide per name."""
+    data = np.asarray(data, dtype=np.float64)
+    if data.ndim != 3 or data.shape[2] != 3:
+        raise ModelError(f"corpus data must be (visemes, points, 3), got shape {data.shape}")
+    n = data.shape[0]
+    if n < 2:
+        raise ModelError(f"guided PCA needs at least 2 visemes, got {n}")
+    if len(guides) != len(names):
+        raise ModelError(f"{len(names)} parameter names but {len(guides)} guide subsets")
+    return data
+
+
+def _guide_columns(name: str, idx: np.ndarray, p: int) -> np.ndarray:
+    """The columns (x, y, z of each point) of a guide subset in the flattened (N, P*3) data.
+
+    Raises
+    ------
+    ModelError
+        If the subset is empty or names a point outside 0..p-1.
+    """
+    idx = np.asarray(idx, dtype=np.int64).ravel()
+    if idx.size == 0:
+        raise ModelError(f"parameter {name}: its guide point group is empty")
+    if idx.min() < 0 or idx.max() >= p:
+        raise ModelError(f"parameter {name}: guide point index out of range 0..{p - 1}")
+    return (idx[:, None] * 3 + np.arange(3)[None, :]).ravel()
+
+
 def guided_pca(
     data: np.ndarray,
     guides: Sequence[np.ndarray],
@@ -115,14 +145,8 @@ def guided_pca(
         If the corpus has fewer than two visemes, a guide subset is empty or out of range, or a
         guide subset has no variance left to explain.
     """
-    data = np.asarray(data, dtype=np.float64)
-    if data.ndim != 3 or data.shape[2] != 3:
-        raise ModelError(f"corpus data must be (visemes, points, 3), got shape {data.shape}")
+    data = _checked_corpus(data, guides, names)
     n, p, _ = data.shape
-    if n < 2:
-        raise ModelError(f"guided PCA needs at least 2 visemes, got {n}")
-    if len(guides) != len(names):
-        raise ModelError(f"{len(names)} parameter names but {len(guides)} guide subsets")
     directions = dict(directions or {})
     flat = data.reshape(n, p * 3)
     mean = flat.mean(axis=0)
@@ -134,13 +158,7 @@ def guided_pca(
     var_expl = np.zeros(k_params)
     share = np.zeros(k_params)
     for i, (name, idx) in enumerate(zip(names, guides, strict=True)):
-        idx = np.asarray(idx, dtype=np.int64).ravel()
-        if idx.size == 0:
-            raise ModelError(f"parameter {name}: its guide point group is empty")
-        if idx.min() < 0 or idx.max() >= p:
-            raise ModelError(f"parameter {name}: guide point index out of range 0..{p - 1}")
-        cols = (idx[:, None] * 3 + np.arange(3)[None, :]).ravel()
-        q = resid[:, cols]
+        q = resid[:, _guide_columns(name, idx, p)]
         q = q - q.mean(axis=0)
         cov = q.T @ q / n
         var_q = float(np.trace(cov))

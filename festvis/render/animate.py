@@ -327,6 +327,38 @@ def iter_rgba_frames(model, alpha: np.ndarray, options: RenderOptions, *, quiet:
         yield matte(over_black[k], frame)
 
 
+def _check_transparent(options: RenderOptions, kind: str, out: str | os.PathLike[str]) -> None:
+    """Refuse a transparent background for an output that cannot hold alpha."""
+    if options.transparent and not (kind == "png" or Path(out).suffix.lower() == ".webm"):
+        from ..errors import UsageError
+
+        raise UsageError(f"a transparent background needs PNG frames (a directory) or a .webm "
+                         f"video (VP9 with alpha), not {Path(out).name}")
+
+
+def _cut(frames_alpha: np.ndarray, decoded: Audio | None, timeline: Timeline, start: float,
+         end: float | None, notes: list[str]) -> tuple[np.ndarray, Audio | None, Timeline]:
+    """The frames, audio and timeline of the time range ``start`` .. ``end`` (s) only.
+
+    The frames are those of :func:`~festvis.render.video.cut_range`; the audio is cut to
+    the sample under them; the new timeline starts at the cut. A note saying what was cut
+    is appended to ``notes``.
+    """
+    end_of_whole = timeline.duration
+    k0, k1 = cut_range(timeline, start, end)
+    frames_alpha = frames_alpha[k0:k1]
+    t0, t1 = k0 / timeline.fps, k1 / timeline.fps
+    if decoded is not None:
+        s0, s1 = round(t0 * decoded.rate), round(t1 * decoded.rate)
+        decoded = Audio(np.ascontiguousarray(decoded.samples[s0:s1]), decoded.rate)
+    timeline = Timeline(fps=timeline.fps, n_frames=k1 - k0,
+                        segments_end=max(0.0, min(timeline.segments_end, t1) - t0),
+                        audio_duration=None if decoded is None else decoded.duration)
+    notes.append(f"time range {t0:.3f} .. {t1:.3f} s of {end_of_whole:.3f} s: frames "
+                 f"{k0} .. {k1 - 1}")
+    return frames_alpha, decoded, timeline
+
+
 def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLike[str], *,
                      segments_end: float | None = None,
                      audio: str | os.PathLike[str] | Audio | None = None,
@@ -373,11 +405,7 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     options = options or RenderOptions()
     kind = output_kind(out)
     notes: list[str] = []
-    if options.transparent and not (kind == "png" or Path(out).suffix.lower() == ".webm"):
-        from ..errors import UsageError
-
-        raise UsageError(f"a transparent background needs PNG frames (a directory) or a .webm "
-                         f"video (VP9 with alpha), not {Path(out).name}")
+    _check_transparent(options, kind, out)
     decoded = None
     if audio is not None:
         if kind == "video":
@@ -390,20 +418,10 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     if message:
         notes.append(message)
         warnings.warn(message, TimelineWarning, stacklevel=2)
-    end_of_whole = timeline.duration
     frames_alpha = fit_frames(alpha, timeline.n_frames)
     if start or end is not None:
-        k0, k1 = cut_range(timeline, start, end)
-        frames_alpha = frames_alpha[k0:k1]
-        t0, t1 = k0 / timeline.fps, k1 / timeline.fps
-        if decoded is not None:
-            s0, s1 = round(t0 * decoded.rate), round(t1 * decoded.rate)
-            decoded = Audio(np.ascontiguousarray(decoded.samples[s0:s1]), decoded.rate)
-        timeline = Timeline(fps=timeline.fps, n_frames=k1 - k0,
-                            segments_end=max(0.0, min(timeline.segments_end, t1) - t0),
-                            audio_duration=None if decoded is None else decoded.duration)
-        notes.append(f"time range {t0:.3f} .. {t1:.3f} s of {end_of_whole:.3f} s: frames "
-                     f"{k0} .. {k1 - 1}")
+        frames_alpha, decoded, timeline = _cut(frames_alpha, decoded, timeline, start, end,
+                                               notes)
     frames = (iter_rgba_frames(model, frames_alpha, options, quiet=quiet) if options.transparent
               else iter_frames(model, frames_alpha, options, quiet=quiet))
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
