@@ -21,9 +21,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "festvis"
 MAX_LINES = 80
 
 #: Functions over MAX_LINES that are still to be split, by file under festvis/ and name.
-NOT_YET_SPLIT = {
-    ("render/moderngl_backend.py", "_setup"),  # 88 lines
-}
+#: Empty since issue 12 split the last of them; a new entry needs a reason.
+NOT_YET_SPLIT: set[tuple[str, str]] = set()
 
 
 def long_functions(root: Path = PACKAGE) -> dict[tuple[str, str], int]:

@@ -32,6 +32,7 @@ import hashlib
 import os
 import threading
 from collections import OrderedDict
+from functools import partial
 
 import numpy as np
 
@@ -341,23 +342,34 @@ class ModernGLRenderer(BaseRenderer):
             self._setup(scene)
 
     def _setup(self, scene: Scene) -> None:
+        """Make the frame targets, the shader program and the mesh buffers of ``scene``.
+
+        Called once, with the context current; the GL objects are made in this order.
+        """
+        samples = min(scene.samples, max(1, self._ctx.max_samples))
+        self.samples = samples
+        # every renderbuffer made here, released with the renderer (the context outlives it)
+        self._buffers: list = []
+        self._setup_targets(scene, samples)
+        self._setup_program(scene)
+        self._setup_mesh(scene)
+
+    def _renderbuffer(self, size: tuple[int, int], depth: bool = False, **kw):
+        """A colour (RGBA) or depth renderbuffer of ``size``, kept for release."""
+        ctx = self._ctx
+        make = ctx.depth_renderbuffer if depth else ctx.renderbuffer
+        buf = make(size, **kw) if depth else make(size, 4, **kw)
+        self._buffers.append(buf)
+        return buf
+
+    def _setup_targets(self, scene: Scene, samples: int) -> None:
+        """The framebuffers: draw target -> (MSAA resolve) -> (FXAA pass) -> read back."""
         import moderngl
 
         ctx = self._ctx
         width, height = scene.size
-        samples = min(scene.samples, max(1, ctx.max_samples))
-        self.samples = samples
         size = (width, height)
-        # every renderbuffer made here, released with the renderer (the context outlives it)
-        self._buffers: list = []
-
-        def renderbuffer(depth: bool = False, **kw):
-            make = ctx.depth_renderbuffer if depth else ctx.renderbuffer
-            buf = make(size, **kw) if depth else make(size, 4, **kw)
-            self._buffers.append(buf)
-            return buf
-
-        # draw target -> (MSAA resolve) -> (FXAA pass) -> the framebuffer that is read back
+        renderbuffer = partial(self._renderbuffer, size)
         if scene.fxaa:
             self._scene_tex = ctx.texture(size, 4)
             self._scene_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
@@ -389,9 +401,11 @@ class ModernGLRenderer(BaseRenderer):
             self._fxaa_prog = self._fxaa_vao = None
             self._read_fbo = self._single_fbo
 
+    def _setup_program(self, scene: Scene) -> None:
+        """The shading program and its per-scene uniforms: camera, material, lights."""
         vertex_shader, fragment_shader = SHADERS[scene.shading]
-        prog = self._prog = ctx.program(vertex_shader=vertex_shader,
-                                         fragment_shader=fragment_shader)
+        prog = self._prog = self._ctx.program(vertex_shader=vertex_shader,
+                                               fragment_shader=fragment_shader)
         cam = scene.camera
         mvp = cam.projection_matrix(scene.aspect) @ cam.view_matrix()
         self._mvp = mvp.astype(np.float32)
@@ -410,6 +424,10 @@ class ModernGLRenderer(BaseRenderer):
             prog["light_direction"].write(dirs.tobytes())
             prog["light_radiance"].write(rads.tobytes())
 
+    def _setup_mesh(self, scene: Scene) -> None:
+        """The vertex, normal, index (and uv, texture) buffers, the vertex array, readback."""
+        ctx, prog = self._ctx, self._prog
+        width, height = scene.size
         n = scene.n_vertices
         self._vbo_pos = ctx.buffer(reserve=n * 12)
         self._vbo_nrm = ctx.buffer(reserve=n * 12)
