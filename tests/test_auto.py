@@ -170,7 +170,7 @@ def test_the_astronaut_individualizes_from_the_command_line(model, astronaut, tm
     Image.fromarray(astronaut).save(photo, quality=92)
     out, lm = tmp_path / "astronaut.npz", tmp_path / "astronaut.json"
     assert main(["individualize", str(photo), "--auto", "-o", str(out),
-                 "--landmarks", str(lm), "--model", str(PINNED_HEAD)]) == 0
+                 "--landmarks", str(lm), "--head", str(PINNED_HEAD)]) == 0
     new = load_model(out)
     for lab in ("aba", "apa", "ama", "ibi", "ubu"):
         base = measure_alpha(model, model.alpha_of(lab))["lip_aperture_mm"]
@@ -299,7 +299,7 @@ def test_front_and_profile_photo_from_the_command_line(model, person, tmp_path):
     Image.fromarray(person.profile).save(profile)
     out = tmp_path / "p.npz"
     assert main(["individualize", str(front), str(profile), "--auto", "--texture",
-                 "cylindrical", "--texture-size", "256x256", "--model", str(PINNED_HEAD),
+                 "cylindrical", "--texture-size", "256x256", "--head", str(PINNED_HEAD),
                  "-o", str(out)]) == 0
     new = load_model(out)
     meta = new.metadata["individualized"]
