@@ -26,6 +26,7 @@ import os
 import re
 import secrets
 import shutil
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -133,6 +134,25 @@ _journal: tuple[int, Path] | None = None
 _mine: set[str] = set()
 #: temporary -> the output it becomes (to name the output, not the temporary, in errors)
 _targets: dict[str, Path] = {}
+
+
+def file_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why ``path`` is not a readable regular file, in a user's words; ``None`` if it is.
+
+    ``Path.is_file`` raises for names the system refuses (too long, a loop of links,
+    a folder not searchable), which would escape as a traceback; this says it.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "no such file"
+    except OSError as exc:
+        return (exc.strerror or "cannot be read").lower()
+    if stat.S_ISDIR(st.st_mode):
+        return "is a directory"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file"
+    return None
 
 
 def user_name(path: str | os.PathLike[str]) -> Path:

@@ -293,3 +293,14 @@ def test_bad_command_line_defaults_stop_before_anything_is_written(tmp_path, cap
     err = capsys.readouterr().err
     assert err.startswith("festvis: error:") and option[0] in err and len(err.splitlines()) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_a_file_name_the_system_refuses_fails_that_row_only(tmp_path):
+    """Found by scripts/fuzz_formats.py: a noise cell of 300 characters made Path.is_file
+    raise OSError (file name too long) out of the resolver."""
+    long_name = "{" * 300
+    path = _write(tmp_path / "m.csv", f"id,input,noise\na,Hallo,{long_name}\nb,Oma,\n")
+    configs = _resolve(path, tmp_path)
+    assert isinstance(configs[0], RowFailure) and configs[0].line == 2
+    assert "noise" in configs[0].reason and "file name too long" in configs[0].reason
+    assert isinstance(configs[1], ItemConfig)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..fileio import file_problem
 from ..options import size_problem, video_size_problem
 from .layout import check_id
 from .manifest import Manifest, ManifestRow
@@ -367,8 +368,8 @@ class _Resolver:
         path = Path(written).expanduser()
         if not path.is_absolute():
             path = self.base / path
-        if not path.is_file():
-            what = "is a directory" if path.is_dir() else "no such file"
+        what = file_problem(path)
+        if what is not None:
             raise CellError(f"column {column!r}: {written!r}: {what} (relative paths are "
                             f"relative to the manifest's folder {self.base})")
         if suffixes and path.suffix.lower() not in suffixes:
@@ -484,7 +485,8 @@ class _Resolver:
         from ..tts import mbrola
 
         voice = tts.partition(":")[2]
-        looks_like_path = "/" in voice or os.sep in voice or (self.base / voice).exists()
+        looks_like_path = ("/" in voice or os.sep in voice
+                           or file_problem(self.base / voice) in (None, "is a directory"))
         if looks_like_path and not Path(voice).expanduser().is_absolute():
             voice = str(self.base / voice)
         try:
@@ -690,8 +692,8 @@ def check_defaults(defaults: Defaults, base: Path | None = None) -> None:
         ("--unknown", lambda: resolver.choice("unknown", d.unknown, ("error", "warn"))),
         ("--map", lambda: resolver.viseme_map(d.viseme_map)),
     ]
-    if d.model is not None and not Path(d.model).is_file():
-        raise UsageError("--head: no such file", file=d.model)
+    if d.model is not None and (problem := file_problem(d.model)) is not None:
+        raise UsageError(f"--head: {problem}", file=d.model)
     for option, check in checks:
         try:
             check()
