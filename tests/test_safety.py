@@ -6,7 +6,6 @@ Each test reproduces one finding of the adversarial pass and checks that it now 
 from __future__ import annotations
 
 import os
-import pwd
 import signal
 import subprocess
 import sys
@@ -15,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _forked import become_nobody, one_error_line, run_forked
 
 from festvis import fileio
 from festvis.batch.layout import remove_temporaries
@@ -24,13 +24,6 @@ from festvis.fileio import atomic_path, temporary_beside
 
 DATA = Path(__file__).parent / "data"
 PHO = DATA / "mama.pho"
-
-
-def _one_error_line(err: str) -> str:
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("festvis: error:"), err
-    assert "Traceback" not in err
-    return lines[0]
 
 
 # -- 1. no output over an input of the same command ------------------------------------------
@@ -49,7 +42,7 @@ def test_curves_textgrid_over_its_own_input_is_refused(textgrid, tmp_path, capsy
     capsys.readouterr()
     assert main(["curves", str(textgrid), "-o", str(tmp_path / "c.csv"),
                  "--textgrid", str(textgrid)]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert "input" in line and str(textgrid) in line
     assert textgrid.read_bytes() == before
     assert not (tmp_path / "c.csv").exists()  # nothing half written either
@@ -71,7 +64,7 @@ def test_an_input_reached_through_a_link_is_refused(textgrid, tmp_path, capsys, 
         alias = other / ".." / textgrid.name
     assert main(["curves", str(textgrid), "-o", str(tmp_path / "c.csv"),
                  "--textgrid", str(alias)]) == 2
-    assert "input" in _one_error_line(capsys.readouterr().err)
+    assert "input" in one_error_line(capsys.readouterr().err)
     assert textgrid.read_bytes() == before
 
 
@@ -81,7 +74,7 @@ def test_curves_over_a_pho_input_is_refused(tmp_path, capsys):
     alias = tmp_path / "in.json"  # the suffix check passes; the file is the input
     alias.symlink_to(pho)
     assert main(["curves", str(pho), "-o", str(alias)]) == 2
-    assert "input" in _one_error_line(capsys.readouterr().err)
+    assert "input" in one_error_line(capsys.readouterr().err)
     assert pho.read_bytes() == PHO.read_bytes()
 
 
@@ -245,7 +238,7 @@ def test_model_export_refuses_to_replace_a_neighbours_files(tmp_path, capsys):
     png.write_bytes(b"my photo")
     mtl.write_text("my material")
     assert main(["model", "export", "-o", str(tmp_path / "head.obj")]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert "--force" in line
     assert png.read_bytes() == b"my photo" and mtl.read_text() == "my material"
     assert not (tmp_path / "head.obj").exists()
@@ -259,7 +252,7 @@ def test_festival_keep_refuses_to_replace_festival_wav(tmp_path, capsys):
     (keep / "festival.wav").write_bytes(b"my recording")
     rc = main(["festival", "Hallo", "--keep", str(keep), "-o", str(tmp_path / "x.mp4")])
     assert rc == 2
-    assert "--force" in _one_error_line(capsys.readouterr().err)
+    assert "--force" in one_error_line(capsys.readouterr().err)
     assert (keep / "festival.wav").read_bytes() == b"my recording"
 
 
@@ -278,31 +271,6 @@ def test_a_model_that_would_not_load_is_not_written(tmp_path):
 
 
 # -- 7. environment errors are one line, exit 2, nothing left -----------------------------
-
-def _as_nobody(body) -> str:
-    """Run ``body()`` as user nobody in a forked child; return what it reported."""
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        code = 1
-        try:
-            os.close(read)
-            nobody = pwd.getpwnam("nobody")
-            if os.getuid() == 0:
-                os.setgid(nobody.pw_gid)
-                os.setuid(nobody.pw_uid)
-            os.write(write, body().encode())
-            code = 0
-        except BaseException as exc:
-            os.write(write, f"{type(exc).__name__}: {exc}".encode())
-        finally:
-            os._exit(code)
-    os.close(write)
-    with os.fdopen(read) as pipe:
-        message = pipe.read()
-    os.waitpid(pid, 0)
-    return message
-
 
 @pytest.mark.parametrize("name", ["a.gif", "frames", "a.mp4"])
 def test_render_into_a_read_only_folder_is_an_output_error(name):
@@ -324,7 +292,7 @@ def test_render_into_a_read_only_folder_is_an_output_error(name):
         return "no error"
 
     try:
-        message = _as_nobody(body)
+        message = run_forked(body, become_nobody)
         assert message.startswith("OutputError:") and str(ro) in message, message
         assert list(ro.iterdir()) == []
     finally:
@@ -335,7 +303,7 @@ def test_batch_outdir_under_proc_is_one_line(tmp_path, capsys):
     manifest = tmp_path / "m.csv"
     manifest.write_text("id,input\nx,Hallo\n")
     assert main(["batch", str(manifest), "-o", "/proc/festvis-no-such/out"]) == 2
-    assert "/proc/festvis-no-such/out" in _one_error_line(capsys.readouterr().err)
+    assert "/proc/festvis-no-such/out" in one_error_line(capsys.readouterr().err)
 
 
 def _enospc_after(limit: int):
@@ -378,7 +346,7 @@ def test_disk_full_while_writing_curves(tmp_path, capsys, monkeypatch, ext):
     out = tmp_path / f"c{ext}"
     assert main(["curves", str(PHO), "-o", str(out)]) == 2
     monkeypatch.undo()
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert str(out) in line and "space" in line.lower()
     assert list(tmp_path.iterdir()) == []
 
@@ -387,7 +355,7 @@ def test_export_gltf_refuses_to_replace_its_bin_neighbour(tmp_path, capsys):
     out = tmp_path / "head.gltf"
     (tmp_path / "head.bin").write_bytes(b"someone's data")
     assert main(["export", str(PHO), "-o", str(out)]) == 2
-    assert "--force" in _one_error_line(capsys.readouterr().err)
+    assert "--force" in one_error_line(capsys.readouterr().err)
     assert (tmp_path / "head.bin").read_bytes() == b"someone's data" and not out.exists()
     assert main(["-q", "export", str(PHO), "--force", "-o", str(out)]) == 0
     assert (tmp_path / "head.bin").read_bytes() != b"someone's data" and out.exists()
@@ -425,7 +393,7 @@ def test_an_unexpected_disk_full_in_any_command_is_one_line(tmp_path, capsys, mo
 
     monkeypatch.setattr(segments, "run", full)
     assert main(["segments", str(PHO)]) == 2
-    assert "No space left" in _one_error_line(capsys.readouterr().err)
+    assert "No space left" in one_error_line(capsys.readouterr().err)
 
 
 def test_individualize_with_a_huge_known_distance_writes_no_unloadable_model(tmp_path, capsys):
@@ -447,7 +415,7 @@ def test_individualize_with_a_huge_known_distance_writes_no_unloadable_model(tmp
     rc = main(["individualize", "--front", str(paths["front"]), "--profile",
                str(paths["profile"]), "--landmarks", str(paths["landmarks"]), "-o", str(out)])
     assert rc == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     print(line)
     assert str(out) in line and ("not written" in line or "known_distance" in line)
     assert not out.exists()
@@ -472,7 +440,7 @@ def test_batch_into_an_unwritable_outdir_is_an_output_error():
             return f"OutputError: {exc}"
 
     try:
-        message = _as_nobody(body)
+        message = run_forked(body, become_nobody)
         assert message.startswith("OutputError:") and str(ro / "sub") in message, message
         assert list(ro.iterdir()) == []
     finally:

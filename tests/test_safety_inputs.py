@@ -5,12 +5,12 @@ from __future__ import annotations
 import io
 import json
 import os
-import resource
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _forked import limit_memory, one_error_line, run_forked
 
 from festvis.cli import main
 from festvis.errors import FestvisError, InputError, ModelError
@@ -18,41 +18,6 @@ from festvis.fileio import SIZE_LIMITS, read_input_bytes
 from festvis.model.corpus_io import write_corpus
 
 DATA = Path(__file__).parent / "data"
-
-
-def _one_error_line(err: str) -> str:
-    lines = [ln for ln in err.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("festvis: error:"), err
-    return lines[0]
-
-
-def _in_child_with_memory_limit(body, limit_bytes: int) -> str:
-    """Run ``body()`` in a forked child whose address space is limited; return its report."""
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        code = 1
-        try:
-            os.close(read)
-            _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-            used = _address_space()
-            resource.setrlimit(resource.RLIMIT_AS, (used + limit_bytes, hard))
-            os.write(write, body().encode())
-            code = 0
-        except BaseException as exc:
-            os.write(write, f"{type(exc).__name__}: {exc}".encode())
-        finally:
-            os._exit(code)
-    os.close(write)
-    with os.fdopen(read) as pipe:
-        message = pipe.read()
-    os.waitpid(pid, 0)
-    return message
-
-
-def _address_space() -> int:
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
 
 
 # -- 2. non-regular files, size limits, bounded .npz ---------------------------------------
@@ -63,20 +28,20 @@ def test_dev_zero_as_input_is_refused_in_bounded_memory(command, capsys):
         status = main([*command, "/dev/zero"])
         return f"status {status}"
 
-    report = _in_child_with_memory_limit(body, 400 * 1024 * 1024)
+    report = run_forked(body, limit_memory(400 * 1024 * 1024))
     assert report == "status 2", report
 
 
 def test_dev_zero_message(capsys):
     assert main(["segments", "/dev/zero"]) == 2
-    assert "not a regular file" in _one_error_line(capsys.readouterr().err)
+    assert "not a regular file" in one_error_line(capsys.readouterr().err)
 
 
 def test_a_fifo_is_refused(tmp_path, capsys):
     fifo = tmp_path / "in.pho"
     os.mkfifo(fifo)
     assert main(["segments", str(fifo)]) == 2
-    assert "not a regular file" in _one_error_line(capsys.readouterr().err)
+    assert "not a regular file" in one_error_line(capsys.readouterr().err)
 
 
 def test_size_limit_is_checked_before_reading(tmp_path, monkeypatch):
@@ -114,7 +79,7 @@ def test_corpus_triangles_naming_dev_zero(tmp_path, capsys):
     def body() -> str:
         return f"status {main(['build-model', str(d), '-o', str(tmp_path / 'm.npz')])}"
 
-    assert _in_child_with_memory_limit(body, 400 * 1024 * 1024) == "status 2"
+    assert run_forked(body, limit_memory(400 * 1024 * 1024)) == "status 2"
 
 
 def _npz(members: dict[str, bytes]) -> bytes:
@@ -169,7 +134,7 @@ def test_npz_with_a_huge_declared_shape_is_refused_before_allocation(tmp_path):
             return f"ModelError: {exc}"
         return "loaded"
 
-    report = _in_child_with_memory_limit(body, 400 * 1024 * 1024)
+    report = run_forked(body, limit_memory(400 * 1024 * 1024))
     assert report.startswith("ModelError:") and "mean.npy" in report, report
 
 
@@ -202,7 +167,7 @@ def test_malformed_model_members_are_one_line(tmp_path, capsys, change, message)
     change(arrays)
     path = _write_model(tmp_path / "bad.npz", arrays)
     assert main(["model", "info", str(path)]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert message in line and str(path) in line
 
 
@@ -210,7 +175,7 @@ def test_a_member_that_is_not_npy(tmp_path, capsys):
     path = tmp_path / "m.npz"
     path.write_bytes(_npz({"format.txt": b"festvis-model"}))
     assert main(["model", "info", str(path)]) == 2
-    assert "not a .npy" in _one_error_line(capsys.readouterr().err)
+    assert "not a .npy" in one_error_line(capsys.readouterr().err)
 
 
 # -- 7. corpus, TOML, JSON, PNG ------------------------------------------------------------
@@ -229,7 +194,7 @@ def test_corpus_coordinates_of_1e308(tmp_path, capsys):
             break
     vis.write_text("\n".join(lines) + "\n")
     assert main(["build-model", str(d), "-o", str(tmp_path / "m.npz")]) == 2
-    assert "visemes.csv" in _one_error_line(capsys.readouterr().err)
+    assert "visemes.csv" in one_error_line(capsys.readouterr().err)
     assert not (tmp_path / "m.npz").exists()
 
 
@@ -238,7 +203,7 @@ def test_corpus_toml_nested_thousands_deep(tmp_path, capsys):
     toml = d / "corpus.toml"
     toml.write_text(toml.read_text() + "deep = " + "[" * 5000 + "]" * 5000 + "\n")
     assert main(["build-model", str(d), "-o", str(tmp_path / "m.npz")]) == 2
-    assert "nested too deeply" in _one_error_line(capsys.readouterr().err)
+    assert "nested too deeply" in one_error_line(capsys.readouterr().err)
 
 
 def test_landmark_json_nested_thousands_deep(tmp_path):
@@ -280,7 +245,7 @@ def test_a_corpus_naming_a_system_file_does_not_quote_it(tmp_path, capsys):
     toml.write_text(text.replace('visemes = "visemes.csv"', f'visemes = "{secret}"')
                     if 'visemes = "visemes.csv"' in text else text + f'visemes = "{secret}"\n')
     assert main(["build-model", str(d), "-o", str(tmp_path / "m.npz")]) == 2
-    line = _one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
     assert "root:x" not in line and "s3cr3t" not in line and "secret.txt" in line
 
 
