@@ -82,6 +82,22 @@ class RenamedOption(argparse.Action):
         parser.error(f"{option_string} is now {self.new} ({self.what})")
 
 
+def add_sound_arguments(parser: argparse.ArgumentParser, audio_help: str) -> None:
+    """Add ``--audio``, ``--mbrola``, ``--silent`` (where the sound comes from) and
+    ``--mbrola-ignore-missing``; ``audio_help`` says what ``--audio``'s file is for."""
+    sound = parser.add_mutually_exclusive_group()
+    sound.add_argument("--audio", default=None, metavar="WAV",
+                       help=f"{audio_help}; default: the input's own audio where the reader "
+                            "found one")
+    sound.add_argument("--mbrola", default=None, metavar="VOICE",
+                       help="make the audio from the .pho input with MBROLA and this voice "
+                            "(de1, de2, ... or a voice file)")
+    sound.add_argument("--silent", action="store_true", help="write no audio")
+    parser.add_argument("--mbrola-ignore-missing", action="store_true",
+                        help="with --mbrola: let MBROLA skip diphones the voice lacks (mbrola -e), "
+                             "as IMS German Festival does")
+
+
 def add_renamed(parser: argparse.ArgumentParser, old: str, new: str, what: str) -> None:
     """Make the old option spelling ``old`` an error that names ``new``."""
     parser.add_argument(old, action=RenamedOption, new=new, what=what)

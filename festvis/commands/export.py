@@ -14,6 +14,7 @@ from ._common import (
     add_curve_arguments,
     add_input_arguments,
     add_renamed,
+    add_sound_arguments,
     fps_type,
     load_input,
     viseme_map_from_args,
@@ -21,20 +22,6 @@ from ._common import (
 
 NAME = ("export",)
 HELP = "export an utterance's animated head as glTF (.glb, .gltf) with its audio beside it"
-
-
-def add_sound_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--audio``, ``--mbrola``, ``--silent`` (where the sound comes from)."""
-    sound = parser.add_mutually_exclusive_group()
-    sound.add_argument("--audio", default=None, metavar="WAV",
-                       help="the recording to put beside the output (default: the input's "
-                            "own audio where the reader found one)")
-    sound.add_argument("--mbrola", default=None, metavar="VOICE",
-                       help="make the audio from the .pho input with MBROLA and this voice "
-                            "(de1, de2, ... or a voice file)")
-    sound.add_argument("--silent", action="store_true", help="write no sound")
-    parser.add_argument("--mbrola-ignore-missing", action="store_true",
-                        help="with --mbrola: let MBROLA skip diphones the voice lacks (mbrola -e)")
 
 
 def add_models_argument(parser: argparse.ArgumentParser) -> None:
@@ -56,7 +43,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-error", type=float, default=None, metavar="MM",
                         help="key only the frames needed for every video frame to stay within "
                              "MM millimetres of festvis's head (default: key every frame)")
-    add_sound_arguments(parser)
+    add_sound_arguments(parser, "the recording to put beside the output")
     parser.add_argument("--force", action="store_true",
                         help="replace an existing sound or .bin beside the output "
                              "(default: refuse)")

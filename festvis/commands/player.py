@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ._common import add_curve_arguments, add_input_arguments, fps_type
-from .export import add_models_argument, add_sound_arguments
+from ._common import add_curve_arguments, add_input_arguments, add_sound_arguments, fps_type
+from .export import add_models_argument
 
 NAME = ("player",)
 HELP = "write an offline web page (.html) playing the animated head with its audio"
@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_models_argument(parser)
     parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="key frames per second (default: %(default)s)")
-    add_sound_arguments(parser)
+    add_sound_arguments(parser, "the recording the page plays")
     parser.add_argument("--view", choices=("front", "profile", "three-quarter"),
                         default="front", help="the view shown first (default: %(default)s)")
     parser.add_argument("--size", default="640x480", metavar="WxH",

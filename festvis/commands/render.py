@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_curve_arguments, add_input_arguments, load_input
+from ._common import add_curve_arguments, add_input_arguments, add_sound_arguments, load_input
 from ._render import add_look_arguments, add_video_arguments
 
 NAME = ("render",)
@@ -23,17 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", required=True, metavar="OUT",
                         help="output: a video file (.mp4, .mov, .mkv), a .gif, or a directory "
                              "(ending in /) for PNG frames")
-    sound = parser.add_mutually_exclusive_group()
-    sound.add_argument("--audio", default=None, metavar="WAV",
-                       help="the recording to mux in (WAV, or anything ffmpeg reads); "
-                            "default: the input's own audio where the reader found one")
-    sound.add_argument("--mbrola", default=None, metavar="VOICE",
-                       help="make the audio from the .pho input with MBROLA and this voice "
-                            "(de1, de2, ... or a voice file)")
-    sound.add_argument("--silent", action="store_true", help="write no audio track")
-    parser.add_argument("--mbrola-ignore-missing", action="store_true",
-                        help="with --mbrola: let MBROLA skip diphones the voice lacks (mbrola -e), "
-                             "as IMS German Festival does")
+    add_sound_arguments(parser, "the recording to mux in (WAV, or anything ffmpeg reads)")
     add_curve_arguments(parser)
     add_look_arguments(parser)
     add_video_arguments(parser)
