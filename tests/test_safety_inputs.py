@@ -355,3 +355,18 @@ def test_a_textgrid_count_of_infinity_is_an_input_error():
                 b"tiers? <exists>\nsize = " + count + b"\nitem []:\n")
         with pytest.raises(InputError):
             parse_text(decode(text, "x.TextGrid"), "textgrid")
+
+
+def test_an_npy_header_numpy_cannot_tokenize_is_a_model_error(tmp_path):
+    """Found by scripts/fuzz_formats.py (model-npz, seed 19009068): a header with a
+    non-ASCII character and an unclosed bracket made NumPy's header parser raise
+    tokenize.TokenError, which escaped as a traceback."""
+    header = b"{'descr': '<f8', 'fortran_order': False, 'shape': (3,\xc2\xb2"
+    header += b" " * (-(10 + len(header) + 1) % 64) + b"\n"
+    member = b"\x93NUMPY\x01\x00" + len(header).to_bytes(2, "little") + header + b"\0" * 24
+    path = tmp_path / "bad.npz"
+    path.write_bytes(_npz({"mean.npy": member}))
+    from festvis.model import load_model
+
+    with pytest.raises(ModelError, match=r"bad\.npz.*cannot read it as \.npz"):
+        load_model(path)

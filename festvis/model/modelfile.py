@@ -37,6 +37,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import tokenize
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -247,7 +248,8 @@ def read_npz(path: Path, limit: int) -> dict[str, np.ndarray]:
     except ModelError:
         raise
     except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, OSError, EOFError,
-            NotImplementedError, TypeError, RuntimeError) as exc:
+            NotImplementedError, TypeError, RuntimeError, SyntaxError,
+            tokenize.TokenError) as exc:  # the last two: NumPy parsing a bad .npy header
         raise _fail(path, f"not a festvis model file (cannot read it as .npz: {exc})") from None
     return arrays
 
