@@ -148,6 +148,8 @@ def file_problem(path: str | os.PathLike[str]) -> str | None:
         return "no such file"
     except OSError as exc:
         return (exc.strerror or "cannot be read").lower()
+    except ValueError:  # a NUL character: no file can have that name
+        return "not a file name (it holds a NUL character)"
     if stat.S_ISDIR(st.st_mode):
         return "is a directory"
     if not stat.S_ISREG(st.st_mode):

@@ -304,3 +304,11 @@ def test_a_file_name_the_system_refuses_fails_that_row_only(tmp_path):
     assert isinstance(configs[0], RowFailure) and configs[0].line == 2
     assert "noise" in configs[0].reason and "file name too long" in configs[0].reason
     assert isinstance(configs[1], ItemConfig)
+
+
+def test_a_file_cell_with_a_nul_character_fails_that_row_only(tmp_path):
+    """Found by scripts/fuzz_formats.py: os.stat raises ValueError for a NUL in a name."""
+    path = _write(tmp_path / "m.csv", "id,input,noise\na,Hallo,x\0y.wav\nb,Oma,\n")
+    configs = _resolve(path, tmp_path)
+    assert isinstance(configs[0], RowFailure) and "NUL" in configs[0].reason
+    assert isinstance(configs[1], ItemConfig)
