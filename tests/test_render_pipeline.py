@@ -47,7 +47,7 @@ def test_overlapped_writer_writes_the_same_bytes(tmp_path):
 
 def test_writer_thread_failure_reaches_the_caller(tmp_path):
     out = tmp_path / "broken.mp4"
-    writer = FrameWriter(out, fps=FPS, size=(W, H), encoder=ENCODER, overlap=True)
+    writer = FrameWriter(out, fps=FPS, size=(W, H), encoder=ENCODER)
     calls = []
 
     def broken(frame):
@@ -66,7 +66,7 @@ def test_writer_thread_failure_reaches_the_caller(tmp_path):
 def test_aborted_writer_stops_its_thread(tmp_path):
     out = tmp_path / "aborted.mp4"
     with pytest.raises(RuntimeError, match="stop here"), \
-            FrameWriter(out, fps=FPS, size=(W, H), encoder=ENCODER, overlap=True) as writer:
+            FrameWriter(out, fps=FPS, size=(W, H), encoder=ENCODER) as writer:
         for image in frames(10):
             writer.append(image)
         raise RuntimeError("stop here")
@@ -135,7 +135,7 @@ def test_png_frames_are_written_on_the_writer_thread_losslessly(tmp_path):
 
     images = frames(12)
     buffer = np.empty_like(images[0])
-    with FrameWriter(tmp_path / "seq", fps=FPS, size=(W, H), overlap=True) as writer:
+    with FrameWriter(tmp_path / "seq", fps=FPS, size=(W, H)) as writer:
         for image in images:
             buffer[:] = image
             writer.append(buffer)  # copied: changing the buffer now does not matter

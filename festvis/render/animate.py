@@ -15,11 +15,10 @@ fragments about 8 ms (of which the texture fetch about 3.5 and the sRGB decode a
 1), FXAA about 3.5 ms (4x multisampling instead: about 15 ms more), read-back and the
 row flip about 1 ms, uploads and state changes under 0.1 ms; ffmpeg about 4-5 ms
 (colour conversion to yuv420p about 1, x264 ``veryfast`` about 3, ``ultrafast`` saves
-1 ms but writes files 7 times larger). Rendering and encoding can overlap (the writer
-hands frames to ffmpeg on its own thread, ``overlap=True``), but on two idle cores that
-is slower for a long video: llvmpipe's raster threads and x264's compete, and CPU per
-frame rose from 24 to 34 ms (``scripts/bench_render.py``, 60 s at 640x480, load 2-3:
-serial 71 frames/s, overlapped 52), so the serial pipeline is the default.
+1 ms but writes files 7 times larger). Rendering and encoding overlap: the writer hands
+frames to ffmpeg on its own thread (:class:`~festvis.render.video.FrameWriter`), so
+the end-to-end rate is bound by the sum of the CPU times, about 21 ms a frame, on the
+two cores together.
 """
 
 from __future__ import annotations
@@ -366,7 +365,7 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
                      options: RenderOptions | None = None,
                      encoder: EncoderSettings | None = None,
                      quiet: bool = False, start: float = 0.0,
-                     end: float | None = None, overlap: bool = False) -> RenderResult:
+                     end: float | None = None, overlap: bool = True) -> RenderResult:
     """Render parameter frames ``alpha`` (T, 6) at ``fps`` to ``out``, with ``audio``.
 
     Parameters
@@ -392,10 +391,9 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         ffmpeg's ``-ss``/``-to``): the frames of :func:`~festvis.render.video.cut_range`
         and the audio under them, to the sample; the timeline is the cut's.
     overlap
-        Encode on a writer thread while the next frames render (see
-        :class:`~festvis.render.video.FrameWriter`); the default ``False`` is the
-        serial pipeline, faster on two idle cores (module docstring). The same bytes
-        either way.
+        Encode on a writer thread while the next frames render (the default; see
+        :class:`~festvis.render.video.FrameWriter`); ``False`` is the serial pipeline,
+        kept for the benchmark. The same bytes either way.
 
     Returns
     -------

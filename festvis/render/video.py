@@ -328,16 +328,16 @@ class FrameWriter:
     encoder
         H.264 settings.
     overlap
-        Hand video frames to ffmpeg on a writer thread, so that the caller renders
-        the next frame meanwhile; ``False`` (the default: faster on two idle cores, see
-        :mod:`festvis.render.animate`) writes each frame in :meth:`append`. The bytes
-        written are the same either way.
+        Hand video frames to ffmpeg on a writer thread (the default), so that the
+        caller renders the next frame meanwhile; ``False`` writes each frame in
+        :meth:`append` (the pipeline before the thread, kept for the benchmark). The
+        bytes written are the same either way.
     """
 
     def __init__(self, target: str | os.PathLike[str], *, fps: float, size: tuple[int, int],
                  audio: str | os.PathLike[str] | Audio | None = None,
                  n_frames: int | None = None, kind: str | None = None,
-                 encoder: EncoderSettings | None = None, overlap: bool = False,
+                 encoder: EncoderSettings | None = None, overlap: bool = True,
                  alpha: bool = False) -> None:
         self.target = Path(target)
         #: RGBA frames (a transparent background): PNG frames or VP9 with alpha only.
