@@ -8,9 +8,9 @@ reader that loops forever fails the test instead of hanging the suite.
 from __future__ import annotations
 
 import contextlib
-import signal
 
 import pytest
+from fuzz_harness import time_limit
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -23,24 +23,6 @@ from tests.conftest import REALDATA
 SETTINGS = settings(max_examples=150, deadline=2000, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 CALL_LIMIT_S = 10
-
-
-class HangError(Exception):
-    pass
-
-
-@contextlib.contextmanager
-def time_limit(seconds: float):
-    def _raise(signum, frame):
-        raise HangError(f"reader still running after {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def attempt(data: bytes, fmt: str | None, *, tier: str | None = None) -> None:
