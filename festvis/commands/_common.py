@@ -98,6 +98,26 @@ def add_sound_arguments(parser: argparse.ArgumentParser, audio_help: str) -> Non
                              "as IMS German Festival does")
 
 
+def load_mbrola_input(args: argparse.Namespace, pho) -> Utterance:
+    """Read the ``.pho`` that ``--mbrola`` will speak (``pho``: the input, or standard
+    input saved to a file by :func:`festvis.tts.mbrola.pho_file`).
+
+    Raises
+    ------
+    UsageError
+        If the input is not MBROLA ``.pho``.
+    """
+    from ..errors import UsageError
+
+    utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
+    if args.input == "-":
+        utt.source = "-"
+    if utt.format != "pho":
+        raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was "
+                         f"read as {utt.format}")
+    return utt
+
+
 def add_renamed(parser: argparse.ArgumentParser, old: str, new: str, what: str) -> None:
     """Make the old option spelling ``old`` an error that names ``new``."""
     parser.add_argument(old, action=RenamedOption, new=new, what=what)

@@ -17,6 +17,7 @@ from ._common import (
     add_rounding_lead_argument,
     fps_type,
     load_input,
+    load_mbrola_input,
     viseme_map_from_args,
 )
 
@@ -124,12 +125,7 @@ def run(args: argparse.Namespace) -> int:
             from ..tts import mbrola
 
             with mbrola.pho_file(args.input, tmp) as pho:
-                utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
-                if args.input == "-":
-                    utt.source = "-"
-                if utt.format != "pho":
-                    raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} "
-                                     f"was read as {utt.format}")
+                utt = load_mbrola_input(args, pho)
                 audio = mbrola.synthesize(pho, args.mbrola, Path(tmp) / "speech.wav",
                                           ignore_missing_diphones=args.mbrola_ignore_missing)
                 utt.notes.append(f"audio: MBROLA voice {args.mbrola} speaking "

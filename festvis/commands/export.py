@@ -17,6 +17,7 @@ from ._common import (
     add_sound_arguments,
     fps_type,
     load_input,
+    load_mbrola_input,
     viseme_map_from_args,
 )
 
@@ -79,12 +80,7 @@ def input_and_sound(args: argparse.Namespace, workdir) -> tuple[object, object, 
         from ..tts import mbrola
 
         with mbrola.pho_file(args.input, workdir) as pho:
-            utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
-            if args.input == "-":
-                utt.source = "-"
-            if utt.format != "pho":
-                raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was "
-                                 f"read as {utt.format}")
+            utt = load_mbrola_input(args, pho)
             beside = ("" if utt.audio is None
                       else f"; {Path(utt.audio).name} beside the input not used")
             wav = mbrola.synthesize(pho, args.mbrola, Path(workdir) / "speech.wav",

@@ -10,7 +10,13 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import add_curve_arguments, add_input_arguments, add_sound_arguments, load_input
+from ._common import (
+    add_curve_arguments,
+    add_input_arguments,
+    add_sound_arguments,
+    load_input,
+    load_mbrola_input,
+)
 from ._render import add_look_arguments, add_video_arguments
 
 NAME = ("render",)
@@ -51,12 +57,7 @@ def run(args: argparse.Namespace) -> int:
         # .pho on standard input is saved to a file for it (MBROLA opens its input by name)
         with private_temporary_directory("mbrola") as tmp, \
                 mbrola.pho_file(args.input, tmp) as pho:
-            utt = load_input(argparse.Namespace(**{**vars(args), "input": str(pho)}))
-            if args.input == "-":
-                utt.source = "-"
-            if utt.format != "pho":
-                raise UsageError(f"--mbrola synthesizes MBROLA .pho input; {args.input} was "
-                                 f"read as {utt.format}")
+            utt = load_mbrola_input(args, pho)
             beside = ("" if utt.audio is None
                       else f"; {Path(utt.audio).name} beside the input not used")
             speaking = "standard input" if args.input == "-" else args.input
