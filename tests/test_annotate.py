@@ -7,12 +7,12 @@ import json
 import os
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _chromium import DevTools, launch
 from conftest import require_tool
 from PIL import Image, ImageDraw
 
@@ -181,93 +181,11 @@ def test_foreign_host_header_and_missing_token_are_refused(model, photos, tmp_pa
 
 
 # ---------------------------------------------------------------------- Chromium (CDP)
-class DevTools:
-    """A minimal Chrome DevTools Protocol client over one page's websocket."""
-
-    def __init__(self, ws_url: str) -> None:
-        import websocket
-
-        self.ws = websocket.create_connection(ws_url, timeout=30, suppress_origin=True)
-        self.next_id = 0
-
-    def call(self, method: str, **params):
-        self.next_id += 1
-        self.ws.send(json.dumps({"id": self.next_id, "method": method, "params": params}))
-        while True:
-            msg = json.loads(self.ws.recv())
-            if msg.get("id") == self.next_id:
-                if "error" in msg:
-                    raise RuntimeError(f"{method}: {msg['error']}")
-                return msg.get("result", {})
-
-    def js(self, expression: str):
-        res = self.call("Runtime.evaluate", expression=expression, returnByValue=True,
-                        awaitPromise=True)
-        if "exceptionDetails" in res:
-            raise RuntimeError(f"{expression}: {res['exceptionDetails']}")
-        return res["result"].get("value")
-
-    def wait_for(self, expression: str, timeout: float = 30.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            value = self.js(expression)
-            if value:
-                return value
-            time.sleep(0.1)
-        raise TimeoutError(expression)
-
-    def mouse(self, kind: str, x: float, y: float, **extra) -> None:
-        self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, **extra)
-
-    def click(self, x: float, y: float) -> None:
-        self.mouse("mouseMoved", x, y)
-        self.mouse("mousePressed", x, y, button="left", buttons=1, clickCount=1)
-        self.mouse("mouseReleased", x, y, button="left", buttons=0, clickCount=1)
-
-    def drag(self, x0: float, y0: float, x1: float, y1: float, steps: int = 6) -> None:
-        self.mouse("mouseMoved", x0, y0)
-        self.mouse("mousePressed", x0, y0, button="left", buttons=1, clickCount=1)
-        for k in range(1, steps + 1):
-            t = k / steps
-            self.mouse("mouseMoved", x0 + t * (x1 - x0), y0 + t * (y1 - y0), button="left",
-                       buttons=1)
-        self.mouse("mouseReleased", x1, y1, button="left", buttons=0, clickCount=1)
-
-    def close(self) -> None:
-        self.ws.close()
-
-
 @pytest.fixture()
 def chromium(tmp_path):
     exe = require_tool("chromium", "the annotation page is tested in headless Chromium")
-    profile = tmp_path / "chromium-profile"
-    profile.mkdir()
-    proc = subprocess.Popen(
-        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-dev-shm-usage", f"--user-data-dir={profile}", "--remote-debugging-port=0",
-         "--remote-debugging-address=127.0.0.1", "--window-size=1280,900", "about:blank"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        port_file = profile / "DevToolsActivePort"
-        end = time.monotonic() + 60
-        while not (port_file.exists() and port_file.read_text().strip()):
-            if proc.poll() is not None or time.monotonic() > end:
-                pytest.fail("chromium did not start its DevTools endpoint")
-            time.sleep(0.1)
-        port = int(port_file.read_text().split()[0])
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
-            pages = [t for t in json.load(r) if t["type"] == "page"]
-        tools = DevTools(pages[0]["webSocketDebuggerUrl"])
+    with launch(exe, tmp_path / "chromium-profile", window=(1280, 900)) as tools:
         yield tools
-        tools.close()
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def _truth(steps) -> dict[str, dict[str, tuple[float, float]]]:

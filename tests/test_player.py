@@ -14,16 +14,13 @@ of an open frame and of a closed one differ by far more than that.
 
 from __future__ import annotations
 
-import io
-import json
 import os
-import subprocess
 import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _chromium import launch
 from conftest import require_tool
 from PIL import Image
 
@@ -41,86 +38,14 @@ PHO = "_ 300\nm 150\na: 700\nm 120\na 250\n_ 3000\n"
 MODELS = ("spline", "cohen-massaro")
 
 
-class DevTools:
-    """A minimal Chrome DevTools Protocol client that keeps the events it receives."""
-
-    def __init__(self, ws_url: str) -> None:
-        import websocket
-
-        self.ws = websocket.create_connection(ws_url, timeout=60, suppress_origin=True)
-        self.next_id = 0
-        self.events: list[dict] = []
-
-    def call(self, method: str, **params):
-        self.next_id += 1
-        self.ws.send(json.dumps({"id": self.next_id, "method": method, "params": params}))
-        while True:
-            msg = json.loads(self.ws.recv())
-            if msg.get("id") == self.next_id:
-                if "error" in msg:
-                    raise RuntimeError(f"{method}: {msg['error']}")
-                return msg.get("result", {})
-            if "method" in msg:
-                self.events.append(msg)
-
-    def js(self, expression: str):
-        res = self.call("Runtime.evaluate", expression=expression, returnByValue=True,
-                        awaitPromise=True)
-        if "exceptionDetails" in res:
-            raise RuntimeError(f"{expression}: {res['exceptionDetails']}")
-        return res["result"].get("value")
-
-    def wait_for(self, expression: str, timeout: float = 60.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            value = self.js(expression)
-            if value:
-                return value
-            time.sleep(0.1)
-        raise TimeoutError(expression)
-
-    def screenshot(self, x: int, y: int, w: int, h: int) -> np.ndarray:
-        import base64
-
-        res = self.call("Page.captureScreenshot", format="png",
-                        clip={"x": x, "y": y, "width": w, "height": h, "scale": 1})
-        return np.asarray(Image.open(io.BytesIO(base64.b64decode(res["data"]))).convert("RGB"))
-
-
 @pytest.fixture()
 def chromium(tmp_path):
     exe = require_tool("chromium", "the player page is tested in headless Chromium")
-    profile = tmp_path / "chromium-profile"
-    profile.mkdir()
-    proc = subprocess.Popen(
-        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-         "--use-angle=swiftshader", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-dev-shm-usage", "--autoplay-policy=no-user-gesture-required",
-         "--force-device-scale-factor=1", f"--user-data-dir={profile}",
-         "--remote-debugging-port=0", "--remote-debugging-address=127.0.0.1",
-         "--window-size=1400,700", "about:blank"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        port_file = profile / "DevToolsActivePort"
-        end = time.monotonic() + 60
-        while not (port_file.exists() and port_file.read_text().strip()):
-            if proc.poll() is not None or time.monotonic() > end:
-                pytest.fail("chromium did not start its DevTools endpoint")
-            time.sleep(0.1)
-        port = int(port_file.read_text().split()[0])
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10) as r:
-            pages = [t for t in json.load(r) if t["type"] == "page"]
-        tools = DevTools(pages[0]["webSocketDebuggerUrl"])
+    with launch(exe, tmp_path / "chromium-profile", window=(1400, 700),
+                flags=("--enable-unsafe-swiftshader", "--use-angle=swiftshader",
+                        "--autoplay-policy=no-user-gesture-required",
+                        "--force-device-scale-factor=1")) as tools:
         yield tools
-        tools.ws.close()
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def _mouth_box(model, alpha: np.ndarray, pad: int = 6) -> tuple[int, int, int, int]:
