@@ -26,15 +26,11 @@ def _require_runtime() -> None:
     require_module("ai_edge_litert", "auto")
 
 
-#: The head these tests and the README's figures of ``--auto`` are about: the bundled head as on
-#: main on 2026-12-16 (the procedural head, before issue 13 replaced it by the MakeHuman one;
-#: the README gives the new head's figures beside them).
-PINNED_HEAD = Path(__file__).parent / "data" / "procedural_head_2026-12-16.npz"
-
-
 @pytest.fixture(scope="module")
 def model():
-    return load_model(PINNED_HEAD)
+    """The bundled (MakeHuman) head, whose reference points the fitted mesh combinations of
+    ``festvis/individualize/mesh_points.toml`` are for."""
+    return load_model(None)
 
 
 @pytest.fixture(scope="module")
@@ -133,8 +129,8 @@ def test_frontal_points_on_a_render_of_the_bundled_head(model, bundled_render):
            for n in truth}
     e = np.array(list(err.values()))
     print(f"median {np.median(e):.2f} px, max {e.max():.2f} px")
-    # measured: median 2.57 px, max 5.60 px (the chin); the issue asks for 2 and 6
-    assert np.median(e) < 3.0 and e.max() < 6.0, err
+    # measured: median 0.95 px, max 2.99 px (the neck's outline); the issue asks for 2 and 6
+    assert np.median(e) < 2.0 and e.max() < 6.0, err
     assert found.mouth.neutral, found.mouth
     assert found.sources["head_top"] == "silhouette"
 
@@ -170,7 +166,7 @@ def test_the_astronaut_individualizes_from_the_command_line(model, astronaut, tm
     Image.fromarray(astronaut).save(photo, quality=92)
     out, lm = tmp_path / "astronaut.npz", tmp_path / "astronaut.json"
     assert main(["individualize", str(photo), "--auto", "-o", str(out),
-                 "--landmarks", str(lm), "--head", str(PINNED_HEAD)]) == 0
+                 "--landmarks", str(lm)]) == 0
     new = load_model(out)
     for lab in ("aba", "apa", "ama", "ibi", "ubu"):
         base = measure_alpha(model, model.alpha_of(lab))["lip_aperture_mm"]
@@ -215,10 +211,10 @@ def test_profile_points_from_a_plain_silhouette(model, person):
     truth = person.landmarks.profile.points
     err = {n: float(np.hypot(*np.subtract(found.landmarks.profile.points[n], truth[n])))
            for n in truth}
-    # measured: median 2.97 px; the chin (menton) is off by 12.9 px in depth, where the
-    # outline under the chin runs nearly level, so a small scale error moves it far
-    assert np.median(list(err.values())) < 4.0, err
-    assert max(e for n, e in err.items() if n != "chin") < 8.0 and err["chin"] < 16.0, err
+    # measured: median 1.15 px, max 4.72 px (the head top, along its flat crown); the throat,
+    # the back of the head and the nape within 1.3 px
+    assert np.median(list(err.values())) < 2.0, err
+    assert max(err.values()) < 6.0, err
     assert found.has_profile
 
 
@@ -247,7 +243,10 @@ def test_auto_beats_the_unchanged_base_head_on_the_synthetic_person(model):
 
     result, found = individualize_auto(model, p.front, p.profile)
     assert found.has_profile
-    assert rms(result.model) < 0.8 * rms(model)
+    # measured: 2.40 mm against 4.22 mm for the base head unchanged (frontal photo alone 2.50)
+    assert rms(result.model) < 0.7 * rms(model)
+    alone, _ = individualize_auto(model, p.front, None)
+    assert rms(alone.model) < 0.7 * rms(model)
 
 
 def test_annotate_opens_with_the_automatic_points(model, astronaut, person, tmp_path):
@@ -299,8 +298,7 @@ def test_front_and_profile_photo_from_the_command_line(model, person, tmp_path):
     Image.fromarray(person.profile).save(profile)
     out = tmp_path / "p.npz"
     assert main(["individualize", str(front), str(profile), "--auto", "--texture",
-                 "cylindrical", "--texture-size", "256x256", "--head", str(PINNED_HEAD),
-                 "-o", str(out)]) == 0
+                 "cylindrical", "--texture-size", "256x256", "-o", str(out)]) == 0
     new = load_model(out)
     meta = new.metadata["individualized"]
     assert meta["texture"] == "cylindrical"

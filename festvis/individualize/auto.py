@@ -29,11 +29,14 @@ Units: photo pixels (origin top left, y down) and cm (model axes), as in
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ModelError
 from .facemesh import FaceMesh, find_face_mesh
 from .landmarks import KnownDistance, Landmarks, ViewLandmarks
 from .projections import neutral_points, project, rest_alpha
@@ -52,6 +55,8 @@ MESH_VERTEX = {
     "lip_corner_left": 291, "lip_corner_right": 61,
     "upper_lip": 0, "lower_lip": 17, "chin": 152,
 }
+#: The fitted combinations of mesh points (see :func:`mesh_point_table`).
+MESH_POINTS_FILE = Path(__file__).with_name("mesh_points.toml")
 #: Inner lip midpoints (upper, lower) and the face outline of the mesh.
 INNER_LIPS = (13, 14)
 FACE_OVAL = (10, 338, 297, 332, 284, 251, 389, 356, 454, 323, 361, 288, 397, 365, 379, 378,
@@ -140,6 +145,43 @@ class AutoLandmarks:
     notes: list[str] = field(default_factory=list)
 
 
+@cache
+def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, tuple[tuple[int, ...],
+                                                                        tuple[float, ...]]]:
+    """Each frontal feature point as ``(mesh vertices, weights)``: point = sum w_k mesh[v_k].
+
+    The weights sum to 1 (an affine combination: it follows the mesh under any shift,
+    rotation or scaling of the photo). They are FITTED, not anatomical: written by
+    ``scripts/fit_mesh_points.py`` from training renders of the bundled (MakeHuman) head
+    (randomly deformed, posed, tinted and lit), each point's anatomical vertex
+    (:data:`MESH_VERTEX`, the first) plus its nearest mesh neighbours with small ridge-
+    regularized weights; the script prints the figures on separate test renders. They
+    move each point from MediaPipe's definition (trained on real faces) to the bundled
+    head's reference vertex, by 1-3 mm on a face. Without the file: the anatomical
+    vertex alone.
+    """
+    if not path.is_file():
+        return {n: ((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    out = {}
+    for name in MESH_VERTEX:
+        entry = data[name]
+        verts = tuple(int(v) for v in entry["vertices"])
+        weights = tuple(float(w) for w in entry["weights"])
+        if len(verts) != len(weights) or abs(sum(weights) - 1.0) > 1e-3:
+            raise ModelError(f"mesh point {name}: the weights must match the vertices and "
+                             "sum to 1", file=path)
+        out[name] = (verts, weights)
+    return out
+
+
+def mesh_reference_points(mesh: FaceMesh) -> dict[str, np.ndarray]:
+    """The frontal feature points (x, y) px of :func:`mesh_point_table` on ``mesh``."""
+    return {n: np.tensordot(np.asarray(w), mesh.points[list(v), :2], axes=(0, 0))
+            for n, (v, w) in mesh_point_table().items()}
+
+
 # ------------------------------------------------------------------ silhouette
 def silhouette(image: np.ndarray) -> np.ndarray | None:
     """The foreground mask (H, W) bool of a photo on a plain background, else None.
@@ -199,14 +241,31 @@ def _similarity(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np
 
 
 def _base_to_front_px(base_front: dict[str, np.ndarray], found: dict[str, np.ndarray]):
-    """The map of base frontal cm (x, y) to photo px that best lays the base on ``found``."""
+    """The map of base frontal cm (x, y) to photo px that lays the base on ``found``.
+
+    A least-squares similarity over the feature points, then a height correction: the
+    found points' heights in the base frame, less the base's, averaged over each
+    left/right pair, interpolated piecewise linearly in the base head's height (held
+    constant beyond the highest and lowest), so that a point between two features
+    (the cheek outline at the mouth, the neck below the chin) keeps its place between
+    them on a face whose proportions differ from the base head's.
+    """
     names = [n for n in MESH_VERTEX if n in found and n in base_front]
     src = np.array([[base_front[n][0], -base_front[n][1]] for n in names])  # y down
     dst = np.array([found[n] for n in names])
     s, r, t = _similarity(src, dst)
+    back = (dst - t) @ r / s  # found points in the base frame (y down)
+    groups: dict[str, list[int]] = {}
+    for i, n in enumerate(names):
+        groups.setdefault(n.removesuffix("_left").removesuffix("_right"), []).append(i)
+    ys = np.array([src[g, 1].mean() for g in groups.values()])
+    res = np.array([(back[g, 1] - src[g, 1]).mean() for g in groups.values()])
+    order = np.argsort(ys)
+    ys, res = ys[order], res[order]
 
     def to_px(p: np.ndarray) -> np.ndarray:
         q = np.array([p[0], -p[1]])
+        q[1] += float(np.interp(q[1], ys, res))
         return s * r @ q + t
 
     return to_px, s
@@ -224,8 +283,9 @@ def frontal_points(model, image: np.ndarray, mesh: FaceMesh
     neutral = neutral_points(model)
     _, base_proj = reference_positions(model, neutral, "right")
     base_front = base_proj["front"]
-    pts = {n: mesh.points[k, :2].astype(float) for n, k in MESH_VERTEX.items()}
-    sources = {n: f"face mesh vertex {k}" for n, k in MESH_VERTEX.items()}
+    pts = mesh_reference_points(mesh)
+    sources = {n: f"face mesh around vertex {k} (fitted combination)"
+               for n, k in MESH_VERTEX.items()}
     to_px, s = _base_to_front_px(base_front, pts)
     mask = silhouette(image)
     oval = mesh.points[list(FACE_OVAL), :2]
@@ -253,13 +313,17 @@ def frontal_points(model, image: np.ndarray, mesh: FaceMesh
 
 def _edge_from_mask(rule: dict, mask: np.ndarray, predicted: np.ndarray,
                     pts: dict[str, np.ndarray], px_per_cm: float) -> np.ndarray | None:
-    """An outline point from the silhouette by its reference rule, read in the image.
+    """An outline point from the silhouette, by its reference rule's direction.
 
-    The rule's ``extreme`` (``+x`` is the image's right, the speaker's left; ``+y`` is
-    up) is taken over the silhouette's edge pixels in its ``near_y`` band (centred on an
-    already found point plus ``offset_y``; a point not marked in the frontal photo is
-    replaced by the base head's prediction); accepted only within 2 cm of the base
-    head's prediction.
+    ``+y`` (the top of the head): the silhouette's top row, at its middle. ``+x`` /
+    ``-x`` (the image's right / left: the speaker's left / right): the point of the
+    silhouette's edge on that side (within 1 cm of height) nearest to where the base
+    head predicts it (``predicted``, laid onto the feature points found; see
+    :func:`_base_to_front_px`). The rule's own band extreme is not searched in the
+    image: where the outline runs nearly vertical, which of its rows holds the extreme
+    is ill-defined (on the MakeHuman head it missed the true point by 8-12 px along the
+    outline), and across the outline the silhouette is sharp. Accepted only within 2 cm
+    of the prediction.
     """
     ext = rule.get("extreme", "")
     rows = np.flatnonzero(mask.any(axis=1))
@@ -270,28 +334,17 @@ def _edge_from_mask(rule: dict, mask: np.ndarray, predicted: np.ndarray,
         top = int(rows[0])
         cols = np.flatnonzero(mask[top])
         got = np.array([float(cols.mean()) + 0.5, float(top)])
-    elif ext in ("+x", "-x") and "near_y" in rule:
-        name, band = rule["near_y"]
-        y0 = float(pts[name][1]) if name in pts else float(predicted[1])
-        yc = y0 - float(rule.get("offset_y", 0.0)) * px_per_cm
-        half = float(band) * px_per_cm
-        lo = int(np.clip(math.floor(yc - half), 0, mask.shape[0] - 1))
-        hi = int(np.clip(math.ceil(yc + half), lo + 1, mask.shape[0]))
-        xs, ys = [], []
-        for r in range(lo, hi):
-            e = _row_extent(mask, r + 0.5, cx)
+    elif ext in ("+x", "-x"):
+        half = px_per_cm  # the edge within 1 cm of height, every half pixel
+        edge = []
+        for y in np.arange(predicted[1] - half, predicted[1] + half + 0.5, 0.5):
+            e = _row_extent(mask, float(y), cx)
             if e is not None:
-                xs.append(e[1] if ext == "+x" else -e[0])
-                ys.append(r + 0.5)
-        if not xs:
+                edge.append((e[1] if ext == "+x" else e[0], float(y)))
+        if not edge:
             return None
-        # the outline's extreme over the band, at the mean height of the rows that reach
-        # it (within a pixel; the band's centre where the outline is vertical there); a
-        # band around a guessed height (a profile point) keeps its centre
-        xa, ya = np.array(xs), np.array(ys)
-        top = xa >= xa.max() - 1.0
-        y = float(ya[top].mean()) if name in pts else yc
-        got = np.array([xa.max() if ext == "+x" else -xa.max(), y])
+        ea = np.array(edge)
+        got = ea[int(np.argmin(np.hypot(*(ea - predicted).T)))]
     else:
         return None
     return got if np.hypot(*(got - predicted)) <= 2.0 * px_per_cm else None
@@ -409,6 +462,31 @@ def expression_offsets(model, alpha: np.ndarray, anchors) -> dict[str, np.ndarra
 
 
 # ------------------------------------------------------------------ profile
+def _person_heights(base_proj: dict[str, dict[str, np.ndarray]],
+                    front_cm: dict[str, np.ndarray]):
+    """The person's size relative to the base head, and a map of base heights to theirs.
+
+    ``k`` is the least-squares scale of the base's frontal points (cm, origin at the
+    nose root) onto the person's; ``height(y)`` maps a base height (cm) to the person's:
+    ``k y`` plus the residual of the points both views share, interpolated piecewise
+    linearly in the base's heights (held constant above the highest and below the
+    lowest).
+    """
+    bf, bp = base_proj["front"], base_proj["profile"]
+    common = [n for n in bf if n in front_cm and n != "nose_root"]
+    a = np.array([bf[n] for n in common])
+    b = np.array([front_cm[n] for n in common])
+    k = float(np.sum(a * b) / np.sum(a * a))
+    shared = sorted((n for n in bp if n in front_cm), key=lambda n: bp[n][1])
+    by = np.array([bp[n][1] for n in shared])
+    res = np.array([front_cm[n][1] - k * bp[n][1] for n in shared])
+
+    def height(y: float) -> float:
+        return k * y + float(np.interp(y, by, res))
+
+    return k, height
+
+
 def profile_from_base(model, front_cm: dict[str, np.ndarray], cm_per_px: float,
                       ) -> tuple[ViewLandmarks, float]:
     """Profile points (a right profile) from the base head, scaled to the person.
@@ -422,18 +500,8 @@ def profile_from_base(model, front_cm: dict[str, np.ndarray], cm_per_px: float,
 
     neutral = neutral_points(model)
     _, base_proj = reference_positions(model, neutral, "right")
-    bf, bp = base_proj["front"], base_proj["profile"]
-    common = [n for n in bf if n in front_cm and n != "nose_root"]
-    a = np.array([bf[n] for n in common])
-    b = np.array([front_cm[n] for n in common])
-    k = float(np.sum(a * b) / np.sum(a * a))
-    shared = sorted((n for n in bp if n in front_cm), key=lambda n: bp[n][1])
-    by = np.array([bp[n][1] for n in shared])
-    res = np.array([front_cm[n][1] - k * bp[n][1] for n in shared])
-
-    def height(y: float) -> float:
-        return k * y + float(np.interp(y, by, res))
-
+    bp = base_proj["profile"]
+    k, height = _person_heights(base_proj, front_cm)
     cm = {n: np.array([k * p[0], height(p[1])]) for n, p in bp.items()}
     cm["nose_root"] = np.zeros(2)
     zs = np.array([c[0] for c in cm.values()])
@@ -651,6 +719,13 @@ def _front_outline_points(o: _Outline, tip_r: int, ppc: float) -> dict[str, tupl
             "head_top": (float(top_cols.mean()) + 0.5, float(o.top))}
 
 
+#: The outline points whose heights fit the profile photo's scale and nose-root row:
+#: the top of the head (its top row), the upper lip and the menton (the outline rules
+#: above), which lie where the reference points are on the bundled head; the nose tip's
+#: most forward row and the lower lip's are not (MakeHuman marks them 2-6 mm lower).
+FIT_ROWS = ("head_top", "upper_lip", "chin")
+
+
 def _fit_outline(o: _Outline, tip_r: int, ppc: float, front_cm: dict[str, np.ndarray]) -> tuple[
         dict[str, tuple[float, float]], float, float]:
     """Find the outline points and refit the scale on the frontal photo's heights (twice).
@@ -658,19 +733,18 @@ def _fit_outline(o: _Outline, tip_r: int, ppc: float, front_cm: dict[str, np.nda
     Returns
     -------
     pts : dict
-        The front outline's points, (x, y) in px (the nose root's height not yet refitted).
+        The front outline's points, (x, y) in px, as the outline rules find them.
     ppc : float
         The scale, px per cm.
     oy : float
-        The nose root's row, fitted from all the outline's points.
+        The nose root's row, fitted from the :data:`FIT_ROWS` points.
     """
     for _ in range(2):  # refit scale and height on the frontal heights, find the points again
         pts = _front_outline_points(o, tip_r, ppc)
-        names = [n for n in pts if n in front_cm and n != "nose_root"]
+        names = [n for n in FIT_ROWS if n in front_cm]
         rows_px = np.array([pts[n][1] for n in names])
         ycm = np.array([front_cm[n][1] for n in names])
-        # rows = oy - ppc * y_cm: the nose root's height from all the outline's points
-        # (its own row, at a shallow dip of the outline, is the least certain of them)
+        # rows = oy - ppc * y_cm
         (oy_fit, neg_ppc), *_ = np.linalg.lstsq(np.stack([np.ones_like(ycm), ycm], 1),
                                                 rows_px, rcond=None)
         ppc = float(-neg_ppc)
@@ -682,32 +756,23 @@ def _band(centre: float, half_cm: float, ppc: float) -> tuple[float, float]:
     return centre - half_cm * ppc, centre + half_cm * ppc
 
 
-def _neck_and_back_points(o: _Outline, pts: dict[str, tuple[float, float]], oy: float,
-                          ppc: float) -> None:
-    """Add the throat, the back of the head and the nape to ``pts`` (the rules' extremes)."""
-    front, back = o.front, o.back
-    throat = o.pick(*_band(pts["chin"][1] + 4.5 * ppc, 1.5, ppc), np.nanargmax)
-    pts["throat"] = (front[throat], throat + 0.5)
-    hb = o.pick(*_band(oy, 1.0, ppc), np.nanargmin, back)
-    pts["head_back"] = (back[hb], hb + 0.5)
-    nape = o.pick(*_band(throat + 0.5, 0.5, ppc), np.nanargmin, back)
-    pts["nape"] = (back[nape], throat + 0.5)
-
-
 def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.ndarray],
                             cm_per_px: float, source: str | None = None) -> ViewLandmarks:
     """Right-profile reference points from the silhouette of a photo on a plain background.
 
     The face's front outline (the rightmost foreground pixel of each row) gives the
-    nose tip (its most forward point), the nose root (the deepest point above it), the
-    subnasale, the lips (the deepest and most forward points below) and the chin (where
-    the outline leaves the lower lip's 2.5 cm depth band below it: the reference rule's
-    menton); the top of the head is the silhouette's top; the throat, the back of the
-    head and the neck are the rules' extremes of the outline in their height bands. The
-    scale (px per cm) is the least-squares fit of the outline points' heights to the
-    frontal photo's. The eye and lip corners, which the outline does not show, take their
-    heights from the frontal photo and their depth behind the nose root from the base
-    head, scaled to the person.
+    nose tip's depth (its most forward point), the subnasale (the deepest point below
+    it), the upper lip (the most forward point below that) and the chin (where the
+    outline leaves the lower lip's 2.5 cm depth band below it: the reference rule's
+    menton); the top of the head is the silhouette's top. The scale (px per cm) and the
+    nose root's row are the least-squares fit of the :data:`FIT_ROWS` points' rows to
+    their heights in the frontal photo. The other points both photos show (nose root,
+    nose tip, lower lip) lie on the outline at their frontal heights. The throat, the
+    back of the head and the neck are where the base head puts them (heights mapped
+    through the shared points, depth scaled to the person), moved to the nearest point
+    of the outline. The eye and lip corners, which the outline does not show, take
+    their heights from the frontal photo and their depth behind the nose root from the
+    base head, scaled to the person.
 
     Raises
     ------
@@ -732,13 +797,28 @@ def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.nda
     tip_r = int(upper[np.nanargmax(o.front[upper])])
     # a first scale from the base head's height of the nose tip below the head top
     ppc = (tip_r - top) / (bp["head_top"][1] - bp["nose_tip"][1])
-    pts, ppc, oy = _fit_outline(o, tip_r, ppc, front_cm)
-    root_r = int(np.clip(oy, top, bottom))
-    pts["nose_root"] = (float(o.front[root_r]), oy)
+    found, ppc, oy = _fit_outline(o, tip_r, ppc, front_cm)
+
+    def row(name: str) -> float:
+        return float(np.clip(oy - front_cm[name][1] * ppc, top, bottom))
+
+    def on_front(y: float) -> tuple[float, float]:
+        return float(o.front[int(np.clip(y, top, bottom))]), y
+
+    pts = {n: found[n] for n in ("head_top", "subnasale", "upper_lip", "chin")}
+    pts["nose_root"] = on_front(row("nose_root"))
+    pts["nose_tip"] = (found["nose_tip"][0], row("nose_tip"))
+    pts["lower_lip"] = on_front(row("lower_lip"))
     ox = pts["nose_root"][0]
-    _neck_and_back_points(o, pts, oy, ppc)
-    # the corners: heights from the front photo, depth from the base head (scaled)
-    k = (pts["nose_tip"][0] - ox) / ppc / bp["nose_tip"][0]
+    k, height = _person_heights(base_proj, front_cm)
+    for n, side in (("throat", o.front), ("head_back", o.back), ("nape", o.back)):
+        r = int(np.clip(oy - height(bp[n][1]) * ppc, top, bottom))
+        if not np.isfinite(side[r]):
+            raise InputError("cannot follow the profile photo's outline (is it a right "
+                             "profile on a plain background?)", file=source)
+        pts[n] = (float(side[r]), r + 0.5)
+    # the corners: heights from the front photo, depth from the base head (scaled like
+    # its frontal size: the nose's length, which the outline shows, is the person's own)
     for n in ("eye_outer_right", "lip_corner_right"):
         pts[n] = (ox + k * bp[n][0] * ppc, oy - front_cm[n][1] * ppc)
     out = {n: (float(np.clip(x, 0, w)), float(np.clip(y, 0, h))) for n, (x, y) in pts.items()

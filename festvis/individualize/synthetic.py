@@ -77,7 +77,8 @@ class SyntheticPerson:
 def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: float = 2.0,
                           noise_px: float = 1.0, seed: int = 0, deformation=smooth_deformation,
                           known_distance: bool = True, backend: str = "moderngl",
-                          texture: np.ndarray | None = None) -> SyntheticPerson:
+                          texture: np.ndarray | None = None, lights=None,
+                          ambient: float | None = None) -> SyntheticPerson:
     """Deform ``model``'s head, render two photos and mark its reference points.
 
     Parameters
@@ -102,6 +103,9 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     texture
         The person's texture image (on the base model's uv); default
         :func:`person_texture` of the base texture.
+    lights, ambient
+        The scene's :class:`~festvis.render.scene.Light` tuple and ambient level; default
+        the renderer's (varied for the training renders of ``scripts/fit_mesh_points.py``).
     """
     from ..render.base import create_renderer
     from ..render.camera import frame_camera
@@ -124,10 +128,11 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     photos: dict[str, np.ndarray] = {}
     views: dict[str, ViewLandmarks] = {}
     refs = load_reference_points()
+    light = {k: v for k, v in (("lights", lights), ("ambient", ambient)) if v is not None}
     for view, camera_view in (("front", "front"), ("profile", "profile")):
         camera = frame_camera(bounds, camera_view, size, fov_y=fov_y, margin=0.1)
         scene = Scene(faces=faces, n_vertices=len(verts), camera=camera, size=size,
-                      uv=model.uv, texture=skin, background=(0.85, 0.87, 0.9))
+                      uv=model.uv, texture=skin, background=(0.85, 0.87, 0.9), **light)
         with create_renderer(scene, backend) as renderer:
             photos[view] = renderer.render(verts)
         names = [p.name for p in points_for(view, "right", refs)]

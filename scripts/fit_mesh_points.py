@@ -1,0 +1,218 @@
+"""Fit the face-mesh combinations of ``--auto``'s frontal points on renders of the bundled head.
+
+Each frontal feature reference point (nose root and tip, eye and lip corners, nose wings, lip
+midpoints, chin) is, in ``festvis/individualize/mesh_points.toml``, a fixed affine
+combination of a few face-mesh points (weights summing to 1, so it moves with the mesh under
+any shift, rotation or scaling of the photo): the anatomical vertex of
+:data:`festvis.individualize.auto.MESH_VERTEX` plus small weights on its neighbours. Why:
+MediaPipe's mesh was trained on real faces with its own definitions of, say, a lip corner or
+the menton, and the bundled (MakeHuman) head's reference points are particular vertices of
+its mesh; the combination learns where that vertex lies relative to the mesh.
+
+The renders are the synthetic persons of :mod:`festvis.individualize.synthetic` with random
+smooth deformations (skull, face and mouth width, face height, depth, nose, chin), small
+head rotations (yaw, pitch, roll up to 6 degrees), skin tints, key and fill lights and
+photo sizes. A TRAINING set fits the weights (ridge regression towards the anatomical
+vertex alone, in units of the outer-eye distance); a separate TEST set (other seeds) gives
+the figures this script prints, single vertex against fitted combination.
+
+    python scripts/fit_mesh_points.py            # fit, print the test figures, write the file
+    python scripts/fit_mesh_points.py --check    # print the figures of the file as it is
+
+Needs the extra ``festvis[auto]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+OUT = Path(__file__).resolve().parents[1] / "festvis" / "individualize" / "mesh_points.toml"
+#: Neighbours of the anatomical vertex a combination may use (nearest on the training mean).
+NEIGHBOURS = 12
+#: Ridge weight per case, in (outer-eye distance)^2 units.
+RIDGE = 1e-3
+
+
+def random_case(rng: np.random.Generator) -> dict:
+    """The parameters of one render: deformation, pose, tint, lights, size."""
+    return {
+        "ax": rng.uniform(0.92, 1.10), "bx": rng.uniform(-0.006, 0.008),
+        "ay": rng.uniform(0.92, 1.05), "by": rng.uniform(-0.001, 0.003),
+        "az": rng.uniform(0.95, 1.08), "nose": rng.uniform(-0.15, 0.35),
+        "chin": rng.uniform(-0.2, 0.3), "mouth": rng.uniform(-0.06, 0.08),
+        "eyes": rng.uniform(-0.04, 0.05),
+        "yaw": rng.uniform(-6, 6), "pitch": rng.uniform(-5, 5), "roll": rng.uniform(-5, 5),
+        "tint": rng.uniform([0.75, 0.6, 0.5], [1.05, 1.0, 1.0]),
+        "key": (rng.uniform(-0.6, 0.6), rng.uniform(-0.7, 0.0), -1.0),
+        "key_i": rng.uniform(2.2, 3.8), "fill_i": rng.uniform(0.5, 1.6),
+        "ambient": rng.uniform(0.15, 0.4), "size": int(rng.choice([384, 448, 512, 576, 640])),
+    }
+
+
+def deformation(c: dict):
+    """The case's smooth map of points (..., 3) cm, keeping the nose root at the origin."""
+    def rot(deg_y: float, deg_x: float, deg_z: float) -> np.ndarray:
+        y, x, z = (math.radians(d) for d in (deg_y, deg_x, deg_z))
+        ry = np.array([[math.cos(y), 0, math.sin(y)], [0, 1, 0], [-math.sin(y), 0, math.cos(y)]])
+        rx = np.array([[1, 0, 0], [0, math.cos(x), -math.sin(x)], [0, math.sin(x), math.cos(x)]])
+        rz = np.array([[math.cos(z), -math.sin(z), 0], [math.sin(z), math.cos(z), 0], [0, 0, 1]])
+        return rz @ rx @ ry
+
+    r = rot(c["yaw"], c["pitch"], c["roll"])
+
+    def f(points):
+        p = np.asarray(points, dtype=float)
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        front = 1.0 / (1.0 + np.exp(-2.0 * z))
+        sx = (c["ax"] + c["bx"] * y + c["mouth"] * np.exp(-((y + 6.5) / 1.5) ** 2)
+              + c["eyes"] * np.exp(-(y / 1.5) ** 2))
+        zn = (c["az"] * z + c["nose"] * np.exp(-((y + 4.5) / 2.0) ** 2) * front
+              + c["chin"] * np.exp(-((y + 10.0) / 2.0) ** 2) / (1.0 + np.exp(-(z + 2.0))))
+        q = np.stack([x * sx, y * (c["ay"] + c["by"] * y), zn], axis=-1)
+        return q @ r.T
+
+    return f
+
+
+def render_case(base, c: dict):
+    """(mesh points (468, 2) px, true points {name: (2,)} px, outer-eye distance px)."""
+    from festvis.individualize.facemesh import find_face_mesh
+    from festvis.individualize.synthetic import make_synthetic_person
+    from festvis.render.scene import Light
+
+    tex = np.clip(np.rint(np.asarray(base.texture, float) * c["tint"]), 0, 255).astype(np.uint8)
+    lights = (Light(direction=c["key"], intensity=c["key_i"]),
+              Light(direction=(-0.6, -0.1, -1.0), intensity=c["fill_i"]))
+    person = make_synthetic_person(base, size=(c["size"], c["size"]), noise_px=0.0,
+                                   deformation=deformation(c), texture=tex, lights=lights,
+                                   ambient=c["ambient"])
+    mesh = find_face_mesh(person.front)
+    truth = person.landmarks.front.points
+    return mesh.points[:, :2], {n: np.asarray(v, float) for n, v in truth.items()}
+
+
+def collect(base, seeds) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Mesh points (N, 468, 2), truth {name: (N, 2)} and scale (N,) of the cases."""
+    from festvis.individualize.auto import MESH_VERTEX
+
+    meshes, truths, scales = [], {n: [] for n in MESH_VERTEX}, []
+    for s in seeds:
+        m, t = render_case(base, random_case(np.random.default_rng(s)))
+        meshes.append(m)
+        for n in MESH_VERTEX:
+            truths[n].append(t[n])
+        scales.append(float(np.hypot(*(m[263] - m[33]))))
+    return np.array(meshes), {n: np.array(v) for n, v in truths.items()}, np.array(scales)
+
+
+def fit(meshes: np.ndarray, truths: dict[str, np.ndarray], scales: np.ndarray) -> dict:
+    """{name: (vertices, weights)}: ridge towards the anatomical vertex, weights summing to 1."""
+    from festvis.individualize.auto import MESH_VERTEX
+
+    out = {}
+    norm = (meshes - meshes[:, [33, 263]].mean(1, keepdims=True)) / scales[:, None, None]
+    mean = norm.mean(0)
+    for name, a in MESH_VERTEX.items():
+        t = (truths[name] - meshes[:, [33, 263]].mean(1)) / scales[:, None]
+        target = t.mean(0)
+        d = np.linalg.norm(mean - target, axis=1)
+        d[a] = np.inf
+        nb = [int(k) for k in np.argsort(d)[:NEIGHBOURS]]
+        # p = m_a + sum_k w_k (m_k - m_a), in normalized units, x and y rows stacked
+        cols = np.stack([(norm[:, k] - norm[:, a]).ravel() for k in nb], axis=1)
+        rhs = (t - norm[:, a]).ravel()
+        lam = RIDGE * len(t)
+        w = np.linalg.solve(cols.T @ cols + lam * np.eye(len(nb)), cols.T @ rhs)
+        verts = [a, *nb]
+        weights = [1.0 - float(w.sum())] + [float(v) for v in w]
+        out[name] = (verts, weights)
+    return out
+
+
+def errors(meshes: np.ndarray, truths: dict[str, np.ndarray], table: dict, size: np.ndarray
+           ) -> dict[str, np.ndarray]:
+    """Per point, per case: px distance at 512x512 (scaled from each render's size)."""
+    out = {}
+    for name, (verts, weights) in table.items():
+        p = np.tensordot(np.asarray(weights), meshes[:, verts], axes=(0, 1))
+        out[name] = np.hypot(*(p - truths[name]).T) * 512.0 / size
+    return out
+
+
+def write(table: dict, path: Path, header: str) -> None:
+    lines = [header]
+    for name, (verts, weights) in table.items():
+        lines += ["", f"[{name}]", f"vertices = [{', '.join(str(v) for v in verts)}]",
+                  f"weights = [{', '.join(f'{w:.5f}' for w in weights)}]"]
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
+
+
+def report(label: str, err: dict[str, np.ndarray]) -> None:
+    e = np.concatenate(list(err.values()))
+    per_case_med = np.median(np.array(list(err.values())), axis=0)
+    print(f"  {label:<22} median {np.median(e):.2f} px, 95% {np.percentile(e, 95):.2f}, "
+          f"max {e.max():.2f} ({max(err, key=lambda n: err[n].max())}); "
+          f"worst case's median {per_case_med.max():.2f}")
+
+
+def main() -> None:
+    from festvis.individualize.auto import MESH_VERTEX, mesh_point_table
+    from festvis.model import load_model
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--train", type=int, default=48, help="training renders")
+    parser.add_argument("--test", type=int, default=24, help="test renders (other seeds)")
+    parser.add_argument("--check", action="store_true", help="only evaluate the file")
+    args = parser.parse_args()
+    base = load_model(None)
+    test_seeds = range(10_000, 10_000 + args.test)
+    te = collect(base, test_seeds)
+    size_te = np.array([random_case(np.random.default_rng(s))["size"] for s in test_seeds])
+    single = {n: ([k], [1.0]) for n, k in MESH_VERTEX.items()}
+    if args.check:
+        table = mesh_point_table()
+    else:
+        tr = collect(base, range(args.train))
+        table = fit(*tr)
+        size_tr = np.array([random_case(np.random.default_rng(s))["size"]
+                            for s in range(args.train)])
+        print(f"training set ({args.train} renders):")
+        report("single vertex", errors(tr[0], tr[1], single, size_tr))
+        report("fitted combination", errors(tr[0], tr[1], table, size_tr))
+    print(f"test set ({args.test} renders, seeds {test_seeds.start}-{test_seeds.stop - 1}), "
+          "px at 512x512:")
+    e_single = errors(te[0], te[1], single, size_te)
+    e_fit = errors(te[0], te[1], table, size_te)
+    report("single vertex", e_single)
+    report("fitted combination", e_fit)
+    for n in table:
+        print(f"    {n:<18} {np.median(e_single[n]):6.2f} -> {np.median(e_fit[n]):5.2f} "
+              f"(max {e_single[n].max():5.2f} -> {e_fit[n].max():5.2f})")
+    if not args.check:
+        write(table, OUT, HEADER.format(train=args.train, nb=NEIGHBOURS, ridge=RIDGE))
+        print(f"wrote {OUT}")
+
+
+HEADER = """\
+# The frontal feature reference points of festvis individualize --auto as fixed affine
+# combinations of MediaPipe face-mesh points (weights sum to 1): point = sum w_k mesh[v_k].
+# The first vertex is the anatomical one (festvis.individualize.auto.MESH_VERTEX).
+#
+# FITTED, not anatomical: written by scripts/fit_mesh_points.py from {train} training renders of
+# the bundled (MakeHuman) head, randomly deformed, posed, tinted and lit; each point has its
+# anatomical vertex and its {nb} nearest mesh neighbours, ridge {ridge} (outer-eye distance units)
+# towards the anatomical vertex alone. The script prints the figures on separate test renders.
+# Do not edit by hand: re-run the script (it is deterministic for a given renderer)."""
+
+
+if __name__ == "__main__":
+    main()
