@@ -144,3 +144,55 @@ def test_png_frames_are_written_on_the_writer_thread_losslessly(tmp_path):
     assert names == [f"frame_{k:05d}.png" for k in range(12)]
     for k, image in enumerate(images):
         assert np.array_equal(iio.imread(tmp_path / "seq" / names[k]), image)
+
+
+#: FXAA as one pass with a branch (the form before the mark/smooth split of issue 16)
+_FXAA_ONE_PASS = """
+void main() {
+    fxaa_luma();
+    if (l_max - l_min < 1.0 / 32.0) {
+        f_color = vec4(fxaa_m, 1.0);
+        return;
+    }
+    SMOOTH
+}
+"""
+
+
+def test_two_pass_fxaa_gives_the_pixels_of_one_pass_fxaa(monkeypatch):
+    """FXAA marks edge pixels in the depth buffer, then blends only there (early z skips
+    the flat blocks: half the cost on llvmpipe): every pixel equals that of the one-pass
+    form, which branches per pixel, on the bundled head in every view."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, iter_frames
+    from festvis.render import moderngl_backend as mb
+
+    smooth = mb.FXAA_SMOOTH[1]
+    body = smooth[smooth.index("void main() {") + len("void main() {"):smooth.rindex("}")]
+    body = body.replace("fxaa_luma();", "")
+    one_pass = smooth[:smooth.index("void main() {")] + _FXAA_ONE_PASS.replace("SMOOTH", body)
+
+    def one_pass_fxaa(self, vertices):
+        ctx = self._ctx
+        if not hasattr(self, "_one_pass"):
+            self._one_pass = self._fxaa_pass((mb.FXAA_VERTEX, one_pass), 0.0, *self.scene.size)
+        self._read_fbo.use()
+        self._scene_tex.use(1)
+        ctx.disable(ctx.DEPTH_TEST)
+        self._one_pass[1].render(vertices=3)
+        ctx.enable(ctx.DEPTH_TEST)
+
+    model = load_model()
+    rng = np.random.default_rng(5)
+    alpha = np.vstack([np.zeros(6), np.asarray(model.viseme_alpha)[rng.integers(0, 20, 3)]])
+    for view in ("front", "profile", "three-quarter"):
+        options = RenderOptions(size=(240, 180), view=view)
+        two = list(iter_frames(model, alpha, options))
+        with monkeypatch.context() as patch:
+            patch.setattr(mb.ModernGLRenderer, "_fxaa", one_pass_fxaa)
+            one = list(iter_frames(model, alpha, options))
+        plain = list(iter_frames(model, alpha, RenderOptions(size=(240, 180), view=view,
+                                                             antialias="none")))
+        for a, b, c in zip(two, one, plain, strict=True):
+            assert np.array_equal(a, b)
+            assert not np.array_equal(a, c)  # FXAA did smooth something
