@@ -4,7 +4,9 @@ Each frontal feature reference point (nose root and tip, eye and lip corners, no
 midpoints, chin) is, in ``festvis/individualize/mesh_points.toml``, a fixed affine
 combination of a few face-mesh points (weights summing to 1, so it moves with the mesh under
 any shift, rotation or scaling of the photo): the anatomical vertex of
-:data:`festvis.individualize.auto.MESH_VERTEX` plus small weights on its neighbours. Why:
+:data:`festvis.individualize.auto.MESH_VERTEX` plus small weights on its neighbours, and a
+depth along the face's forward direction (which shows when the head is turned or tilted:
+the outer eye corners of the bundled head lie about 0.15 eye distances behind the mesh's). Why:
 MediaPipe's mesh was trained on real faces with its own definitions of, say, a lip corner or
 the menton, and the bundled (MakeHuman) head's reference points are particular vertices of
 its mesh; the combination learns where that vertex lies relative to the mesh.
@@ -82,7 +84,7 @@ def deformation(c: dict):
 
 
 def render_case(base, c: dict):
-    """(mesh points (468, 2) px, true points {name: (2,)} px, outer-eye distance px)."""
+    """(mesh points (468, 3) px, true points {name: (2,)} px)."""
     from festvis.individualize.facemesh import find_face_mesh
     from festvis.individualize.synthetic import make_synthetic_person
     from festvis.render.scene import Light
@@ -95,11 +97,11 @@ def render_case(base, c: dict):
                                    ambient=c["ambient"])
     mesh = find_face_mesh(person.front)
     truth = person.landmarks.front.points
-    return mesh.points[:, :2], {n: np.asarray(v, float) for n, v in truth.items()}
+    return mesh.points, {n: np.asarray(v, float) for n, v in truth.items()}
 
 
 def collect(base, seeds) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
-    """Mesh points (N, 468, 2), truth {name: (N, 2)} and scale (N,) of the cases."""
+    """Mesh points (N, 468, 3), truth {name: (N, 2)} and scale (N,) of the cases."""
     from festvis.individualize.auto import MESH_VERTEX
 
     meshes, truths, scales = [], {n: [] for n in MESH_VERTEX}, []
@@ -108,15 +110,18 @@ def collect(base, seeds) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]
         meshes.append(m)
         for n in MESH_VERTEX:
             truths[n].append(t[n])
-        scales.append(float(np.hypot(*(m[263] - m[33]))))
+        scales.append(float(np.hypot(*(m[263, :2] - m[33, :2]))))
     return np.array(meshes), {n: np.array(v) for n, v in truths.items()}, np.array(scales)
 
 
 def fit(meshes: np.ndarray, truths: dict[str, np.ndarray], scales: np.ndarray) -> dict:
-    """{name: (vertices, weights)}: ridge towards the anatomical vertex, weights summing to 1."""
-    from festvis.individualize.auto import MESH_VERTEX
+    """{name: MeshPoint}: ridge towards the anatomical vertex alone, weights summing to 1,
+    and the depth along the face's forward direction."""
+    from festvis.individualize.auto import MESH_VERTEX, MeshPoint, face_forward
 
     out = {}
+    fwd = np.array([face_forward(m) for m in meshes])
+    meshes = meshes[:, :, :2]
     norm = (meshes - meshes[:, [33, 263]].mean(1, keepdims=True)) / scales[:, None, None]
     mean = norm.mean(0)
     for name, a in MESH_VERTEX.items():
@@ -126,31 +131,36 @@ def fit(meshes: np.ndarray, truths: dict[str, np.ndarray], scales: np.ndarray) -
         d[a] = np.inf
         nb = [int(k) for k in np.argsort(d)[:NEIGHBOURS]]
         # p = m_a + sum_k w_k (m_k - m_a), in normalized units, x and y rows stacked
-        cols = np.stack([(norm[:, k] - norm[:, a]).ravel() for k in nb], axis=1)
+        # and + depth * forward (the point's offset along the face's forward direction)
+        cols = np.stack([(norm[:, k] - norm[:, a]).ravel() for k in nb] + [fwd.ravel()], axis=1)
         rhs = (t - norm[:, a]).ravel()
         lam = RIDGE * len(t)
-        w = np.linalg.solve(cols.T @ cols + lam * np.eye(len(nb)), cols.T @ rhs)
-        verts = [a, *nb]
+        w = np.linalg.solve(cols.T @ cols + lam * np.eye(len(nb) + 1), cols.T @ rhs)
+        w, depth = w[:-1], float(w[-1])
         weights = [1.0 - float(w.sum())] + [float(v) for v in w]
-        out[name] = (verts, weights)
+        out[name] = MeshPoint(tuple([a, *nb]), tuple(weights), depth)
     return out
 
 
 def errors(meshes: np.ndarray, truths: dict[str, np.ndarray], table: dict, size: np.ndarray
            ) -> dict[str, np.ndarray]:
     """Per point, per case: px distance at 512x512 (scaled from each render's size)."""
-    out = {}
-    for name, (verts, weights) in table.items():
-        p = np.tensordot(np.asarray(weights), meshes[:, verts], axes=(0, 1))
-        out[name] = np.hypot(*(p - truths[name]).T) * 512.0 / size
-    return out
+    from festvis.individualize.auto import FaceMesh, mesh_reference_points
+
+    out = {n: [] for n in table}
+    for m in meshes:
+        got = mesh_reference_points(FaceMesh(m, 1.0, 1.0, (0, 0)), table)
+        for n in table:
+            out[n].append(got[n])
+    return {n: np.hypot(*(np.array(v) - truths[n]).T) * 512.0 / size for n, v in out.items()}
 
 
 def write(table: dict, path: Path, header: str) -> None:
     lines = [header]
-    for name, (verts, weights) in table.items():
-        lines += ["", f"[{name}]", f"vertices = [{', '.join(str(v) for v in verts)}]",
-                  f"weights = [{', '.join(f'{w:.5f}' for w in weights)}]"]
+    for name, m in table.items():
+        lines += ["", f"[{name}]", f"vertices = [{', '.join(str(v) for v in m.vertices)}]",
+                  f"weights = [{', '.join(f'{w:.5f}' for w in m.weights)}]",
+                  f"depth = {m.depth:.5f}"]
     tmp = path.with_suffix(".tmp")
     tmp.write_text("\n".join(lines) + "\n")
     tmp.replace(path)
@@ -165,19 +175,19 @@ def report(label: str, err: dict[str, np.ndarray]) -> None:
 
 
 def main() -> None:
-    from festvis.individualize.auto import MESH_VERTEX, mesh_point_table
+    from festvis.individualize.auto import MESH_VERTEX, MeshPoint, mesh_point_table
     from festvis.model import load_model
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--train", type=int, default=48, help="training renders")
-    parser.add_argument("--test", type=int, default=24, help="test renders (other seeds)")
+    parser.add_argument("--train", type=int, default=160, help="training renders")
+    parser.add_argument("--test", type=int, default=80, help="test renders (other seeds)")
     parser.add_argument("--check", action="store_true", help="only evaluate the file")
     args = parser.parse_args()
     base = load_model(None)
     test_seeds = range(10_000, 10_000 + args.test)
     te = collect(base, test_seeds)
     size_te = np.array([random_case(np.random.default_rng(s))["size"] for s in test_seeds])
-    single = {n: ([k], [1.0]) for n, k in MESH_VERTEX.items()}
+    single = {n: MeshPoint((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
     if args.check:
         table = mesh_point_table()
     else:
@@ -204,13 +214,16 @@ def main() -> None:
 
 HEADER = """\
 # The frontal feature reference points of festvis individualize --auto as fixed affine
-# combinations of MediaPipe face-mesh points (weights sum to 1): point = sum w_k mesh[v_k].
+# combinations of MediaPipe face-mesh points (weights sum to 1), plus a depth along the face's
+# forward direction: point = sum w_k mesh[v_k] + depth * (outer-eye distance) * forward
+# (festvis.individualize.auto.MeshPoint).
 # The first vertex is the anatomical one (festvis.individualize.auto.MESH_VERTEX).
 #
 # FITTED, not anatomical: written by scripts/fit_mesh_points.py from {train} training renders of
 # the bundled (MakeHuman) head, randomly deformed, posed, tinted and lit; each point has its
-# anatomical vertex and its {nb} nearest mesh neighbours, ridge {ridge} (outer-eye distance units)
-# towards the anatomical vertex alone. The script prints the figures on separate test renders.
+# anatomical vertex and its {nb} nearest mesh neighbours and a depth, ridge {ridge} (outer-eye
+# distance units) towards the anatomical vertex alone. The script prints the figures on separate
+# test renders.
 # Do not edit by hand: re-run the script (it is deterministic for a given renderer)."""
 
 

@@ -67,6 +67,44 @@ def test_model_files_are_the_recorded_ones():
     assert "Apache License" in (models / "LICENSE-mediapipe.txt").read_text()
 
 
+def test_the_fitted_mesh_points_follow_the_mesh_under_a_similarity():
+    """Weights summing to 1 and a depth along the face normal: moving, turning in the image
+    plane and scaling the mesh moves every feature point the same way (no runtime needed)."""
+    from festvis.individualize.auto import (
+        MESH_VERTEX,
+        FaceMesh,
+        mesh_point_table,
+        mesh_reference_points,
+    )
+
+    table = mesh_point_table()
+    assert set(table) == set(MESH_VERTEX)
+    for name, m in table.items():
+        assert m.vertices[0] == MESH_VERTEX[name] and abs(sum(m.weights) - 1) < 1e-3
+        assert max(abs(w) for w in m.weights[1:]) < 1.5, name  # near the anatomical vertex
+    rng = np.random.default_rng(3)
+    pts = rng.normal(size=(468, 3)) * [40, 50, 10] + [200, 220, 0]
+    a, s, shift = 0.3, 1.7, np.array([15.0, -8.0])
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    moved = pts.copy()
+    moved[:, :2] = s * pts[:, :2] @ rot.T + shift
+    moved[:, 2] = s * pts[:, 2]
+    before = mesh_reference_points(FaceMesh(pts, 1.0, 1.0, (400, 400)))
+    after = mesh_reference_points(FaceMesh(moved, 1.0, 1.0, (400, 400)))
+    for n in table:
+        assert np.allclose(after[n], s * rot @ before[n] + shift, atol=1e-6), n
+
+
+def test_a_bad_mesh_point_file_is_a_model_error(tmp_path):
+    from festvis.errors import ModelError
+    from festvis.individualize.auto import MESH_POINTS_FILE, mesh_point_table
+
+    bad = tmp_path / "mesh_points.toml"
+    bad.write_text(MESH_POINTS_FILE.read_text().replace("weights = [", "weights = [0.5, ", 1))
+    with pytest.raises(ModelError, match="sum to 1"):
+        mesh_point_table(bad)
+
+
 def test_without_the_extra_auto_fails_with_one_line_naming_it(tmp_path, astronaut):
     from PIL import Image
 
@@ -129,7 +167,7 @@ def test_frontal_points_on_a_render_of_the_bundled_head(model, bundled_render):
            for n in truth}
     e = np.array(list(err.values()))
     print(f"median {np.median(e):.2f} px, max {e.max():.2f} px")
-    # measured: median 0.95 px, max 2.99 px (the neck's outline); the issue asks for 2 and 6
+    # measured: median 0.81 px, max 2.87 px (the neck's outline); the issue asks for 2 and 6
     assert np.median(e) < 2.0 and e.max() < 6.0, err
     assert found.mouth.neutral, found.mouth
     assert found.sources["head_top"] == "silhouette"

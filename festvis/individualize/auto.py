@@ -145,10 +145,25 @@ class AutoLandmarks:
     notes: list[str] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class MeshPoint:
+    """A frontal feature point as a fixed combination of face-mesh points.
+
+    point = sum_k weights[k] mesh[vertices[k]] + depth * e * forward, with ``e`` the
+    outer-eye distance (px) and ``forward`` the image projection of the face's forward
+    direction (:func:`face_forward`): ``depth`` (outer-eye distances, negative behind)
+    is how far in front of the mesh's surface the point lies, which shows as an offset
+    when the head is turned or tilted.
+    """
+
+    vertices: tuple[int, ...]
+    weights: tuple[float, ...]
+    depth: float = 0.0
+
+
 @cache
-def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, tuple[tuple[int, ...],
-                                                                        tuple[float, ...]]]:
-    """Each frontal feature point as ``(mesh vertices, weights)``: point = sum w_k mesh[v_k].
+def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, MeshPoint]:
+    """Each frontal feature point as a :class:`MeshPoint`.
 
     The weights sum to 1 (an affine combination: it follows the mesh under any shift,
     rotation or scaling of the photo). They are FITTED, not anatomical: written by
@@ -161,7 +176,7 @@ def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, tuple[tuple[int
     vertex alone.
     """
     if not path.is_file():
-        return {n: ((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
+        return {n: MeshPoint((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
     with open(path, "rb") as fh:
         data = tomllib.load(fh)
     out = {}
@@ -172,14 +187,34 @@ def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, tuple[tuple[int
         if len(verts) != len(weights) or abs(sum(weights) - 1.0) > 1e-3:
             raise ModelError(f"mesh point {name}: the weights must match the vertices and "
                              "sum to 1", file=path)
-        out[name] = (verts, weights)
+        out[name] = MeshPoint(verts, weights, float(entry.get("depth", 0.0)))
     return out
 
 
-def mesh_reference_points(mesh: FaceMesh) -> dict[str, np.ndarray]:
-    """The frontal feature points (x, y) px of :func:`mesh_point_table` on ``mesh``."""
-    return {n: np.tensordot(np.asarray(w), mesh.points[list(v), :2], axes=(0, 0))
-            for n, (v, w) in mesh_point_table().items()}
+def face_forward(points: np.ndarray) -> np.ndarray:
+    """(2,) the image x, y of the unit normal of the face mesh (towards the camera).
+
+    The least-variance axis of the mesh's 3D points (x, y px and the model's relative
+    depth z, negative towards the camera): about (0, 0) for a frontal face, (sin yaw,
+    -sin pitch) roughly for a turned one.
+    """
+    p = np.asarray(points, dtype=float)
+    c = p - p.mean(axis=0)
+    _, _, vt = np.linalg.svd(c, full_matrices=False)
+    n = vt[2] if vt[2][2] < 0 else -vt[2]
+    return n[:2]
+
+
+def mesh_reference_points(mesh: FaceMesh, table: dict[str, MeshPoint] | None = None
+                          ) -> dict[str, np.ndarray]:
+    """The frontal feature points (x, y) px of ``table`` (:func:`mesh_point_table`) on
+    ``mesh``."""
+    pts = mesh.points
+    eye = float(np.hypot(*(pts[263, :2] - pts[33, :2])))
+    fwd = face_forward(pts)
+    table = mesh_point_table() if table is None else table
+    return {n: np.tensordot(np.asarray(m.weights), pts[list(m.vertices), :2], axes=(0, 0))
+            + m.depth * eye * fwd for n, m in table.items()}
 
 
 # ------------------------------------------------------------------ silhouette
