@@ -4,7 +4,10 @@ Prints
 
 1. how far the automatic frontal reference points lie from the true ones on renders of
    the bundled head at 512x512 (its own neutral head, and the synthetic person of
-   :mod:`festvis.individualize.synthetic`), in pixels: median, maximum, per point;
+   :mod:`festvis.individualize.synthetic`), in pixels: median, maximum, per point; and
+   on the neutral head through wider lenses (8-25 degrees) than the synthetic photos' 2;
+   (the fitted feature points' figures on their own test renders:
+   ``scripts/fit_mesh_points.py --check``)
 2. the RMS error (mm) of the synthetic person's individualized head against its known
    3D shape, with the hand-marked landmarks (1 px noise) beside the automatic ones
    (frontal and profile photo; frontal photo alone);
@@ -45,7 +48,7 @@ def frontal_errors(base, person) -> dict[str, float]:
 
 
 def main() -> None:
-    from festvis.individualize.auto import individualize_auto
+    from festvis.individualize.auto import MESH_VERTEX, individualize_auto
     from festvis.individualize.build import individualize
     from festvis.individualize.synthetic import make_synthetic_person
     from festvis.model import load_model
@@ -77,6 +80,19 @@ def main() -> None:
     print("  per point:  " + "  ".join(f"{label}" for label in per_point))
     for n in names:
         print(f"    {n:<18}" + "".join(f"{per_point[lab][n]:8.2f}" for lab in per_point))
+
+    # the same head through wider lenses (closer cameras) than the synthetic photos' 2 degrees
+    print("\nthe bundled head through wider lenses (all points; the 13 feature points):")
+    for fov in (8.0, 15.0, 25.0):
+        wide = make_synthetic_person(base, size=(512, 512), noise_px=0.0, fov_y=fov,
+                                     deformation=lambda p: np.asarray(p, float),
+                                     texture=base.texture)
+        err = frontal_errors(base, wide)
+        e = np.array(list(err.values()))
+        f = np.array([err[n] for n in MESH_VERTEX])
+        print(f"  field of view {fov:4.1f} deg: median {np.median(e):.2f}, max {e.max():.2f} "
+              f"({max(err, key=err.get)}); features median {np.median(f):.2f}, "
+              f"max {f.max():.2f}")
 
     # 2. the synthetic person: hand-marked vs automatic landmarks
     person = make_synthetic_person(base, noise_px=1.0, seed=0)

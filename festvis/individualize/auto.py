@@ -1,10 +1,13 @@
 """Reference points found automatically: ``festvis individualize FRONT [PROFILE] --auto``.
 
 The frontal points come from the face mesh (:mod:`~festvis.individualize.facemesh`):
-each feature reference point is one mesh vertex (:data:`MESH_VERTEX`). The outline
-("edge") points come from the head's silhouette where the photo's background is plain
-(:func:`silhouette`), else from the face mesh's outline (the cheeks at the mouth) or
-from the base head laid onto the found points by a similarity transform (the top and
+each feature reference point is a fixed combination of the mesh points around its
+anatomical vertex (:data:`MESH_VERTEX`), FITTED on renders of the bundled head so that
+it lands on that head's reference vertex (:func:`mesh_point_table`,
+``scripts/fit_mesh_points.py``). The outline ("edge") points come from the head's
+silhouette where the photo's background is plain (:func:`silhouette`: the edge nearest
+to where the base head, laid onto the feature points, puts them), else from the face
+mesh's outline (the cheeks at the mouth) or from that laid-on base head (the top and
 sides of the head, the neck).
 
 The profile points: without a profile photo (the usual phone photo), from the base head
@@ -42,7 +45,8 @@ from .landmarks import KnownDistance, Landmarks, ViewLandmarks
 from .projections import neutral_points, project, rest_alpha
 from .reference import points_for
 
-#: Face-mesh vertex (MediaPipe's 468-point topology) of each frontal feature point.
+#: Face-mesh vertex (MediaPipe's 468-point topology) nearest by anatomy to each frontal
+#: feature point: the centre of its fitted combination (:func:`mesh_point_table`).
 #: 8 is on the nose bridge at the height of the upper eyelid creases (the sellion;
 #: 168 lies at the eye corners' height), 4 the nose tip, 98/327 the wings' outer base,
 #: 33/133/362/263 the eye corners, 61/291 the lip corners, 0/17 the outer lip
@@ -172,8 +176,8 @@ def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, MeshPoint]:
     (:data:`MESH_VERTEX`, the first) plus its nearest mesh neighbours with small ridge-
     regularized weights; the script prints the figures on separate test renders. They
     move each point from MediaPipe's definition (trained on real faces) to the bundled
-    head's reference vertex, by 1-3 mm on a face. Without the file: the anatomical
-    vertex alone.
+    head's reference vertex (by up to 4.5 mm on the astronaut photo). Without the file:
+    the anatomical vertex alone.
     """
     if not path.is_file():
         return {n: MeshPoint((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
