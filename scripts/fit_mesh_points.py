@@ -155,8 +155,10 @@ def errors(meshes: np.ndarray, truths: dict[str, np.ndarray], table: dict, size:
     return {n: np.hypot(*(np.array(v) - truths[n]).T) * 512.0 / size for n, v in out.items()}
 
 
-def write(table: dict, path: Path, header: str) -> None:
-    lines = [header]
+def write(table: dict, path: Path, header: str, fitted_for: dict[str, np.ndarray]) -> None:
+    lines = [header, "", "# the head's frontal feature points, cm (see "
+             "festvis.individualize.auto.table_for)", "[fitted_for]"]
+    lines += [f"{n} = [{p[0]:.4f}, {p[1]:.4f}]" for n, p in fitted_for.items()]
     for name, m in table.items():
         lines += ["", f"[{name}]", f"vertices = [{', '.join(str(v) for v in m.vertices)}]",
                   f"weights = [{', '.join(f'{w:.5f}' for w in m.weights)}]",
@@ -208,7 +210,12 @@ def main() -> None:
         print(f"    {n:<18} {np.median(e_single[n]):6.2f} -> {np.median(e_fit[n]):5.2f} "
               f"(max {e_single[n].max():5.2f} -> {e_fit[n].max():5.2f})")
     if not args.check:
-        write(table, OUT, HEADER.format(train=args.train, nb=NEIGHBOURS, ridge=RIDGE))
+        from festvis.individualize.build import reference_positions
+        from festvis.individualize.projections import neutral_points
+
+        _, proj = reference_positions(base, neutral_points(base), "right")
+        write(table, OUT, HEADER.format(train=args.train, nb=NEIGHBOURS, ridge=RIDGE),
+              {n: proj["front"][n] for n in MESH_VERTEX})
         print(f"wrote {OUT}")
 
 

@@ -95,6 +95,25 @@ def test_the_fitted_mesh_points_follow_the_mesh_under_a_similarity():
         assert np.allclose(after[n], s * rot @ before[n] + shift, atol=1e-6), n
 
 
+def test_the_fitted_table_is_only_used_for_the_head_it_was_fitted_for(model):
+    """The bundled head gets the fitted table; another head (the procedural one that was
+    bundled until issue 13) the anatomical vertices and a note saying why."""
+    from festvis.individualize.auto import MESH_VERTEX, mesh_point_table, table_for
+    from festvis.individualize.build import reference_positions
+    from festvis.individualize.projections import neutral_points
+
+    def front(m):
+        return reference_positions(m, neutral_points(m), "right")[1]["front"]
+
+    table, note = table_for(front(model))
+    assert note is None and table == mesh_point_table()
+    other = load_model(Path(__file__).parent / "data" / "procedural_head_2026-12-16.npz")
+    table, note = table_for(front(other))
+    assert "fitted for another base head" in note and "mm RMS" in note
+    assert {n: m.vertices for n, m in table.items()} == {n: (k,) for n, k in
+                                                         MESH_VERTEX.items()}
+
+
 def test_a_bad_mesh_point_file_is_a_model_error(tmp_path):
     from festvis.errors import ModelError
     from festvis.individualize.auto import MESH_POINTS_FILE, mesh_point_table

@@ -209,6 +209,44 @@ def face_forward(points: np.ndarray) -> np.ndarray:
     return n[:2]
 
 
+#: A fitted table applies to a base head whose frontal feature points (cm) lie within this
+#: RMS of those it was fitted for (its ``[fitted_for]`` section).
+FITTED_FOR_MM = 1.0
+
+
+@cache
+def _fitted_for(path: Path = MESH_POINTS_FILE) -> dict[str, np.ndarray]:
+    """The frontal feature points (x, y) cm of the head the table was fitted for."""
+    if not path.is_file():
+        return {}
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    return {n: np.asarray(v, dtype=float) for n, v in data.get("fitted_for", {}).items()}
+
+
+def table_for(base_front: dict[str, np.ndarray], path: Path = MESH_POINTS_FILE
+              ) -> tuple[dict[str, MeshPoint], str | None]:
+    """The mesh-point table for a base head with frontal projections ``base_front`` (cm).
+
+    The fitted table when its head's feature points lie within :data:`FITTED_FOR_MM`
+    (RMS) of this one's, else the anatomical vertices alone and a note saying why (a
+    fit learns where one head's reference vertices lie relative to the mesh).
+    """
+    anatomical = {n: MeshPoint((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
+    ref = _fitted_for(path)
+    if not ref or any(n not in base_front for n in ref):
+        return anatomical, ("no fitted face-mesh combinations for this head: the anatomical "
+                            "mesh vertices are used")
+    d = np.array([np.subtract(base_front[n], ref[n]) for n in ref]) * 10.0
+    rms = float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+    if rms > FITTED_FOR_MM:
+        return anatomical, (f"the face-mesh combinations were fitted for another base head "
+                            f"(its feature points {rms:.1f} mm RMS from this one's): the "
+                            "anatomical mesh vertices are used (scripts/fit_mesh_points.py "
+                            "fits the bundled head)")
+    return mesh_point_table(path), None
+
+
 def mesh_reference_points(mesh: FaceMesh, table: dict[str, MeshPoint] | None = None
                           ) -> dict[str, np.ndarray]:
     """The frontal feature points (x, y) px of ``table`` (:func:`mesh_point_table`) on
@@ -322,8 +360,10 @@ def frontal_points(model, image: np.ndarray, mesh: FaceMesh
     neutral = neutral_points(model)
     _, base_proj = reference_positions(model, neutral, "right")
     base_front = base_proj["front"]
-    pts = mesh_reference_points(mesh)
-    sources = {n: f"face mesh around vertex {k} (fitted combination)"
+    table, unfitted = table_for(base_front)
+    pts = mesh_reference_points(mesh, table)
+    sources = {n: f"face mesh vertex {k}" if unfitted else
+               f"face mesh around vertex {k} (fitted combination)"
                for n, k in MESH_VERTEX.items()}
     to_px, s = _base_to_front_px(base_front, pts)
     mask = silhouette(image)
@@ -645,7 +685,7 @@ def auto_landmarks(model, front_photo: np.ndarray, profile_photo: np.ndarray | N
     mesh = find_face_mesh(img, source=source)
     pts, sources, base_front = frontal_points(model, img, mesh)
     h, w = img.shape[:2]
-    notes: list[str] = []
+    notes: list[str] = [n for n in (table_for(base_front)[1],) if n]
     cm_per_px = _frontal_scale(pts, base_front, known_distance)
     front_cm = _to_cm(pts, cm_per_px)
     extra = {"lip_upper_inner_mid": mesh.points[INNER_LIPS[0], :2],
