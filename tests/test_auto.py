@@ -192,6 +192,31 @@ def test_frontal_points_on_a_render_of_the_bundled_head(model, bundled_render):
     assert found.sources["head_top"] == "silhouette"
 
 
+def test_the_fitted_points_hold_on_test_renders_of_posed_lit_heads(model):
+    """The first 12 TEST renders of scripts/fit_mesh_points.py (deformed, turned up to 6
+    degrees, tinted, lit; none of them trained on): the figures its README paragraph gives."""
+    _require_runtime()
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("fit_mesh_points",
+                                                  REPO / "scripts" / "fit_mesh_points.py")
+    fit = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fit)
+    from festvis.individualize.auto import MESH_VERTEX, MeshPoint, mesh_point_table
+
+    seeds = range(10_000, 10_012)
+    meshes, truths, _ = fit.collect(model, seeds)
+    size = np.array([fit.random_case(np.random.default_rng(s))["size"] for s in seeds])
+    e = np.concatenate(list(fit.errors(meshes, truths, mesh_point_table(), size).values()))
+    single = {n: MeshPoint((k,), (1.0,)) for n, k in MESH_VERTEX.items()}
+    e0 = np.concatenate(list(fit.errors(meshes, truths, single, size).values()))
+    print(f"median {np.median(e):.2f} px, 95% {np.percentile(e, 95):.2f} px "
+          f"(anatomical {np.median(e0):.2f}, {np.percentile(e0, 95):.2f})")
+    # measured on all 80: median 1.00 px, 95% 2.75 px (anatomical vertices 4.17, 7.67)
+    assert np.median(e) < 1.5 and np.percentile(e, 95) < 4.0
+    assert np.median(e) < 0.5 * np.median(e0)
+
+
 def test_the_astronaut_smiles_with_an_open_mouth_and_is_neutralized(model, astronaut):
     _require_runtime()
     from festvis.individualize.auto import auto_landmarks
