@@ -91,10 +91,15 @@ def work(config: ItemConfig, outdir: str, debug: bool = False) -> tuple[str, Any
 
 
 def _init_worker(outdir: str | None = None, parent: int | None = None) -> None:
-    """Start each worker process: one BLAS thread (the pool provides the parallelism),
-    tied to the life of the batch process ``parent``, holding ``outdir``'s worker lock."""
+    """Start each worker process: one BLAS thread and llvmpipe drawing on the worker's
+    own thread (the pool provides the parallelism; llvmpipe's raster threads would only
+    add their hand-over cost), tied to the life of the batch process ``parent``, holding
+    ``outdir``'s worker lock."""
+    from ..render.parallel import one_raster_thread
+
     for name in _THREAD_VARIABLES:
         os.environ[name] = "1"
+    one_raster_thread()
     if parent is not None:
         die_with_parent(parent)
     if outdir is not None:

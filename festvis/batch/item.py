@@ -2,9 +2,10 @@
 
 :func:`make_item` is a plain function of an :class:`~festvis.batch.config.ItemConfig`
 and the output directory; it runs the same in the main process, in a process-pool
-worker and on a Dask worker. Each output is written atomically; the record goes
-last. If anything fails, the item's outputs are removed so that nothing half-made
-remains, and the error propagates.
+worker and on a Dask worker. Each item is drawn by one rendering process (no render
+helpers): the batch's jobs use the cores, and jobs x helpers would oversubscribe them.
+Each output is written atomically; the record goes last. If anything fails, the item's
+outputs are removed so that nothing half-made remains, and the error propagates.
 
 Conditions
 ----------
@@ -181,7 +182,7 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
                 result = render_curves(curves, model, video, audio=wav, view=config.view,
                                        size=(config.width, config.height),
                                        backend=config.backend, encoder=encoder_settings(),
-                                       quiet=quiet, **look)
+                                       quiet=quiet, processes=1, **look)
             files["video"] = FileEntry.of(outdir, video)
             if wav is not None:
                 files["wav"] = FileEntry.of(outdir, wav)

@@ -38,6 +38,7 @@ from ..options import check_limits
 from ..progress import progress
 from .base import DEFAULT_BACKEND, create_renderer
 from .camera import frame_camera
+from .parallel import FrameJob, helper_count, one_raster_thread, parallel_frames, render_frames
 from .scene import LinearMeshNormals, Scene
 from .video import (
     Audio,
@@ -252,25 +253,32 @@ def model_scene(model, options: RenderOptions | None = None) -> Scene:
 
 
 def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, *,
-                quiet: bool = True, desc: str = "rendering") -> Iterator[np.ndarray]:
-    """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6)."""
+                quiet: bool = True, desc: str = "rendering",
+                processes: int | None = 1) -> Iterator[np.ndarray]:
+    """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6).
+
+    ``processes``: rendering processes, this one included (see
+    :mod:`festvis.render.parallel`); ``None`` chooses from the number of frames and
+    cores. The frames are the same bytes for any number.
+    """
     alpha = np.asarray(alpha, dtype=float)
     if alpha.ndim != 2 or alpha.shape[1] != 6:
         raise UsageError(f"alpha must be a (T, 6) array, got shape {alpha.shape}")
-    scene = model_scene(model, options)
-    backend = (options or RenderOptions()).backend
-    normals = mesh_normals(model)
-    with create_renderer(scene, backend) as renderer:
-        chunks = range(0, len(alpha), CHUNK_FRAMES)
+    job = FrameJob(scene=model_scene(model, options),
+                   backend=(options or RenderOptions()).backend,
+                   mean=np.asarray(model.render_mean), basis=np.asarray(model.render_basis),
+                   normals=mesh_normals(model), alpha=alpha)
+    helpers = helper_count(len(alpha), processes)
+    frames = parallel_frames(job, helpers) if helpers else _serial_frames(job)
+    yield from progress(frames, total=len(alpha), desc=desc, quiet=quiet, unit="frame")
 
-        def frames() -> Iterator[np.ndarray]:
-            for start in chunks:
-                block = alpha[start:start + CHUNK_FRAMES]
-                verts = model.render_vertices(block)
-                for a, v in zip(block, verts, strict=True):
-                    yield renderer.render(v, normals(a))
 
-        yield from progress(frames(), total=len(alpha), desc=desc, quiet=quiet, unit="frame")
+def _serial_frames(job: FrameJob) -> Iterator[np.ndarray]:
+    """Every frame of ``job``, drawn in this process, :data:`CHUNK_FRAMES` at a time."""
+    with create_renderer(job.scene, job.backend) as renderer:
+        for start in range(0, job.n_frames, CHUNK_FRAMES):
+            yield from render_frames(job, renderer,
+                                     range(start, min(job.n_frames, start + CHUNK_FRAMES)))
 
 
 _NORMALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -365,7 +373,8 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
                      options: RenderOptions | None = None,
                      encoder: EncoderSettings | None = None,
                      quiet: bool = False, start: float = 0.0,
-                     end: float | None = None, overlap: bool = True) -> RenderResult:
+                     end: float | None = None, overlap: bool = True,
+                     processes: int | None = None) -> RenderResult:
     """Render parameter frames ``alpha`` (T, 6) at ``fps`` to ``out``, with ``audio``.
 
     Parameters
@@ -394,6 +403,12 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         Encode on a writer thread while the next frames render (the default; see
         :class:`~festvis.render.video.FrameWriter`); ``False`` is the serial pipeline,
         kept for the benchmark. The same bytes either way.
+    processes
+        Rendering processes, this one included (:mod:`festvis.render.parallel`):
+        ``None`` (the default) uses one per core for a video of 10 s or more and this
+        process alone for a shorter one; 1 never starts another. This process then
+        draws on its own thread (``LP_NUM_THREADS=0``, unless the environment sets it),
+        as the helpers do: the processes use the cores. The same bytes for any number.
 
     Returns
     -------
@@ -422,8 +437,7 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     if start or end is not None:
         frames_alpha, decoded, timeline = _cut(frames_alpha, decoded, timeline, start, end,
                                                notes)
-    frames = (iter_rgba_frames(model, frames_alpha, options, quiet=quiet) if options.transparent
-              else iter_frames(model, frames_alpha, options, quiet=quiet))
+    frames = _video_frames(model, frames_alpha, options, quiet, processes)
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
                      n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
                      alpha=options.transparent) as writer:
@@ -433,12 +447,25 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)
 
 
+def _video_frames(model, alpha: np.ndarray, options: RenderOptions, quiet: bool,
+                  processes: int | None) -> Iterator[np.ndarray]:
+    """The frames of :func:`render_animation`: RGBA ones drawn twice for a transparent
+    background, else RGB ones, by helper processes too for a long video (then on one
+    raster thread each)."""
+    if options.transparent:
+        return iter_rgba_frames(model, alpha, options, quiet=quiet)
+    if helper_count(len(alpha), processes):
+        one_raster_thread()
+    return iter_frames(model, alpha, options, quiet=quiet, processes=processes)
+
+
 def render_curves(curves, model, out: str | os.PathLike[str], *,
                   audio: str | os.PathLike[str] | Audio | None = None, view: str = "front",
                   size: tuple[int, int] = (640, 480), backend: str = DEFAULT_BACKEND,
                   background: tuple[float, float, float] = (1.0, 1.0, 1.0),
                   antialias: str = "fxaa", samples: int = 4,
-                  encoder: EncoderSettings | None = None, quiet: bool = False) -> RenderResult:
+                  encoder: EncoderSettings | None = None, quiet: bool = False,
+                  processes: int | None = None) -> RenderResult:
     """Render :class:`~festvis.curves.Curves` to a video (or GIF / PNG frames).
 
     The audio defaults to the utterance's own (``curves.utterance.audio``), if any.
@@ -452,7 +479,7 @@ def render_curves(curves, model, out: str | os.PathLike[str], *,
                             backend=backend, antialias=antialias, samples=samples)
     return render_animation(model, np.asarray(curves.alpha), float(curves.fps), out,
                             segments_end=segments_end, audio=audio, options=options,
-                            encoder=encoder, quiet=quiet)
+                            encoder=encoder, quiet=quiet, processes=processes)
 
 
 def render_still(model, alpha: np.ndarray | None = None,

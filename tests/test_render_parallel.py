@@ -1,0 +1,102 @@
+"""One video drawn by several processes (festvis.render.parallel): the same bytes as by
+one, whoever draws which frame, also when a helper dies on the way."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from festvis.render import RenderOptions, render_animation
+from festvis.render import parallel as par
+from festvis.render.video import EncoderSettings
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+ENCODER = EncoderSettings(threads=1)  # reproducible bytes
+OPTIONS = RenderOptions(size=(160, 120))
+
+
+@pytest.fixture(scope="module")
+def model():
+    from festvis.model import load_model
+
+    return load_model()
+
+
+def _alpha(model, n: int) -> np.ndarray:
+    rng = np.random.default_rng(11)
+    return np.asarray(model.viseme_alpha)[rng.integers(0, len(model.viseme_alpha), n)]
+
+
+def _video(model, alpha, path, processes):
+    render_animation(model, alpha, 25.0, path, options=OPTIONS, encoder=ENCODER, quiet=True,
+                     processes=processes)
+    return path.read_bytes()
+
+
+def _count_helper_frames(monkeypatch, *, odd_to_helpers: bool = True, kill_after=None):
+    """Odd chunks are left to the helpers (this process never claims them); count the
+    frames that came from a helper; optionally kill the helper after some frames."""
+    counts = {"helper": 0, "drawn_here": 0}
+    claim, frame = par._Team.claim_for_me, par._Team.frame
+
+    def claim_for_me(self, chunk):
+        return False if odd_to_helpers and chunk % 2 else claim(self, chunk)
+
+    def counted(self, k, chunk):
+        if kill_after is not None and counts["helper"] == kill_after:
+            for helper in self.helpers:
+                helper.proc.kill()
+                helper.proc.wait()
+        got = frame(self, k, chunk)
+        counts["helper" if got is not None else "drawn_here"] += 1
+        return got
+
+    monkeypatch.setattr(par._Team, "claim_for_me", claim_for_me)
+    monkeypatch.setattr(par._Team, "frame", counted)
+    return counts
+
+
+def test_helpers_draw_the_same_bytes(model, tmp_path, monkeypatch):
+    alpha = _alpha(model, 5 * par.CHUNK + 3)  # a short last chunk
+    alone = _video(model, alpha, tmp_path / "one.mp4", processes=1)
+    counts = _count_helper_frames(monkeypatch)
+    together = _video(model, alpha, tmp_path / "two.mp4", processes=2)
+    assert counts["helper"] >= 2 * par.CHUNK  # the helper drew the odd chunks at least
+    assert counts["drawn_here"] == 0
+    assert together == alone
+
+
+def test_a_helper_that_dies_leaves_its_frames_to_this_process(model, tmp_path, monkeypatch):
+    alpha = _alpha(model, 4 * par.CHUNK)
+    alone = _video(model, alpha, tmp_path / "one.mp4", processes=1)
+    counts = _count_helper_frames(monkeypatch, kill_after=3)
+    together = _video(model, alpha, tmp_path / "two.mp4", processes=2)
+    assert counts["helper"] >= 3 and counts["drawn_here"] > 0
+    assert together == alone
+
+
+def test_how_many_helpers():
+    assert par.helper_count(10_000, processes=1) == 0
+    assert par.helper_count(10, processes=3) == 2
+    assert par.helper_count(par.MIN_FRAMES - 1) == 0  # a short video: this process alone
+    assert par.helper_count(par.MIN_FRAMES) == min(par.cores(), par.MAX_HELPERS + 1) - 1
+
+
+def test_helper_error_is_a_warning_and_the_frames_still_come(model, tmp_path, monkeypatch):
+    """A helper that cannot draw (here: a job it cannot read) reports one line; this
+    process draws everything itself."""
+    alpha = _alpha(model, 2 * par.CHUNK)
+    alone = _video(model, alpha, tmp_path / "one.mp4", processes=1)
+    broken = par.SharedFrames.__init__
+
+    def init(self, job, helpers, fd=None, size=None):
+        broken(self, job, helpers, fd, size)
+        if self.owner:
+            self.map[self.job_offset:self.job_offset + 4] = b"junk"  # not a pickle
+
+    monkeypatch.setattr(par.SharedFrames, "__init__", init)
+    _count_helper_frames(monkeypatch)
+    with pytest.warns(RuntimeWarning, match="render helper 0 failed"):
+        together = _video(model, alpha, tmp_path / "two.mp4", processes=2)
+    assert together == alone
