@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
 import numpy as np
 
@@ -83,7 +83,8 @@ def compose(frames: Sequence[np.ndarray], labels: Sequence[str], grid: GridLayou
     ----------
     frames
         One (H, W, 3) uint8 image per model, H, W = ``grid.cell`` (height, width swapped:
-        ``cell`` is (width, height)).
+        ``cell`` is (width, height)); views (a renderer's read-back buffer) will do:
+        they are copied.
     labels
         The models' names, one per frame.
     footer
@@ -92,26 +93,42 @@ def compose(frames: Sequence[np.ndarray], labels: Sequence[str], grid: GridLayou
     Returns
     -------
     numpy.ndarray
-        (grid.size[1], grid.size[0], 3) uint8.
+        (grid.size[1], grid.size[0], 3) uint8, a fresh array.
     """
     cw, ch = grid.cell
-    width, height = grid.size
-    out = np.zeros((height, width, 3), np.uint8)
-    out[:] = BAND_BG
-    for k, (frame, label) in enumerate(zip(frames, labels, strict=True)):
-        f = np.asarray(frame)
-        if f.shape[:2] != (ch, cw):
-            raise ValueError(f"frame {k} is {f.shape[1]}x{f.shape[0]}, the grid's cells are "
-                             f"{cw}x{ch}")
+    frames = [np.asarray(f) for f in frames]
+    if len(frames) != len(labels):
+        raise ValueError(f"{len(frames)} frames for {len(labels)} labels")
+    for k, frame in enumerate(frames):
+        if frame.shape[:2] != (ch, cw):
+            raise ValueError(f"frame {k} is {frame.shape[1]}x{frame.shape[0]}, the grid's "
+                             f"cells are {cw}x{ch}")
+    # the bands are drawn once per video (:func:`_background`); a frame is a copy of them
+    # with the cells and the footer put in
+    out = _background(grid, tuple(labels)).copy()
+    for k, frame in enumerate(frames):
         r, c = divmod(k, grid.cols)
-        y0 = r * (ch + grid.label_h)
-        x0 = c * cw
-        out[y0:y0 + grid.label_h, x0:x0 + cw] = _band(cw, grid.label_h, label)
-        out[y0 + grid.label_h:y0 + grid.label_h + ch, x0:x0 + cw] = f[..., :3]
+        y0 = r * (ch + grid.label_h) + grid.label_h
+        out[y0:y0 + ch, c * cw:(c + 1) * cw] = frame[..., :3]
     if grid.footer_h:
         y0 = grid.rows * (ch + grid.label_h)
         out[y0:y0 + grid.footer_h, :grid.cols * cw] = _band(grid.cols * cw, grid.footer_h,
                                                              footer)
+    return out
+
+
+@lru_cache(maxsize=4)
+def _background(grid: GridLayout, labels: tuple[str, ...]) -> np.ndarray:
+    """The grid without its pictures: the band colour everywhere and every cell's name band."""
+    cw = grid.cell[0]
+    width, height = grid.size
+    out = np.empty((height, width, 3), np.uint8)
+    out[:] = BAND_BG
+    for k, label in enumerate(labels):
+        r, c = divmod(k, grid.cols)
+        y0 = r * (grid.cell[1] + grid.label_h)
+        out[y0:y0 + grid.label_h, c * cw:(c + 1) * cw] = _band(cw, grid.label_h, label)
+    out.setflags(write=False)
     return out
 
 

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import PLOT_MEASURES
+from .beside import Beside
 from .comparison import Comparison
 from .html import Figure, Page, render_page
 from .outdir import atomic_directory
@@ -105,7 +106,8 @@ def report_json(comp: Comparison, files: list[str]) -> str:
     return json.dumps(_jsonable(doc), indent=1, ensure_ascii=False, allow_nan=False) + "\n"
 
 
-def _plots(comp: Comparison, plot_dir: Path, sound=None) -> list[Figure]:
+def _plot_specs(comp: Comparison, plot_dir: Path, sound=None) -> tuple[list, list[Figure]]:
+    """The two plots' :func:`plot_series` arguments (plain data), and their page figures."""
     from ..model.measures import measure_alpha
 
     utt = comp.utterance
@@ -129,12 +131,16 @@ def _plots(comp: Comparison, plot_dir: Path, sound=None) -> list[Figure]:
         from ..wav import read_mono
 
         wave = Wave(*read_mono(sound))
-    plot_series(plot_dir / "parameters", PARAMS, p_series, spans, keyframes=keyframes_p,
-                reference=ref_series, title=f"{title}: articulatory parameters", wave=wave)
-    plot_series(plot_dir / "measures", PLOT_MEASURES, m_series, spans, keyframes=keyframes_m,
-                reference=ref_series, units={m: "mm" for m in PLOT_MEASURES},
-                title=f"{title}: geometric measures", wave=wave)
-    return [
+    specs = [
+        ((plot_dir / "parameters", PARAMS, p_series, spans),
+         {"keyframes": keyframes_p, "reference": ref_series,
+          "title": f"{title}: articulatory parameters", "wave": wave}),
+        ((plot_dir / "measures", PLOT_MEASURES, m_series, spans),
+         {"keyframes": keyframes_m, "reference": ref_series,
+          "units": {m: "mm" for m in PLOT_MEASURES}, "title": f"{title}: geometric measures",
+          "wave": wave}),
+    ]
+    return specs, [
         Figure("plots/parameters.svg", "The six articulatory parameters of every model, with "
                "the key frames (circles) and the phone segmentation"
                + (", under the waveform of the recording." if sound is not None else "."),
@@ -144,6 +150,12 @@ def _plots(comp: Comparison, plot_dir: Path, sound=None) -> list[Figure]:
                "values at the key frames.",
                [("PNG", "plots/measures.png"), ("SVG", "plots/measures.svg")]),
     ]
+
+
+def draw_plots(specs: list) -> None:
+    """Draw and write every plot of :func:`_plot_specs` (run beside the video)."""
+    for args, kwargs in specs:
+        plot_series(*args, **kwargs)
 
 
 def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bool = True,
@@ -188,19 +200,25 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
 
         for r in comp.runs:
             put(f"curves/{safe_name(r.label)}.csv", curves_csv(r.curves, comp.head))
-        figures = _plots(comp, tmp / "plots", sound)
+        specs, figures = _plot_specs(comp, tmp / "plots", sound)
         files += ["plots/parameters.png", "plots/parameters.svg", "plots/measures.png",
                   "plots/measures.svg"]
         notes = list(comp.notes)
         video_src, video_note = None, ""
-        if video:
-            from .video import write_side_by_side
+        # the plots are drawn in a second process while this one renders the video (on
+        # two cores the two take about as long as the video alone)
+        with Beside(draw_plots, specs, enabled=video) as plots:
+            if video:
+                from .video import write_side_by_side
 
-            _, vnotes = write_side_by_side(
-                tmp / VIDEO_NAME, comp.head, labels, [r.video_curves.alpha for r in comp.runs],
-                comp.utterance.segments, fps=comp.fps, cell=cell, audio=sound, view=view,
-                framing=framing, backend=backend, quiet=quiet)
-            notes += vnotes
+                _, vnotes = write_side_by_side(
+                    tmp / VIDEO_NAME, comp.head, labels,
+                    [r.video_curves.alpha for r in comp.runs], comp.utterance.segments,
+                    fps=comp.fps, cell=cell, audio=sound, view=view, framing=framing,
+                    backend=backend, quiet=quiet)
+                notes += vnotes
+            plots.wait()
+        if video:
             video_src = VIDEO_NAME
             files.append(VIDEO_NAME)
             video_note = ("One head per model, same frames; the band under the heads names "

@@ -9,8 +9,9 @@ the video lasts as long as the longer of the segmentation and the audio.
 
 from __future__ import annotations
 
+import contextlib
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -97,8 +98,6 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     (Path, list of str)
         The written file and notes (audio/segment mismatch, ...).
     """
-    from ..render.animate import CHUNK_FRAMES, mesh_normals
-    from ..render.base import create_renderer
     from ..render.video import FrameWriter, plan_timeline, read_audio
 
     notes: list[str] = []
@@ -110,25 +109,52 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
         notes.append(msg)
     grid = layout(len(labels), cell)
     scene = head_scene(model, (int(cell[0]), int(cell[1])), view, framing)
-    normals = mesh_normals(model)  # per frame a quadratic form in alpha, not from the mesh
     n = timeline.n_frames
-    with create_renderer(scene, backend) as renderer, \
-            FrameWriter(target, fps=fps, size=grid.size, audio=sound, n_frames=n) as writer:
-
-        def grid_frames():
-            for start in range(0, n, CHUNK_FRAMES):
-                ks = np.arange(start, min(n, start + CHUNK_FRAMES))
-                # each model's rows of the chunk (holding the last pose), vertices in one
-                # matrix product per model
-                rows = [np.asarray(a, dtype=float)[np.minimum(ks, len(a) - 1)] for a in alphas]
-                verts = [model.render_vertices(r) for r in rows]
-                for j, k in enumerate(ks):
-                    frames = [renderer.render(v[j], normals(r[j]))
-                              for v, r in zip(verts, rows, strict=True)]
-                    yield compose(frames, labels, grid, phone_at(segments, k / fps))
-
-        for frame in progress(grid_frames(), total=n, desc="side-by-side", quiet=quiet,
-                              unit="frame"):
+    with FrameWriter(target, fps=fps, size=grid.size, audio=sound, n_frames=n) as writer, \
+            contextlib.closing(grid_cells(model, scene, alphas, n, backend,
+                                          cols=grid.cols)) as cells:
+        frames = (compose(c, labels, grid, phone_at(segments, k / fps))
+                  for k, c in enumerate(cells))
+        for frame in progress(frames, total=n, desc="side-by-side", quiet=quiet, unit="frame"):
             writer.append(frame, copy=False)  # compose makes a fresh array
         notes += writer.notes
     return Path(target), notes
+
+
+def grid_cells(model, scene, alphas: Sequence[np.ndarray], n_frames: int,
+               backend: str = "moderngl", *, cols: int = 2) -> Iterator[list[np.ndarray]]:
+    """Each video frame's heads, one (H, W, 3) image per trajectory in ``alphas``.
+
+    With the moderngl backend all heads of a frame are drawn in one pass into one
+    framebuffer (:class:`festvis.render.moderngl_backend.GridRenderer`, ``cols``
+    cells to a row: one upload, one antialiasing pass and one read-back per frame);
+    the images are then views into its read-back buffer, valid until the next frame
+    is asked for. Other backends render each head on its own. Vertices come in one
+    matrix product per model per :data:`~festvis.render.animate.CHUNK_FRAMES` frames,
+    normals as a quadratic form in alpha; a trajectory shorter than ``n_frames``
+    holds its last pose.
+    """
+    from ..render.animate import CHUNK_FRAMES, mesh_normals
+    from ..render.base import create_renderer
+
+    normals = mesh_normals(model)  # per frame a quadratic form in alpha, not from the mesh
+    alphas = [np.asarray(a, dtype=float) for a in alphas]
+    if backend == "moderngl":
+        from ..render.moderngl_backend import GridRenderer
+
+        renderer = GridRenderer(scene, len(alphas), cols)
+
+        def draw(vs, ns):
+            return renderer.render_cells(vs, ns)
+    else:
+        renderer = create_renderer(scene, backend)
+
+        def draw(vs, ns):
+            return [renderer.render(v, nr) for v, nr in zip(vs, ns, strict=True)]
+    with renderer:
+        for start in range(0, n_frames, CHUNK_FRAMES):
+            ks = np.arange(start, min(n_frames, start + CHUNK_FRAMES))
+            rows = [a[np.minimum(ks, len(a) - 1)] for a in alphas]
+            verts = [model.render_vertices(r) for r in rows]
+            for j in range(len(ks)):
+                yield draw([v[j] for v in verts], [normals(r[j]) for r in rows])

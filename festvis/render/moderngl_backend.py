@@ -505,11 +505,19 @@ class ModernGLRenderer(BaseRenderer):
         ctx.clear(*self._bg, 1.0, depth=1.0)
         if self._texture is not None:
             self._texture.use(0)
-        self._vao.render()
+        self._draw_mesh()
         if self._draw_fbo is not self._single_fbo:
             ctx.copy_framebuffer(self._single_fbo, self._draw_fbo)  # MSAA resolve
         if self._fxaa_mark is not None:
             self._fxaa(vertices)
+        return self._read()
+
+    def _draw_mesh(self) -> None:
+        """The draw call(s) of the mesh, into the bound framebuffer (a hook for the grid)."""
+        self._vao.render()
+
+    def _read(self) -> np.ndarray:
+        """Read the finished frame back: the caller's own (H, W, 3) array, row 0 at the top."""
         # read into the renderer's own buffer (allocated once), then one copy, flipped
         # (GL rows start at the bottom), which is the caller's to keep
         self._read_fbo.read_into(self._readback, components=3, alignment=1)
@@ -533,8 +541,11 @@ class ModernGLRenderer(BaseRenderer):
         ctx.depth_func = "<"
         ctx.scissor = None
 
-    def _pixel_rect(self, vertices: np.ndarray) -> tuple[int, int, int, int] | None:
+    def _pixel_rect(self, vertices: np.ndarray, size: tuple[int, int] | None = None
+                    ) -> tuple[int, int, int, int] | None:
         """GL scissor box (x, y from the bottom, w, h) around the projected vertices + 2 px.
+
+        In a frame of ``size`` (default: the scene's).
 
         The eight corners of the vertices' bounding box are projected, not every vertex
         (a thousandth of the work, which took 1-3 ms a frame): the box of the projected
@@ -546,14 +557,17 @@ class ModernGLRenderer(BaseRenderer):
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
                             for z in (lo[2], hi[2])], dtype=np.float32)
-        rect = self._project_rect(corners)
+        rect = self._project_rect(corners, size)
         if rect == "behind":
-            rect = self._project_rect(vertices)
+            rect = self._project_rect(vertices, size)
         return None if rect == "behind" else rect
 
-    def _project_rect(self, points: np.ndarray):
-        """Scissor box of ``points`` (N, 3): a box, None (off screen) or "behind" (some w <= 0)."""
-        width, height = self.scene.size
+    def _project_rect(self, points: np.ndarray, size: tuple[int, int] | None = None):
+        """Scissor box of ``points`` (N, 3): a box, None (off screen) or "behind" (some w <= 0).
+
+        In a frame of ``size`` = (width, height) px (default: the scene's).
+        """
+        width, height = size or self.scene.size
         clip = points @ self._mvp[:3, :3].T + self._mvp[:3, 3]
         w = points @ self._mvp[3, :3] + self._mvp[3, 3]
         front = w > 1e-6
@@ -599,3 +613,93 @@ class ModernGLRenderer(BaseRenderer):
                     self._textures.release(self._texture_key)
                     self._texture_key = None
             self._texture = None
+
+
+class GridRenderer(ModernGLRenderer):
+    """Several meshes of one scene side by side, drawn into one frame in one pass.
+
+    For ``festvis compare``'s video: one framebuffer holds ``n_cells`` cells of
+    ``scene.size`` each, ``cols`` to a row and ``gutter`` px apart. Each frame uploads
+    every cell's vertices at once, draws each cell's mesh in its own viewport (the
+    scene's camera, lights and texture: one shader program, one vertex array), runs
+    the antialiasing pass once over the whole grid and reads it back once, where a
+    renderer per cell would do all of that once per cell, and the cells would then be
+    copied into the grid.
+
+    A cell shows what a :class:`ModernGLRenderer` of ``scene`` shows for the same
+    vertices (``tests/test_compare_video.py`` states how closely): the viewport moves
+    the picture by whole pixels, and the gutter of background between the cells keeps
+    FXAA, which looks up to 5 px around a pixel, inside its cell. Only where a cell's
+    mesh reaches its border (the mouth close-up) does FXAA there see the gutter where a
+    single renderer sees its frame's edge pixels repeated.
+    """
+
+    name = "moderngl-grid"
+
+    def __init__(self, scene: Scene, n_cells: int, cols: int, gutter: int = 8) -> None:
+        import dataclasses
+
+        if n_cells < 1 or cols < 1 or gutter < 0:
+            raise ValueError("a grid needs at least one cell and one column, gutter >= 0")
+        cols = min(cols, n_cells)
+        rows = -(-n_cells // cols)
+        cw, ch = scene.size
+        width, height = cols * cw + (cols - 1) * gutter, rows * ch + (rows - 1) * gutter
+        self.cell_scene = scene
+        self.n_cells = n_cells
+        #: GL viewports (x, y from the bottom, w, h) of the cells, cell 0 at the top left
+        self.viewports = [((j % cols) * (cw + gutter), height - ch - (j // cols) * (ch + gutter),
+                           cw, ch) for j in range(n_cells)]
+        n = scene.n_vertices
+        grid = dataclasses.replace(
+            scene, size=(width, height), n_vertices=n * n_cells,
+            faces=np.concatenate([scene.faces + j * n for j in range(n_cells)]),
+            uv=None if scene.uv is None else np.tile(scene.uv, (n_cells, 1)))
+        super().__init__(grid)
+
+    def _setup_program(self, scene: Scene) -> None:
+        super()._setup_program(scene)
+        cam = self.cell_scene.camera  # each cell's projection has the cell's aspect
+        mvp = cam.projection_matrix(self.cell_scene.aspect) @ cam.view_matrix()
+        self._mvp = mvp.astype(np.float32)
+        self._prog["mvp"].write(mvp.T.astype("f4").tobytes())
+
+    def _draw_mesh(self) -> None:
+        ctx = self._ctx
+        count = 3 * len(self.cell_scene.faces)
+        for j, viewport in enumerate(self.viewports):
+            ctx.viewport = viewport
+            ctx.scissor = viewport  # nothing of a cell's mesh outside its cell
+            self._vao.render(vertices=count, first=j * count)
+        ctx.scissor = None
+        ctx.viewport = (0, 0, *self.scene.size)
+
+    def _pixel_rect(self, vertices: np.ndarray, size: tuple[int, int] | None = None):
+        n = self.cell_scene.n_vertices
+        rect = None
+        for j, (x, y, _, _) in enumerate(self.viewports):
+            box = super()._pixel_rect(vertices[j * n:(j + 1) * n], self.cell_scene.size)
+            if box is not None:
+                rect = _union(rect, (box[0] + x, box[1] + y, box[2], box[3]))
+        return rect
+
+    def _read(self) -> np.ndarray:
+        # no copy: the cells are copied out of this buffer by the caller
+        self._read_fbo.read_into(self._readback, components=3, alignment=1)
+        return self._readback[::-1]
+
+    def render_cells(self, vertices, normals) -> list[np.ndarray]:
+        """Render one mesh per cell; return one (H, W, 3) uint8 view per cell, row 0 at top.
+
+        ``vertices`` and ``normals``: one (V, 3) array per cell, in cm. The views look
+        into the renderer's read-back buffer, which the next call overwrites: copy
+        what is to be kept.
+        """
+        if len(vertices) != self.n_cells or len(normals) != self.n_cells:
+            raise ValueError(f"expected {self.n_cells} vertex and normal arrays, got "
+                             f"{len(vertices)} and {len(normals)}")
+        check = self.cell_scene.check_vertices
+        frame = self.render(np.concatenate([check(v) for v in vertices]),
+                            np.concatenate([check(v) for v in normals]))
+        height = self.scene.size[1]
+        return [frame[height - y - h:height - y, x:x + w] for x, y, w, h in self.viewports]

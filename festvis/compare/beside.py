@@ -1,0 +1,114 @@
+"""A job run in a second process while this one goes on: the report's plots beside the video.
+
+``festvis compare`` renders its video and draws its plots (matplotlib) at the same
+time, on the two cores of a small machine. A thread would not do: the renderer
+(moderngl) and matplotlib both hold Python's interpreter lock for most of their work,
+so one would wait for the other. The second process is a fresh interpreter
+(``python -c`` running :func:`_child_main`), never a fork: this process may hold an OpenGL
+context and other threads, which a forked child must not inherit; and unlike
+multiprocessing's "spawn" it does not import the caller's main script again, so a
+script calling the library needs no ``if __name__ == "__main__"`` guard. The job
+(a module-level function and plain-data arguments) goes to the child pickled on its
+standard input, with this process's ``sys.path``; the result or the exception comes
+back pickled on its standard output.
+
+Usage::
+
+    with Beside(draw_plots, specs) as job:   # starts the job
+        render_the_video()
+        job.wait()                           # its result, or its exception raised here
+
+Leaving the block by an exception ends the job (the child is killed); what it wrote is
+the caller's to remove (the report writes into a temporary directory).
+"""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+from collections.abc import Callable
+from typing import Any
+
+
+class Beside:
+    """Run ``fn(*args)`` in a second Python process; :meth:`wait` for its result.
+
+    ``fn`` must be a module-level function and ``args`` must pickle. With
+    ``enabled=False`` (or no Python executable to start) the job runs in this process
+    when :meth:`wait` is called, for when there is nothing to overlap it with.
+    """
+
+    def __init__(self, fn: Callable[..., Any], *args: Any, enabled: bool = True) -> None:
+        self._fn, self._args = fn, args
+        self._child: subprocess.Popen | None = None
+        self._done = False
+        if enabled and sys.executable:
+            job = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)
+            self._child = subprocess.Popen([sys.executable, "-c", _BOOT],
+                                           stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            try:
+                self._child.stdin.write(pickle.dumps(list(sys.path)) + job)
+                self._child.stdin.close()
+            except BrokenPipeError:  # the child is already gone: wait() says why
+                pass
+
+    def wait(self) -> Any:
+        """The job's result; its exception, if it raised one, is raised here."""
+        if self._done:
+            raise RuntimeError("the job's result was already taken")
+        self._done = True
+        if self._child is None:
+            return self._fn(*self._args)
+        reply = self._child.stdout.read()
+        self._child.stdout.close()
+        code = self._child.wait()
+        try:
+            status, value = pickle.loads(reply)
+        except Exception:
+            raise RuntimeError(f"the background job ({self._fn.__qualname__}) ended with exit "
+                               f"status {code} and no result") from None
+        if status == "error":
+            raise value
+        return value
+
+    def stop(self) -> None:
+        """End the job if it still runs (after an error here)."""
+        if self._child is not None and self._child.poll() is None:
+            self._child.kill()
+        if self._child is not None:
+            self._child.wait()
+            for pipe in (self._child.stdin, self._child.stdout):
+                if pipe is not None and not pipe.closed:
+                    pipe.close()
+
+    def __enter__(self) -> Beside:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is not None or not self._done:
+            self.stop()
+
+
+#: The child's first lines: this process's sys.path (so that festvis and the job's
+#: module import as here), then :func:`_child_main`.
+_BOOT = ("import pickle, sys; sys.path[:] = pickle.load(sys.stdin.buffer); "
+         "from festvis.compare.beside import _child_main; sys.exit(_child_main())")
+
+
+def _child_main() -> int:
+    """The child's side: read (fn, args), run, write ("ok"|"error", value)."""
+    stdout = sys.stdout.buffer
+    sys.stdout = sys.stderr  # whatever the job prints must not corrupt the reply
+    fn, args = pickle.load(sys.stdin.buffer)
+    try:
+        message: tuple[str, Any] = ("ok", fn(*args))
+    except BaseException as exc:  # every failure goes back to the parent, which raises it
+        message = ("error", exc)
+    try:
+        reply = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:  # an exception or result that does not pickle
+        reply = pickle.dumps(("error", RuntimeError(f"{message[0]}: {message[1]!r}")))
+    stdout.write(reply)
+    stdout.flush()
+    return 0

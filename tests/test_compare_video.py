@@ -1,0 +1,161 @@
+"""``festvis compare``'s video in one pass, and the plots drawn beside it.
+
+The grid of heads is drawn into one framebuffer (one upload, one FXAA pass, one
+read-back per frame: :class:`festvis.render.moderngl_backend.GridRenderer`); these
+tests hold it to what a renderer per model, composited, gives. Measured on the bundled
+head, four random corpus visemes: whole head (the default framing) at 160x120 and
+640x480, at most 1 level of 255 in 0.03 % of the pixels (a vertex whose window
+coordinate rounds differently once the viewport moves it); mouth close-up, where the
+mesh fills the cell, up to 74 levels on about 1 % of the pixels, all within 3 px of a
+cell's border (FXAA there sees the gutter between the cells, a single renderer its
+frame's edge repeated), and within 1 level elsewhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from festvis.compare.beside import Beside
+from festvis.errors import InputError
+from festvis.model import load_model
+
+
+@pytest.fixture(scope="module")
+def head():
+    return load_model()
+
+
+def _poses(head, n, seed=1):
+    rng = np.random.default_rng(seed)
+    visemes = np.asarray(head.viseme_alpha, dtype=float)
+    return visemes[rng.integers(0, len(visemes), n)]
+
+
+def _single(scene, head, poses):
+    from festvis.render.animate import mesh_normals
+    from festvis.render.moderngl_backend import ModernGLRenderer
+
+    normals = mesh_normals(head)
+    with ModernGLRenderer(scene) as r:
+        return [r.render(head.render_vertices(a[None])[0], normals(a)) for a in poses]
+
+
+def _grid(scene, head, poses, cols=2):
+    from festvis.render.animate import mesh_normals
+    from festvis.render.moderngl_backend import GridRenderer
+
+    normals = mesh_normals(head)
+    with GridRenderer(scene, len(poses), cols) as g:
+        cells = g.render_cells([head.render_vertices(a[None])[0] for a in poses],
+                               [normals(a) for a in poses])
+        return [c.copy() for c in cells]
+
+
+def _border(shape, width):
+    h, w = shape
+    yy, xx = np.mgrid[:h, :w]
+    return np.minimum.reduce([yy, xx, h - 1 - yy, w - 1 - xx]) < width
+
+
+@pytest.mark.parametrize("size", [(160, 120), (320, 240)])
+def test_one_pass_grid_cells_are_the_single_renderers_frames(head, size):
+    from festvis.compare.video import head_scene
+
+    scene = head_scene(head, size)
+    poses = _poses(head, 4)
+    for cell, single in zip(_grid(scene, head, poses), _single(scene, head, poses),
+                            strict=True):
+        assert cell.shape == single.shape == (size[1], size[0], 3)
+        diff = np.abs(cell.astype(int) - single.astype(int)).max(axis=2)
+        assert diff.max() <= 2
+        assert (diff > 0).mean() < 0.002
+        assert (single != single[0, 0]).any(axis=2).mean() > 0.1  # a head, not a blank
+
+
+def test_mouth_close_up_differs_only_at_the_cell_borders(head):
+    from festvis.compare.video import head_scene
+
+    scene = head_scene(head, (160, 120), framing="mouth")
+    poses = _poses(head, 3)
+    for cell, single in zip(_grid(scene, head, poses, cols=3), _single(scene, head, poses),
+                            strict=True):
+        diff = np.abs(cell.astype(int) - single.astype(int)).max(axis=2)
+        assert diff[~_border(diff.shape, 4)].max() <= 2
+        assert (diff > 2).mean() < 0.03
+
+
+def test_grid_frames_equal_the_composite_of_per_model_renders(head):
+    """The video's frames (labels, footer, cells) against per-model renders + compose."""
+    from festvis.compare.grid import compose, layout
+    from festvis.compare.video import grid_cells, head_scene
+
+    scene = head_scene(head, (96, 72))
+    labels = ["a", "b", "c", "d", "e"]  # five: a 3 x 2 grid with an empty cell
+    rng = np.random.default_rng(7)
+    alphas = [_poses(head, 6, seed=s) for s in range(4)] + [rng.normal(0, 0.5, (3, 6))]
+    grid = layout(len(labels), (96, 72))
+    frames = [compose(c, labels, grid, "a:")
+              for c in grid_cells(head, scene, alphas, 6, cols=grid.cols)]
+    assert len(frames) == 6
+    for k, frame in enumerate(frames):
+        # a trajectory shorter than the video holds its last pose
+        poses = [a[min(k, len(a) - 1)] for a in alphas]
+        expected = compose(_single(scene, head, poses), labels, grid, "a:")
+        assert frame.shape == expected.shape == (grid.size[1], grid.size[0], 3)
+        diff = np.abs(frame.astype(int) - expected.astype(int))
+        assert diff.max() <= 2 and (diff.max(axis=2) > 0).mean() < 0.002
+
+
+def test_grid_renderer_checks_its_input(head):
+    from festvis.compare.video import head_scene
+    from festvis.render.moderngl_backend import GridRenderer
+
+    scene = head_scene(head, (64, 48))
+    with pytest.raises(ValueError, match="at least one cell"):
+        GridRenderer(scene, 0, 2)
+    with GridRenderer(scene, 2, 2) as g:
+        assert g.scene.size == (64 * 2 + 8, 48)
+        v = head.render_vertices(np.zeros((1, 6)))[0]
+        with pytest.raises(ValueError, match="expected 2 vertex"):
+            g.render_cells([v], [v])
+
+
+# ------------------------------------------------------------------ the job beside the video
+
+
+def _square(x):
+    return x * x
+
+
+def _fail(path):
+    raise InputError("not a plot", file=path, line=3)
+
+
+def _print_and_return():
+    print("chatter on standard output")
+    return "result"
+
+
+def test_beside_returns_the_result_of_the_other_process():
+    with Beside(_square, 7) as job:
+        assert job.wait() == 49
+    with Beside(_print_and_return) as job:  # the job's prints do not spoil the reply
+        assert job.wait() == "result"
+    with Beside(_square, 3, enabled=False) as job:  # run here, when waited for
+        assert job.wait() == 9
+
+
+def test_beside_raises_the_jobs_error_here_as_it_was():
+    with Beside(_fail, "x.csv") as job, pytest.raises(InputError) as info:
+        job.wait()
+    assert str(info.value) == "x.csv:3: not a plot"
+    assert info.value.file == "x.csv" and info.value.line == 3
+
+
+def test_an_error_here_ends_the_job():
+    import time
+
+    with pytest.raises(RuntimeError, match="video failed"), Beside(time.sleep, 60) as job:
+        raise RuntimeError("video failed")
+    assert job._child.poll() is not None  # killed, not left running for a minute
