@@ -114,6 +114,11 @@ def main() -> None:
     print(f"  --auto, frontal and profile photo:               {errs(auto2.model)}")
     auto1, _ = individualize_auto(base, person.front, None)
     print(f"  --auto, frontal photo only:                      {errs(auto1.model)}")
+    kd = person.landmarks.known_distance
+    auto2k, _ = individualize_auto(base, person.front, person.profile, known_distance=kd)
+    print(f"  --auto and the known distance, both photos:      {errs(auto2k.model)}")
+    auto1k, _ = individualize_auto(base, person.front, None, known_distance=kd)
+    print(f"  --auto and the known distance, frontal only:     {errs(auto1k.model)}")
     print(f"  the base head unchanged:                         {errs(base)}")
     prof = found2.landmarks.profile.points
     e = [np.hypot(*np.subtract(prof[n], person.landmarks.profile.points[n])) for n in prof]

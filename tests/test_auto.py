@@ -293,10 +293,9 @@ def test_profile_points_from_a_plain_silhouette(model, person):
     truth = person.landmarks.profile.points
     err = {n: float(np.hypot(*np.subtract(found.landmarks.profile.points[n], truth[n])))
            for n in truth}
-    # measured: median 1.15 px, max 4.72 px (the head top, along its flat crown); the throat,
-    # the back of the head and the nape within 1.3 px
+    # measured: median 1.48 px, max 2.26 px (the subnasale, which the nose wings hide)
     assert np.median(list(err.values())) < 2.0, err
-    assert max(err.values()) < 6.0, err
+    assert max(err.values()) < 4.0, err
     assert found.has_profile
 
 
@@ -325,10 +324,15 @@ def test_auto_beats_the_unchanged_base_head_on_the_synthetic_person(model):
 
     result, found = individualize_auto(model, p.front, p.profile)
     assert found.has_profile
-    # measured: 2.40 mm against 4.22 mm for the base head unchanged (frontal photo alone 2.50)
+    # measured: 2.48 mm against 4.22 mm for the base head unchanged (frontal photo alone 2.49)
     assert rms(result.model) < 0.7 * rms(model)
     alone, _ = individualize_auto(model, p.front, None)
     assert rms(alone.model) < 0.7 * rms(model)
+    # with the known eye distance (the scale a frontal photo cannot give): 0.75 mm, where the
+    # landmarks marked with 1 px noise give 1.18 mm
+    kd = p.landmarks.known_distance
+    scaled, _ = individualize_auto(model, p.front, p.profile, known_distance=kd)
+    assert rms(scaled.model) < 1.0
 
 
 def test_annotate_opens_with_the_automatic_points(model, astronaut, person, tmp_path):

@@ -840,18 +840,18 @@ def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.nda
     """Right-profile reference points from the silhouette of a photo on a plain background.
 
     The face's front outline (the rightmost foreground pixel of each row) gives the
-    nose tip's depth (its most forward point), the subnasale (the deepest point below
-    it), the upper lip (the most forward point below that) and the chin (where the
-    outline leaves the lower lip's 2.5 cm depth band below it: the reference rule's
-    menton); the top of the head is the silhouette's top. The scale (px per cm) and the
-    nose root's row are the least-squares fit of the :data:`FIT_ROWS` points' rows to
-    their heights in the frontal photo. The other points both photos show (nose root,
-    nose tip, lower lip) lie on the outline at their frontal heights. The throat, the
-    back of the head and the neck are where the base head puts them (heights mapped
-    through the shared points, depth scaled to the person), moved to the nearest point
-    of the outline. The eye and lip corners, which the outline does not show, take
-    their heights from the frontal photo and their depth behind the nose root from the
-    base head, scaled to the person.
+    nose tip's depth (its most forward point), the upper lip (the most forward point
+    below the deepest one under the nose) and the chin (where the outline leaves the
+    lower lip's 2.5 cm depth band below it: the reference rule's menton); the top of
+    the head is the silhouette's top row. The scale (px per cm) and the nose root's row
+    are the least-squares fit of the :data:`FIT_ROWS` points' rows to their heights in
+    the frontal photo. The other points both photos show (nose root, nose tip, lower
+    lip) lie on the outline at their frontal heights. The subnasale, the throat, the
+    back of the head and the neck lie on the outline at the heights the base head gives
+    them (mapped through the points both photos show). The eye and lip corners, which
+    the outline does not show, take their heights from the frontal photo and their
+    depth behind the nose root from the base head, scaled by the head's length (nose
+    tip to the back of the head) relative to the base's; so does the head top's depth.
 
     Raises
     ------
@@ -884,22 +884,26 @@ def profile_from_silhouette(model, photo: np.ndarray, front_cm: dict[str, np.nda
     def on_front(y: float) -> tuple[float, float]:
         return float(o.front[int(np.clip(y, top, bottom))]), y
 
-    pts = {n: found[n] for n in ("head_top", "subnasale", "upper_lip", "chin")}
+    pts = {n: found[n] for n in ("head_top", "upper_lip", "chin")}
     pts["nose_root"] = on_front(row("nose_root"))
     pts["nose_tip"] = (found["nose_tip"][0], row("nose_tip"))
     pts["lower_lip"] = on_front(row("lower_lip"))
     ox = pts["nose_root"][0]
-    k, height = _person_heights(base_proj, front_cm)
-    for n, side in (("throat", o.front), ("head_back", o.back), ("nape", o.back)):
+    _, height = _person_heights(base_proj, front_cm)
+    for n, side in (("subnasale", o.front), ("throat", o.front), ("head_back", o.back),
+                    ("nape", o.back)):
         r = int(np.clip(oy - height(bp[n][1]) * ppc, top, bottom))
         if not np.isfinite(side[r]):
             raise InputError("cannot follow the profile photo's outline (is it a right "
                              "profile on a plain background?)", file=source)
         pts[n] = (float(side[r]), r + 0.5)
-    # the corners: heights from the front photo, depth from the base head (scaled like
-    # its frontal size: the nose's length, which the outline shows, is the person's own)
+    # the corners: heights from the front photo, depth from the base head, scaled by the
+    # head's length (nose tip to the back of the head) relative to the base's
+    kd = (pts["nose_tip"][0] - pts["head_back"][0]) / ppc / (bp["nose_tip"][0]
+                                                             - bp["head_back"][0])
     for n in ("eye_outer_right", "lip_corner_right"):
-        pts[n] = (ox + k * bp[n][0] * ppc, oy - front_cm[n][1] * ppc)
+        pts[n] = (ox + kd * bp[n][0] * ppc, oy - front_cm[n][1] * ppc)
+    pts["head_top"] = (ox + kd * bp["head_top"][0] * ppc, pts["head_top"][1])
     out = {n: (float(np.clip(x, 0, w)), float(np.clip(y, 0, h))) for n, (x, y) in pts.items()
            if n in bp}
     return ViewLandmarks((int(w), int(h)), out, image=source)
