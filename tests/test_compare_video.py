@@ -137,17 +137,25 @@ def _print_and_return():
     return "result"
 
 
+def _job(fn, *args, enabled=True, preload=()):
+    job = Beside(enabled=enabled, preload=preload)
+    job.submit(fn, *args)
+    return job
+
+
 def test_beside_returns_the_result_of_the_other_process():
-    with Beside(_square, 7) as job:
+    with _job(_square, 7, preload=["json", "no_such_module_here"]) as job:
         assert job.wait() == 49
-    with Beside(_print_and_return) as job:  # the job's prints do not spoil the reply
+    with _job(_print_and_return) as job:  # the job's prints do not spoil the reply
         assert job.wait() == "result"
-    with Beside(_square, 3, enabled=False) as job:  # run here, when waited for
-        assert job.wait() == 9
+    with _job(_square, 3, enabled=False) as job:  # run here, when waited for
+        assert job._child is None and job.wait() == 9
+    with Beside() as job, pytest.raises(RuntimeError, match="no job"):
+        job.wait()
 
 
 def test_beside_raises_the_jobs_error_here_as_it_was():
-    with Beside(_fail, "x.csv") as job, pytest.raises(InputError) as info:
+    with _job(_fail, "x.csv") as job, pytest.raises(InputError) as info:
         job.wait()
     assert str(info.value) == "x.csv:3: not a plot"
     assert info.value.file == "x.csv" and info.value.line == 3
@@ -156,6 +164,9 @@ def test_beside_raises_the_jobs_error_here_as_it_was():
 def test_an_error_here_ends_the_job():
     import time
 
-    with pytest.raises(RuntimeError, match="video failed"), Beside(time.sleep, 60) as job:
+    with pytest.raises(RuntimeError, match="video failed"), _job(time.sleep, 60) as job:
         raise RuntimeError("video failed")
     assert job._child.poll() is not None  # killed, not left running for a minute
+    with Beside() as idle:  # started, never given a job: ended on leaving the block
+        pass
+    assert idle._child.poll() is not None

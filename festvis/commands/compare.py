@@ -138,17 +138,21 @@ def run(args: argparse.Namespace) -> int:
 
 def _compare(args, utt, head, specs, reference, audio, vmap, *, fps: float,
              analysis_fps: float, cell: tuple[int, int]) -> int:
+    from ..compare.beside import Beside
     from ..compare.comparison import compare
     from ..compare.metrics import Thresholds
-    from ..compare.report import write_report
+    from ..compare.report import PLOT_MODULES, write_report
 
     thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
                             target_mm=args.target_mm, rest_mm=args.rest_mm)
-    comp = compare(utt, head, specs, viseme_map=vmap, fps=fps,
-                   analysis_fps=analysis_fps, reference=reference, thresholds=thresholds)
-    out = write_report(comp, args.output, video=args.video, cell=cell, audio=audio,
-                       backend=args.backend, view=args.view, framing=args.framing,
-                       quiet=args.quiet)
+    # with the video, the plots are drawn by a second process, started now so that it
+    # imports matplotlib while this one computes the curves
+    with Beside(enabled=args.video, preload=PLOT_MODULES) as beside:
+        comp = compare(utt, head, specs, viseme_map=vmap, fps=fps,
+                       analysis_fps=analysis_fps, reference=reference, thresholds=thresholds)
+        out = write_report(comp, args.output, video=args.video, cell=cell, audio=audio,
+                           backend=args.backend, view=args.view, framing=args.framing,
+                           quiet=args.quiet, beside=beside)
     if not args.quiet:
         from ..compare.table import summary, summary_table, to_markdown
 

@@ -14,9 +14,11 @@ back pickled on its standard output.
 
 Usage::
 
-    with Beside(draw_plots, specs) as job:   # starts the job
+    with Beside(preload=["matplotlib.figure"]) as job:   # starts, imports matplotlib
+        compute_the_curves()
+        job.submit(draw_plots, specs)                     # the job, pickled
         render_the_video()
-        job.wait()                           # its result, or its exception raised here
+        job.wait()                   # its result, or its exception raised here
 
 Leaving the block by an exception ends the job (the child is killed); what it wrote is
 the caller's to remove (the report writes into a temporary directory).
@@ -24,62 +26,83 @@ the caller's to remove (the report writes into a temporary directory).
 
 from __future__ import annotations
 
+import contextlib
 import pickle
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 
 class Beside:
-    """Run ``fn(*args)`` in a second Python process; :meth:`wait` for its result.
+    """A second Python process for one job: started early, given the job later.
 
-    ``fn`` must be a module-level function and ``args`` must pickle. With
-    ``enabled=False`` (or no Python executable to start) the job runs in this process
-    when :meth:`wait` is called, for when there is nothing to overlap it with.
+    The process starts at once and imports the modules in ``preload`` (matplotlib
+    takes about half a second), then waits for :meth:`submit`; :meth:`wait` returns
+    the job's result. The job, ``fn(*args)``, must be a module-level function with
+    arguments that pickle. With ``enabled=False`` (or no Python executable to start)
+    no process is started and the job runs in this process when :meth:`wait` is
+    called, for when there is nothing to overlap it with.
     """
 
-    def __init__(self, fn: Callable[..., Any], *args: Any, enabled: bool = True) -> None:
-        self._fn, self._args = fn, args
+    def __init__(self, *, enabled: bool = True, preload: Sequence[str] = ()) -> None:
+        self._job: tuple[Callable[..., Any], tuple] | None = None
         self._child: subprocess.Popen | None = None
         self._done = False
         if enabled and sys.executable:
-            job = pickle.dumps((fn, args), protocol=pickle.HIGHEST_PROTOCOL)
             self._child = subprocess.Popen([sys.executable, "-c", _BOOT],
                                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-            try:
-                self._child.stdin.write(pickle.dumps(list(sys.path)) + job)
+            self._send((list(sys.path), list(preload)))
+
+    def _send(self, obj: Any) -> None:
+        try:
+            self._child.stdin.write(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+            self._child.stdin.flush()
+        except BrokenPipeError:  # the child is already gone: wait() says why
+            pass
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> None:
+        """Hand the job to the process (or keep it for :meth:`wait`)."""
+        if self._job is not None:
+            raise RuntimeError("this process already has its job")
+        self._job = (fn, args)
+        if self._child is not None:
+            self._send(self._job)
+            with contextlib.suppress(BrokenPipeError):
                 self._child.stdin.close()
-            except BrokenPipeError:  # the child is already gone: wait() says why
-                pass
 
     def wait(self) -> Any:
         """The job's result; its exception, if it raised one, is raised here."""
+        if self._job is None:
+            raise RuntimeError("no job was submitted")
         if self._done:
             raise RuntimeError("the job's result was already taken")
         self._done = True
+        fn, args = self._job
         if self._child is None:
-            return self._fn(*self._args)
+            return fn(*args)
         reply = self._child.stdout.read()
         self._child.stdout.close()
         code = self._child.wait()
         try:
             status, value = pickle.loads(reply)
         except Exception:
-            raise RuntimeError(f"the background job ({self._fn.__qualname__}) ended with exit "
+            raise RuntimeError(f"the background job ({fn.__qualname__}) ended with exit "
                                f"status {code} and no result") from None
         if status == "error":
             raise value
         return value
 
     def stop(self) -> None:
-        """End the job if it still runs (after an error here)."""
-        if self._child is not None and self._child.poll() is None:
+        """End the process if it still runs (after an error here, or with no job)."""
+        if self._child is None:
+            return
+        if self._child.poll() is None:
             self._child.kill()
-        if self._child is not None:
-            self._child.wait()
-            for pipe in (self._child.stdin, self._child.stdout):
-                if pipe is not None and not pipe.closed:
+        self._child.wait()
+        for pipe in (self._child.stdin, self._child.stdout):
+            if not pipe.closed:
+                with contextlib.suppress(OSError):
                     pipe.close()
 
     def __enter__(self) -> Beside:
@@ -92,15 +115,23 @@ class Beside:
 
 #: The child's first lines: this process's sys.path (so that festvis and the job's
 #: module import as here), then :func:`_child_main`.
-_BOOT = ("import pickle, sys; sys.path[:] = pickle.load(sys.stdin.buffer); "
-         "from festvis.compare.beside import _child_main; sys.exit(_child_main())")
+_BOOT = ("import pickle, sys; sys.path[:], preload = pickle.load(sys.stdin.buffer); "
+         "from festvis.compare.beside import _child_main; sys.exit(_child_main(preload))")
 
 
-def _child_main() -> int:
-    """The child's side: read (fn, args), run, write ("ok"|"error", value)."""
+def _child_main(preload: Sequence[str] = ()) -> int:
+    """The child's side: import ``preload``, read (fn, args), run, write ("ok"|"error", value)."""
+    import importlib
+
     stdout = sys.stdout.buffer
     sys.stdout = sys.stderr  # whatever the job prints must not corrupt the reply
-    fn, args = pickle.load(sys.stdin.buffer)
+    for name in preload:
+        with contextlib.suppress(ImportError):  # the job itself will say what is missing
+            importlib.import_module(name)
+    try:
+        fn, args = pickle.load(sys.stdin.buffer)
+    except EOFError:  # the parent stopped before handing over a job
+        return 0
     try:
         message: tuple[str, Any] = ("ok", fn(*args))
     except BaseException as exc:  # every failure goes back to the parent, which raises it

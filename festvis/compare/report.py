@@ -18,6 +18,7 @@ The directory is written at once (:func:`festvis.compare.outdir.atomic_directory
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -48,6 +49,9 @@ from .table import (
 
 MARKER = "report.json"
 VIDEO_NAME = "compare.mp4"
+#: What the plotting process imports before it gets its job.
+PLOT_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg",
+                "matplotlib.backends.backend_svg", "festvis.compare.report")
 
 
 def safe_name(label: str) -> str:
@@ -161,7 +165,7 @@ def draw_plots(specs: list) -> None:
 def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bool = True,
                  cell: tuple[int, int] = (640, 480), audio: str | os.PathLike[str] | None = None,
                  backend: str = "moderngl", view: str = "front", framing: str = "head",
-                 quiet: bool = False) -> Path:
+                 quiet: bool = False, beside: Beside | None = None) -> Path:
     """Write the report directory (see the module docstring); return its path.
 
     Parameters
@@ -172,6 +176,11 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         (width, height) of each head in the video, px.
     audio
         Sound file for the video (default: the utterance's own, if any).
+    beside
+        The process to draw the plots in while the video renders, started by the
+        caller earlier (``Beside(preload=PLOT_MODULES)``: ``festvis compare`` starts it
+        before computing the curves, so that matplotlib imports meanwhile); default: one
+        started here with the video, none without (the plots are then drawn here).
     """
     out_dir = Path(out_dir)
     results = [r.result for r in comp.runs]
@@ -207,7 +216,11 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         video_src, video_note = None, ""
         # the plots are drawn in a second process while this one renders the video (on
         # two cores the two take about as long as the video alone)
-        with Beside(draw_plots, specs, enabled=video) as plots:
+        with contextlib.ExitStack() as stack:
+            if beside is None:
+                beside = stack.enter_context(Beside(enabled=video, preload=PLOT_MODULES))
+            plots = beside
+            plots.submit(draw_plots, specs)
             if video:
                 from .video import write_side_by_side
 
