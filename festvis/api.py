@@ -184,7 +184,7 @@ def write_video(curves: Curves, output: str | os.PathLike[str], *,
     model = head if head is not None else curves.model
     if model is None:
         model = load_head()
-    return render_animation(model, curves.alpha, curves.fps, output,
+    return render_animation(model, curves.channels(model), curves.fps, output,
                             segments_end=curves.utterance.end, audio=audio, options=options,
                             encoder=encoder, quiet=quiet, start=start, end=end)
 

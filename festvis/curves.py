@@ -2,10 +2,12 @@
 
 :func:`compute_curves` runs viseme selection (:mod:`festvis.visemes`), the model's
 corpus visemes and a coarticulation model (:mod:`festvis.coarticulation`) and
-returns a :class:`Curves`: the six parameters at every frame time ``k / fps``.
+returns a :class:`Curves`: the six parameters at every frame time ``k / fps``,
+and the four tongue channels in mm (:mod:`festvis.tongue`), coarticulated by the
+same model and kept inside the mouth by the model's tongue rig where it has one.
 The writers save them as CSV or JSON (with the geometric measures in mm:
-lip aperture, width, protrusion, jaw opening, lower lip to teeth) and the chosen
-visemes as a Praat TextGrid beside the phones.
+lip aperture, width, protrusion, jaw opening, lower lip to teeth; the tongue
+channels after them) and the chosen visemes as a Praat TextGrid beside the phones.
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ from .errors import UsageError
 from .fileio import write_text_atomic
 from .frames import check_fps, frame_times
 from .segments import Utterance
+from .tongue import CHANNELS as TONGUE_CHANNELS
+from .tongue import UNIT as TONGUE_UNIT
+from .tongue import target_values, tongue_trajectory
 from .visemes import Target, VisemeMap, load_viseme_map, select_targets
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -60,6 +65,8 @@ class Curves:
         The coarticulation model's settings (``get_params()``).
     model
         The articulatory model (for measures and rendering).
+    tongue
+        The tongue channels (:data:`festvis.tongue.CHANNELS`) in mm, ``(T, 4)``.
     """
 
     times: np.ndarray
@@ -71,11 +78,27 @@ class Curves:
     viseme_map: str
     params: dict[str, Any] = field(default_factory=dict)
     model: ArticulatoryModel | None = field(default=None, repr=False)
+    tongue: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.tongue is None:
+            self.tongue = np.zeros((len(self.times), len(TONGUE_CHANNELS)))
 
     @property
     def n_frames(self) -> int:
         """Number of frames."""
         return len(self.times)
+
+    def channels(self, model: ArticulatoryModel | None = None) -> np.ndarray:
+        """What the render mesh follows at every frame: alpha, then the tongue with a rig.
+
+        ``(T, 6)`` for a model without a tongue rig (neutral tongue), ``(T, 10)`` with one
+        (:attr:`festvis.model.ArticulatoryModel.n_channels`).
+        """
+        model = model or self.model
+        if model is None or getattr(model, "tongue_rig", None) is None:
+            return self.alpha
+        return np.hstack([self.alpha, np.asarray(self.tongue, dtype=float)])
 
     def measures(self, model: ArticulatoryModel | None = None) -> dict[str, np.ndarray]:
         """Geometric measures (mm) at every frame: name -> ``(T,)`` array.
@@ -159,11 +182,25 @@ def compute_curves(utt: Utterance, model: ArticulatoryModel | None = None, *,
     times = frame_times(utt.duration, fps)
     alpha = shown_trajectory(coart, utt, targets, times, model, vmap, fps,
                              kinematics=kinematics, rounding_lead=rounding_lead)
+    tongue = shown_tongue(coart, utt, targets, times, alpha, model)
     get_params = getattr(coart, "get_params", None)
     return Curves(times=times, alpha=alpha, targets=targets, utterance=utt, fps=float(fps),
                   coarticulation=str(getattr(coart, "name", coarticulation)),
                   viseme_map=vmap.name, params=dict(get_params()) if get_params else {},
-                  model=model)
+                  model=model, tongue=tongue)
+
+
+def shown_tongue(coart: CoarticulationModel, utt: Utterance, targets: list[Target],
+                 times: np.ndarray, alpha: np.ndarray,
+                 model: ArticulatoryModel | None) -> np.ndarray:
+    """The tongue channels (T, 4) in mm as festvis shows them: the phones' targets
+    (:func:`festvis.tongue.target_values`) through the coarticulation model, kept inside
+    the mouth of ``model`` at each frame's ``alpha``
+    (:func:`festvis.model.tongue_rig.limit_tongue`; unchanged without a rig)."""
+    from .model.tongue_rig import limit_tongue
+
+    raw = tongue_trajectory(coart, utt.segments, targets, target_values(targets, utt), times)
+    return limit_tongue(raw, alpha, model) if model is not None else raw
 
 
 # ---------------------------------------------------------------------------
@@ -177,12 +214,15 @@ def _f(x: float, digits: int = 6) -> str:
 
 
 def curves_csv(curves: Curves, model: ArticulatoryModel | None = None) -> str:
-    """The curves as CSV text: ``frame,time,phone,<6 parameters>,<measures in mm>``."""
+    """The curves as CSV text: ``frame,time,phone,<6 parameters>,<measures in mm>,
+    <4 tongue channels in mm>`` (the tongue last, so readers of the older columns by
+    position still read them)."""
     meas = curves.measures(model)
     phones = curves.phones_at_frames()
-    header = ["frame", "time", "phone", *PARAMS, *meas]
+    header = ["frame", "time", "phone", *PARAMS, *meas, *TONGUE_CHANNELS]
     lines = [",".join(header)]
-    cols = list(meas.values())
+    cols = list(meas.values()) + [np.asarray(curves.tongue)[:, c]
+                                  for c in range(len(TONGUE_CHANNELS))]
     for k in range(curves.n_frames):
         phone = phones[k]
         if any(ch in phone for ch in ',"\n'):
@@ -228,6 +268,9 @@ def curves_json(curves: Curves, model: ArticulatoryModel | None = None) -> str:
         "phones": curves.phones_at_frames(),
         "alpha": [[_r(v) for v in row] for row in curves.alpha],
         "measures": {name: [_r(v, 4) for v in col] for name, col in meas.items()},
+        "tongue_channels": list(TONGUE_CHANNELS),
+        "tongue_unit": TONGUE_UNIT,
+        "tongue": [[_r(v, 4) for v in row] for row in np.asarray(curves.tongue)],
         "keyframes": [target_record(t, curves.fps) for t in curves.targets],
         "segments": [{"label": s.label, "phone": s.phone, "start": s.start, "end": s.end}
                      for s in utt.segments],

@@ -292,6 +292,8 @@ def _small_model_arrays() -> dict[str, np.ndarray]:
         arrays["texture"] = np.zeros((4, 4, 3), dtype=np.uint8)
         for key in ("bind_indices", "bind_weights", "bind_offsets", "uv"):
             arrays[key] = arrays[key][:keep]
+        for key in [k for k in arrays if k.startswith("tongue_")]:
+            del arrays[key]  # the tongue rig is optional; its vertices lie beyond the cut
         faces = arrays["faces"]
         arrays["faces"] = faces[np.all(faces < keep, axis=1)]
         model_from_arrays(arrays, Path("seed"))  # still valid

@@ -119,7 +119,9 @@ def test_morph_weights_reproduce_render_vertices(exports):
     prim = doc["meshes"][0]["primitives"][0]
     base = accessor(doc, binary, prim["attributes"]["POSITION"]).astype(np.float64)
     targets = np.stack([accessor(doc, binary, t["POSITION"]) for t in prim["targets"]])
-    assert doc["meshes"][0]["extras"]["targetNames"] == list(model.PARAMS)
+    # the six parameters, then the tongue channels (weights in mm) of the bundled head's rig
+    assert doc["meshes"][0]["extras"]["targetNames"] == [*model.PARAMS,
+                                                        *model.tongue_rig.channels]
     anim = next(a for a in doc["animations"] if a["name"] == "spline")
     sampler = anim["samplers"][anim["channels"][0]["sampler"]]
     assert anim["channels"][0]["target"]["path"] == "weights"
@@ -135,7 +137,7 @@ def test_morph_weights_reproduce_render_vertices(exports):
         w = np.array([np.interp(t, key_times, key_weights[:, c])
                       for c in range(key_weights.shape[1])])
         gltf_mm = (base + np.tensordot(w, targets, axes=(0, 0))) * 1000.0
-        festvis_mm = model.render_vertices(curves.alpha[k]) * 10.0
+        festvis_mm = model.render_vertices(curves.channels(model)[k]) * 10.0
         worst = max(worst, float(np.linalg.norm(gltf_mm - festvis_mm, axis=1).max()))
     assert worst <= 0.1, worst  # the largest vertex distance, mm
     # and the frames do move: a wrong weight would be seen (the jaw opens by millimetres)
@@ -213,12 +215,13 @@ def test_companions_are_not_replaced_without_force(tmp_path, capsys):
 
 
 def test_fewer_keys_within_the_stated_bound(tmp_path):
-    """--max-error 0.5: fewer keys, and every video frame within 0.5 mm of render_vertices."""
+    """--max-error 1: fewer keys, and every video frame within 1 mm of render_vertices (the
+    tongue tip moves by millimetres a frame, so 0.5 mm keeps nearly every frame)."""
     model = load_model()
     name = "guten_tag_wie_geht_es_ihnen.pho"
     out = tmp_path / "sparse.glb"
     assert main(["-q", "export", str(DATA / name), "--coarticulation", "spline",
-                 "--max-error", "0.5", "-o", str(out)]) == 0
+                 "--max-error", "1", "-o", str(out)]) == 0
     doc, binary = read_glb(out)
     sampler = doc["animations"][0]["samplers"][0]
     key_times = accessor(doc, binary, sampler["input"]).astype(np.float64)
@@ -233,10 +236,11 @@ def test_fewer_keys_within_the_stated_bound(tmp_path):
         w = np.array([np.interp(k / curves.fps, key_times, key_weights[:, c])
                       for c in range(key_weights.shape[1])])
         mm = (base + np.tensordot(w, targets, axes=(0, 0))) * 1000.0
-        worst = max(worst, float(np.abs(mm - model.render_vertices(curves.alpha[k]) * 10).max()))
-    assert worst <= 0.5 + 1e-3, worst
+        worst = max(worst, float(np.abs(mm - model.render_vertices(curves.channels(model)[k]) * 10)
+                                         .max()))
+    assert worst <= 1.0 + 1e-3, worst
     info = doc["extras"]["festvis"]["animations"][0]
-    assert info["keys"] == len(key_times) and info["max_error_mm"] <= 0.5
+    assert info["keys"] == len(key_times) and info["max_error_mm"] <= 1.0
     assert worst <= info["max_error_mm"] + 1e-3  # the file states a distance; this is per axis
     # a tighter bound needs more keys
     tight = tmp_path / "tight.glb"

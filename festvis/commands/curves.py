@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     if args.arkit:
         from ..export.arkit import arkit_csv, arkit_json, fit_arkit
 
-        fitted = fit_arkit(model, curves.alpha, curves.times)
+        fitted = fit_arkit(model, curves.alpha, curves.times, tongue=curves.tongue)
         arkit = (arkit_json(fitted, curves.fps) if args.output.lower().endswith(".json")
                  else arkit_csv(fitted))
     with contextlib.ExitStack() as stack:

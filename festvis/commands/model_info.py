@@ -46,6 +46,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"points:     {model.n_points} ({groups})")
     print(f"render:     {model.n_vertices} vertices, {len(model.faces)} triangles, texture "
           f"{model.texture.shape[1]}x{model.texture.shape[0]}")
+    rig = model.tongue_rig
+    print("tongue:     " + ("neutral (no tongue rig: the tongue moves with the jaw only)"
+                            if rig is None else
+                            f"{len(rig.channels)} channels ({' '.join(rig.channels)}, mm) on "
+                            f"{len(rig.vertices)} vertices"))
     print("parameters (guide group, variance explained):")
     for p, v in zip(model.PARAMS, model.variance_explained, strict=True):
         print(f"  {p:6s} {model.guides[p]:8s} {v:6.1%}")

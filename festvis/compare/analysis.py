@@ -45,6 +45,8 @@ class ModelMeasures:
         The analysis frame rate the trajectory was sampled at.
     video_fps
         The video frame rate (for the visibility of closures and the frame steps).
+    tongue_smoothness
+        RMS jerk and largest step of each tongue channel (:mod:`festvis.compare.tongue`).
     """
 
     model: str
@@ -56,6 +58,7 @@ class ModelMeasures:
     fps: float
     video_fps: float
     agreement: list[Agreement] = field(default_factory=list)
+    tongue_smoothness: list[Smoothness] = field(default_factory=list)
 
     def of_kind(self, kind: str) -> list[EventResult]:
         """The event results of one kind (``"bilabial"``, ``"pause"``, ...)."""
@@ -76,7 +79,8 @@ def analyse(model: str, times: np.ndarray, alpha: np.ndarray,
             thresholds: Thresholds | None = None,
             agreement: Sequence[Agreement] = (),
             video: tuple[np.ndarray, np.ndarray, Mapping[str, np.ndarray]] | None = None,
-            video_fps: float | None = None) -> ModelMeasures:
+            video_fps: float | None = None, tongue_events: Sequence[EventResult] = (),
+            tongue_smoothness: Sequence[Smoothness] = ()) -> ModelMeasures:
     """Compute every comparison measure of one trajectory.
 
     Parameters
@@ -102,6 +106,8 @@ def analyse(model: str, times: np.ndarray, alpha: np.ndarray,
         ``(times, alpha, measures)`` of the same model at the video frame rate
         ``video_fps``, if it differs from ``fps``: the frame-to-frame steps and
         whether a closure or contact falls on a video frame are measured there.
+    tongue_events, tongue_smoothness
+        The tongue's results (:mod:`festvis.compare.tongue`), kept as they are.
     """
     thresholds = thresholds or Thresholds()
     times = np.asarray(times, dtype=float)
@@ -137,5 +143,6 @@ def analyse(model: str, times: np.ndarray, alpha: np.ndarray,
             for k, p in enumerate(PARAMS)]
     m_sm = [metrics.smoothness(n, measures[n], fps, v_measures[n], video_fps)
             for n in PLOT_MEASURES]
+    rows += list(tongue_events)
     return ModelMeasures(model, rows, p_ex, m_ex, p_sm, m_sm, float(fps), float(video_fps),
-                         list(agreement))
+                         list(agreement), list(tongue_smoothness))

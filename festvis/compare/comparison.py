@@ -85,6 +85,20 @@ class Comparison:
         return list(self.runs[0].curves.targets) if self.runs else []
 
 
+def _tongue_results(head, curves, video_curves, utt) -> tuple[list, list]:
+    """The tongue's event results (tip at the ridge; none without a rig) and smoothness."""
+    from ..model.tongue_rig import tip_ridge_gap_mm
+    from .tongue import alveolar_events, tip_contact, tongue_smoothness
+
+    smooth = tongue_smoothness(curves.tongue, curves.fps, video_curves.tongue, video_curves.fps)
+    gap = tip_ridge_gap_mm(curves.tongue, curves.alpha, head)
+    if gap is None:
+        return [], smooth
+    video_gap = tip_ridge_gap_mm(video_curves.tongue, video_curves.alpha, head)
+    return tip_contact(curves.times, gap, alveolar_events(utt.segments), video_curves.times,
+                       video_gap), smooth
+
+
 def _scalar_measures(head, alpha: np.ndarray) -> dict[str, float]:
     from ..model.measures import measure_alpha
 
@@ -225,11 +239,13 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
         agree = (model_agreement(spec, head, utt, ref_targets, reference, viseme_map,
                                  _reference_rate(reference, fps))
                  if reference is not None else [])
+        t_events, t_smooth = _tongue_results(head, curves, video_curves, utt)
         result = analyse(spec.label, curves.times, curves.alpha, measures, events,
                          fps=analysis_fps, corpus_alpha=corpus_alpha,
                          corpus_measures=corpus_measures, rest_measures=rest,
                          vowel_targets=vowel_targets, thresholds=thresholds, agreement=agree,
-                         video=video, video_fps=fps)
+                         video=video, video_fps=fps, tongue_events=t_events,
+                         tongue_smoothness=t_smooth)
         runs.append(ModelRun(spec, curves, measures, result, video_curves))
     return Comparison(utt, head, runs, events, float(fps), float(analysis_fps),
                       str(getattr(viseme_map, "name", viseme_map)), thresholds, reference, notes)

@@ -102,6 +102,7 @@ def report_json(comp: Comparison, files: list[str]) -> str:
             "measure_excess": [asdict(e) for e in r.result.measure_excess],
             "param_smoothness": [asdict(e) for e in r.result.param_smoothness],
             "measure_smoothness": [asdict(e) for e in r.result.measure_smoothness],
+            "tongue_smoothness": [asdict(e) for e in r.result.tongue_smoothness],
             "agreement": [asdict(a) for a in r.result.agreement],
         } for r in comp.runs},
         "notes": comp.notes,
@@ -226,9 +227,9 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
 
                 _, vnotes = write_side_by_side(
                     tmp / VIDEO_NAME, comp.head, labels,
-                    [r.video_curves.alpha for r in comp.runs], comp.utterance.segments,
-                    fps=comp.fps, cell=cell, audio=sound, view=view, framing=framing,
-                    backend=backend, quiet=quiet)
+                    [r.video_curves.channels(comp.head) for r in comp.runs],
+                    comp.utterance.segments, fps=comp.fps, cell=cell, audio=sound, view=view,
+                    framing=framing, backend=backend, quiet=quiet)
                 notes += vnotes
             plots.wait()
         if video:

@@ -65,6 +65,30 @@ def _max(values: Sequence[float]) -> float:
     return float(np.max(v)) if v else float("nan")
 
 
+def _tongue_rows(m: ModelMeasures, count: Callable[[list[EventResult]], float]
+                 ) -> list[tuple[str, str, str, float]]:
+    """The tongue's rows: tip at the ridge in the alveolars (heads with a tongue rig), and
+    the largest step of a tongue channel."""
+    alv = m.of_kind("alveolar")
+    out = []
+    if alv:
+        out += [
+            ("alveolar_tip_contact", f"of {len(alv)}",
+             "alveolars (t d n l s z) in which the tongue tip reaches the ridge", count(alv)),
+            ("alveolar_min_tip_gap", "mm", "smallest tip-to-ridge gap in an alveolar (mean)",
+             _mean([r.value for r in alv])),
+            ("alveolar_tip_contact_in_video", f"of {len(alv)}",
+             f"alveolars with the tip at the ridge on a video frame ({m.video_fps:g} fps)",
+             float(sum(bool(r.visible) for r in alv))),
+        ]
+    if m.tongue_smoothness:
+        out.append(("max_step_tongue", "mm",
+                    f"largest step of a tongue channel between video frames "
+                    f"({m.video_fps:g} fps)",
+                    max(s.max_step for s in m.tongue_smoothness)))
+    return out
+
+
 def _metric_rows(m: ModelMeasures) -> list[tuple[str, str, str, float]]:
     """(metric, unit, description, value) for one model, in report order."""
     bil, lab = m.of_kind("bilabial"), m.of_kind("labiodental")
@@ -128,6 +152,7 @@ def _metric_rows(m: ModelMeasures) -> list[tuple[str, str, str, float]]:
     out.append(("max_step_parameters", "",
                 f"largest step of a parameter between video frames ({m.video_fps:g} fps)",
                 max((s.max_step for s in m.param_smoothness), default=0.0)))
+    out += _tongue_rows(m, count)
     out += [
         ("pauses_at_rest", f"of {len(pau)}", "pauses in which the face comes to rest",
          count(pau)),

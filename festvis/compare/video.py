@@ -134,11 +134,11 @@ def grid_cells(model, scene, alphas: Sequence[np.ndarray], n_frames: int,
     normals as a quadratic form in alpha; a trajectory shorter than ``n_frames``
     holds its last pose.
     """
-    from ..render.animate import CHUNK_FRAMES, mesh_normals
+    from ..render.animate import CHUNK_FRAMES, mesh_normals, model_channels
     from ..render.base import create_renderer
 
     normals = mesh_normals(model)  # per frame a quadratic form in alpha, not from the mesh
-    alphas = [np.asarray(a, dtype=float) for a in alphas]
+    alphas = [model_channels(model, a) for a in alphas]  # with a tongue rig: its channels too
     if backend == "moderngl":
         from ..render.moderngl_backend import GridRenderer
 

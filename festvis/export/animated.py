@@ -80,7 +80,8 @@ def timing_extras(curves_list: Sequence, audio_name: str | None,
         "duration_s": float(utt.duration),
         "frame_time": "frame k shows time k / fps (s)",
         "units": "metres (festvis's cm x 0.01); +y up, +z out of the face, +x speaker's left",
-        "weights": "morph weights are the articulatory parameters alpha (unbounded)",
+        "weights": "morph weights are the articulatory parameters alpha (unbounded), then "
+                   "the tongue channels in mm where the head has a tongue rig",
         "audio": None if audio_name is None else {"uri": audio_name, "start_s": 0.0,
                                                   "source": audio_source},
         "source": str(utt.source) if utt.source is not None else None,
@@ -131,7 +132,7 @@ def animated_document(model, curves_list: Sequence, *, audio_name: str | None = 
     tracks, keys = [], []
     for c in curves_list:
         times = np.asarray(c.times, dtype=float)
-        alpha = np.asarray(c.alpha, dtype=float)[:, :len(mesh.channels)]
+        alpha = np.asarray(c.channels(model), dtype=float)[:, :len(mesh.channels)]
         if max_error_mm is None:
             tracks.append(Track(c.coarticulation, times, alpha))
             keys.append({"keys": len(times), "keyed": "every video frame",

@@ -16,11 +16,14 @@ so these ARKit shapes are the face units' own displacements at the points (weigh
 face unit at full weight, as an ARKit rig's shape key would be), named as the face units and
 ARKit name them: ``jawOpen``, ``mouthClose``, ``mouthFunnel``, ``mouthPucker``,
 ``mouthStretchLeft/Right``, ``mouthPressLeft/Right``, ``mouthRollLower``, ``mouthRollUpper``,
-``eyeBlinkLeft/Right`` and ``tongueOut`` (which moves only tongue vertices, none of them a
-model point, so it moves nothing here and stays 0). The ARKit shapes with no face unit fall
-back to a gesture of the articulatory generator that made the head's corpus
-(:mod:`festvis.model.generic.articulation`), on the same points, at weight 1 the largest
-excursion of that gesture among the corpus visemes:
+``eyeBlinkLeft/Right`` and ``tongueOut``. ``tongueOut`` moves only tongue vertices, none of
+them a model point, so it is not fitted to the points: it comes from the tongue channels
+(:func:`tongue_out`), as the share of the way the tongue tip has come from the upper
+incisors' edge towards where the face unit at full weight puts it (2.7 cm in front of the
+resting tip): 0 while the tip is behind the teeth, about 0.1 for a dental. The ARKit
+shapes with no face unit fall back to a gesture of the articulatory generator that made
+the head's corpus (:mod:`festvis.model.generic.articulation`), on the same points, at
+weight 1 the largest excursion of that gesture among the corpus visemes:
 
 ==================  ===========================================================
 jawForward          jaw advance
@@ -252,8 +255,37 @@ def shapes_for(model) -> ArkitShapes:
     return bundled_shapes()
 
 
+def tongue_out(model, alpha: np.ndarray, tongue: np.ndarray) -> np.ndarray:
+    """ARKit ``tongueOut`` (T,) in 0..1 from the tongue channels (T, 4) mm at ``alpha``.
+
+    The tip's advance past the upper incisors' edge over the advance the ``tongueOut`` face
+    unit gives it at full weight (see the module docstring); zeros for a model without a
+    tongue rig, or whose mesh is not the bundled head's.
+    """
+    rig = getattr(model, "tongue_rig", None)
+    alpha = np.asarray(alpha, dtype=float)
+    out = np.zeros(len(alpha))
+    if rig is None:
+        return out
+    from ..model.generic.makehuman import load_source
+
+    unit = load_source().units["tongueOut"]
+    ref = int(rig.reference[0])
+    tip = int(rig.vertices[ref])
+    if tip >= len(unit) or unit[tip, 2] <= 0:
+        return out
+    z = (model.render_mean[tip, 2] + alpha @ model.render_basis[:, tip, 2]
+         + np.asarray(tongue, dtype=float) @ rig.basis[:, ref, 2])
+    if "upper_incisor" not in model.landmarks:
+        return out
+    edge = float(model.mean[model.landmarks["upper_incisor"], 2])  # the incisors' edge
+    full = float(model.render_mean[tip, 2] + unit[tip, 2])
+    return np.clip((z - edge) / max(full - edge, 1e-6), 0.0, 1.0)
+
+
 def fit_arkit(model, alpha: np.ndarray, times: np.ndarray,
-              shapes: ArkitShapes | None = None) -> ArkitCurves:
+              shapes: ArkitShapes | None = None,
+              tongue: np.ndarray | None = None) -> ArkitCurves:
     """Fit the ARKit weights (0..1) to the head's points at every frame.
 
     Parameters
@@ -266,6 +298,9 @@ def fit_arkit(model, alpha: np.ndarray, times: np.ndarray,
         (T,) frame times in s.
     shapes
         The shapes (default: :func:`shapes_for` the model).
+    tongue
+        (T, 4) tongue channels in mm (:attr:`festvis.curves.Curves.tongue`): they give
+        ``tongueOut`` (:func:`tongue_out`); ``None`` leaves it 0.
     """
     from scipy.optimize import lsq_linear
 
@@ -288,6 +323,8 @@ def fit_arkit(model, alpha: np.ndarray, times: np.ndarray,
         dist = np.linalg.norm(resid, axis=1) * 10.0
         rms[k] = float(np.sqrt(np.mean(dist**2)))
         worst[k] = float(dist.max())
+    if tongue is not None:
+        weights[:, ARKIT_NAMES.index("tongueOut")] = tongue_out(model, alpha, tongue)
     return ArkitCurves(times=np.asarray(times, dtype=float), weights=weights, rms_mm=rms,
                        max_mm=worst, source=shapes.source,
                        origin=shapes.origin)

@@ -96,11 +96,14 @@ class HeadMesh:
 def head_mesh(model) -> HeadMesh:
     """The :class:`HeadMesh` of an :class:`~festvis.model.ArticulatoryModel`.
 
-    One morph target per articulatory channel of the model (``model.PARAMS``; a model
-    with more channels, such as the tongue, has as many rows in ``render_basis``).
+    One morph target per articulatory channel of the model: the six parameters
+    (``model.PARAMS``), then, for a model with a tongue rig, the four tongue channels
+    (:data:`festvis.tongue.CHANNELS`, weights in mm).
     """
-    basis = np.asarray(model.render_basis, dtype=np.float64)
-    channels = tuple(model.PARAMS)[: basis.shape[0]]
+    basis = np.asarray(getattr(model, "channel_basis", model.render_basis), dtype=np.float64)
+    rig = getattr(model, "tongue_rig", None)
+    names = tuple(model.PARAMS) + (tuple(rig.channels) if rig is not None else ())
+    channels = names[: basis.shape[0]]
     return HeadMesh(base=np.asarray(model.render_mean, dtype=np.float64), targets=basis,
                     channels=channels, faces=np.asarray(model.faces),
                     uv=np.asarray(model.uv), texture=np.asarray(model.texture),

@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import ModelError
 from .guided_pca import PARAMS
 from .render_binding import RenderBinding
+from .tongue_rig import TongueRig
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +54,9 @@ class ArticulatoryModel:
         Reconstruction error of each corpus viseme (RMS over points, mm).
     metadata : dict
         ``source``, ``synthetic``, ``units``, ``festvis_version``, ``format_version``, ...
+    tongue_rig : TongueRig or None
+        The linear basis that moves the tongue vertices with the tongue channels
+        (:mod:`festvis.tongue`); ``None``: the tongue follows the jaw only (neutral).
     """
 
     mean: np.ndarray
@@ -70,6 +74,7 @@ class ArticulatoryModel:
     variance_explained: np.ndarray
     rms_error_mm: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
+    tongue_rig: TongueRig | None = None
 
     PARAMS = PARAMS
 
@@ -114,11 +119,31 @@ class ArticulatoryModel:
         """Render-vertex predictors (6, V, 3): how each parameter moves each vertex."""
         return self.binding.apply_linear(self.basis)
 
+    @property
+    def n_channels(self) -> int:
+        """Channels the render mesh follows: the six parameters, plus the tongue's with a rig."""
+        return len(PARAMS) + (len(self.tongue_rig.channels) if self.tongue_rig else 0)
+
+    @cached_property
+    def channel_basis(self) -> np.ndarray:
+        """Render-vertex predictors of every channel (n_channels, V, 3), cm per unit.
+
+        The six parameters' :attr:`render_basis`, then the tongue rig's (cm per mm).
+        """
+        if self.tongue_rig is None:
+            return self.render_basis
+        return np.concatenate([self.render_basis,
+                               self.tongue_rig.full_basis(self.n_vertices)])
+
     def render_vertices(self, alpha: np.ndarray) -> np.ndarray:
         """Render-mesh vertices for parameters ``alpha`` (..., 6) -> (..., V, 3) in cm.
 
-        One matrix product per frame: ``render_mean + render_basis . alpha``.
+        One matrix product per frame: ``render_mean + render_basis . alpha``. ``alpha``
+        may also hold all :attr:`n_channels` (the six, then the tongue channels in mm).
         """
+        a = np.asarray(alpha, dtype=np.float64)
+        if a.shape[-1:] == (self.n_channels,) and self.tongue_rig is not None:
+            return self.render_mean + np.tensordot(a, self.channel_basis, axes=(-1, 0))
         a = self._check_alpha(alpha)
         return self.render_mean + np.tensordot(a, self.render_basis, axes=(-1, 0))
 

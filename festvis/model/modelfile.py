@@ -30,6 +30,17 @@ variance_explained  (6,) float64        variance fraction per parameter
 rms_error_mm        (N,) float64        reconstruction error per viseme, mm
 metadata            () str              JSON: source, synthetic, units, festvis_version...
 ==================  ==================  ===================================================
+
+Optional, all five or none (the tongue rig, :mod:`festvis.model.tongue_rig`; a file without
+them renders a neutral tongue, which follows the jaw only):
+
+==================  ==================  ===================================================
+tongue_channels     (C,) str            channel names (:data:`festvis.tongue.CHANNELS`)
+tongue_vertices     (Vt,) int64         render vertices of the tongue
+tongue_basis        (C, Vt, 3) float64  their displacement per mm of each channel, cm
+tongue_reference    (2,) int64          index into tongue_vertices of the tip and dorsum
+tongue_limits       (5,) float64        where the mouth stops them, cm (``LIMITS``)
+==================  ==================  ===================================================
 """
 
 from __future__ import annotations
@@ -50,6 +61,7 @@ from ..fileio import atomic_path, check_input_file, size_limit
 from .articulatory import ArticulatoryModel
 from .guided_pca import PARAMS
 from .render_binding import RenderBinding
+from .tongue_rig import LIMITS, TongueRig
 
 FORMAT = "festvis-model"
 FORMAT_VERSION = 1
@@ -68,6 +80,9 @@ _REQUIRED = (
 _NUMERIC = ("mean", "basis", "viseme_alpha", "group_offsets", "group_members",
             "landmark_index", "faces", "uv", "texture", "bind_indices", "bind_weights",
             "bind_offsets", "variance_explained", "rms_error_mm")
+#: The optional tongue rig's members (all or none).
+_TONGUE = ("tongue_channels", "tongue_vertices", "tongue_basis", "tongue_reference",
+           "tongue_limits")
 
 
 def model_to_arrays(model: ArticulatoryModel) -> dict[str, np.ndarray]:
@@ -80,6 +95,25 @@ def model_to_arrays(model: ArticulatoryModel) -> dict[str, np.ndarray]:
     meta.pop("path", None)
     meta.setdefault("units", "cm")
     meta["format_version"] = FORMAT_VERSION
+    return _core_arrays(model, group_names, members, offsets, lm_names, meta) | \
+        _tongue_arrays(model.tongue_rig)
+
+
+def _tongue_arrays(rig: TongueRig | None) -> dict[str, np.ndarray]:
+    if rig is None:
+        return {}
+    return {
+        "tongue_channels": np.array(rig.channels, dtype=str),
+        "tongue_vertices": np.ascontiguousarray(rig.vertices, dtype=np.int64),
+        "tongue_basis": np.ascontiguousarray(rig.basis, dtype=np.float64),
+        "tongue_reference": np.ascontiguousarray(rig.reference, dtype=np.int64),
+        "tongue_limits": np.ascontiguousarray(rig.limits, dtype=np.float64),
+    }
+
+
+def _core_arrays(model: ArticulatoryModel, group_names: list[str], members: list[np.ndarray],
+                 offsets: np.ndarray, lm_names: list[str], meta: dict[str, Any]
+                 ) -> dict[str, np.ndarray]:
     return {
         "format": np.array(FORMAT),
         "format_version": np.array(FORMAT_VERSION, dtype=np.int64),
@@ -349,6 +383,39 @@ def _render_binding(a: dict[str, np.ndarray], p: int, path: Path) -> RenderBindi
                          offsets=bo.astype(np.float64))
 
 
+def _tongue_rig(a: dict[str, np.ndarray], n_vertices: int, path: Path) -> TongueRig | None:
+    """The optional tongue rig (all of :data:`_TONGUE` or none of them)."""
+    present = [k for k in _TONGUE if k in a]
+    if not present:
+        return None
+    if len(present) != len(_TONGUE):
+        missing = [k for k in _TONGUE if k not in a]
+        raise _fail(path, f"the tongue rig lacks {', '.join(missing)}")
+    from ..tongue import CHANNELS
+
+    channels = tuple(str(s) for s in _names(a, "tongue_channels", path))
+    if channels != CHANNELS:
+        raise _fail(path, f"tongue channels are {channels}, expected {CHANNELS}")
+    for key in _TONGUE[1:]:
+        if np.asarray(a[key]).dtype.kind not in "iuf":
+            raise _fail(path, f"{key} must be numbers, got {np.asarray(a[key]).dtype}")
+    tv, tb = np.asarray(a["tongue_vertices"]), np.asarray(a["tongue_basis"])
+    ref, lim = np.asarray(a["tongue_reference"]), np.asarray(a["tongue_limits"])
+    if tv.ndim != 1 or tv.dtype.kind not in "iu" or (tv.size and (tv.min() < 0 or
+                                                                  tv.max() >= n_vertices)):
+        raise _fail(path, f"tongue_vertices must be indices of the {n_vertices} render vertices")
+    if tb.shape != (len(channels), len(tv), 3) or not np.all(np.isfinite(tb)):
+        raise _fail(path, f"tongue_basis must be finite ({len(channels)}, {len(tv)}, 3), "
+                          f"got {tb.shape}")
+    if ref.shape != (2,) or ref.dtype.kind not in "iu" or ref.min() < 0 or ref.max() >= len(tv):
+        raise _fail(path, "tongue_reference must be two indices into tongue_vertices")
+    if lim.shape != (len(LIMITS),) or not np.all(np.isfinite(lim)):
+        raise _fail(path, f"tongue_limits must be {len(LIMITS)} finite numbers (cm)")
+    return TongueRig(channels=channels, vertices=tv.astype(np.int64),
+                     basis=tb.astype(np.float64), reference=ref.astype(np.int64),
+                     limits=lim.astype(np.float64))
+
+
 def _metadata(a: dict[str, np.ndarray], n_labels: int, path: Path) -> dict[str, Any]:
     """The quality figures' lengths, and the metadata JSON object (with ``path`` added)."""
     ve, rms = a["variance_explained"], a["rms_error_mm"]
@@ -380,6 +447,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     _, labels, names = _check_shape_and_visemes(a, path)
     groups, landmarks, guides = _groups_and_landmarks(a, a["mean"].shape[0], path)
     binding = _render_binding(a, a["mean"].shape[0], path)
+    rig = _tongue_rig(a, binding.n_vertices, path)
     meta = _metadata(a, len(labels), path)
     return ArticulatoryModel(
         mean=a["mean"].astype(np.float64), basis=a["basis"].astype(np.float64),
@@ -388,5 +456,5 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
         guides=dict(zip(PARAMS, guides, strict=True)), faces=a["faces"].astype(np.int32),
         uv=a["uv"].astype(np.float64), texture=a["texture"], binding=binding,
         variance_explained=a["variance_explained"].astype(np.float64),
-        rms_error_mm=a["rms_error_mm"].astype(np.float64), metadata=meta,
+        rms_error_mm=a["rms_error_mm"].astype(np.float64), metadata=meta, tongue_rig=rig,
     )

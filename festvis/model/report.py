@@ -10,6 +10,7 @@ from ..errors import ModelError
 from .articulatory import ArticulatoryModel
 from .guided_pca import GuidedPCAResult
 from .measures import MEASURES, measure
+from .tongue_rig import LIMITS
 
 #: Extra position (mm) that shows what lar1 means (not among the lip/jaw measures).
 POSITIONS: tuple[str, ...] = ("larynx_height_mm",)
@@ -76,6 +77,10 @@ def model_report(model: ArticulatoryModel,
         "rms_error_mm": {lab: float(e) for lab, e in
                          zip(model.viseme_labels, model.rms_error_mm, strict=True)},
     }
+    rig = model.tongue_rig
+    rep["tongue"] = None if rig is None else {
+        "channels": list(rig.channels), "unit": "mm", "n_vertices": len(rig.vertices),
+        "limits_cm": {n: float(v) for n, v in zip(LIMITS, rig.limits, strict=True)}}
     if result is not None:
         rep["max_error_mm"] = {lab: float(e) for lab, e in
                                zip(model.viseme_labels, result.max_error_mm, strict=True)}

@@ -255,18 +255,18 @@ def model_scene(model, options: RenderOptions | None = None) -> Scene:
 def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, *,
                 quiet: bool = True, desc: str = "rendering",
                 processes: int | None = 1) -> Iterator[np.ndarray]:
-    """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6).
+    """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6), or (T, n_channels)
+    with the tongue channels of a model with a tongue rig (six: a neutral tongue).
 
     ``processes``: rendering processes, this one included (see
     :mod:`festvis.render.parallel`); ``None`` chooses from the number of frames and
     cores. The frames are the same bytes for any number.
     """
-    alpha = np.asarray(alpha, dtype=float)
-    if alpha.ndim != 2 or alpha.shape[1] != 6:
-        raise UsageError(f"alpha must be a (T, 6) array, got shape {alpha.shape}")
+    alpha = model_channels(model, alpha)
     job = FrameJob(scene=model_scene(model, options),
                    backend=(options or RenderOptions()).backend,
-                   mean=np.asarray(model.render_mean), basis=np.asarray(model.render_basis),
+                   mean=np.asarray(model.render_mean),
+                   basis=np.asarray(getattr(model, "channel_basis", model.render_basis)),
                    normals=mesh_normals(model), alpha=alpha)
     helpers = helper_count(len(alpha), processes)
     frames = parallel_frames(job, helpers) if helpers else _serial_frames(job)
@@ -281,6 +281,18 @@ def _serial_frames(job: FrameJob) -> Iterator[np.ndarray]:
                                      range(start, min(job.n_frames, start + CHUNK_FRAMES)))
 
 
+def model_channels(model, alpha: np.ndarray) -> np.ndarray:
+    """``alpha`` (T, 6) or (T, n_channels) as the (T, n_channels) the model's mesh follows:
+    six parameters get the neutral tongue (zero tongue channels) on a model with a rig."""
+    alpha = np.asarray(alpha, dtype=float)
+    n = int(getattr(model, "n_channels", 6))
+    if alpha.ndim != 2 or alpha.shape[1] not in (6, n):
+        raise UsageError(f"alpha must be a (T, 6) array, got shape {alpha.shape}")
+    if alpha.shape[1] < n:
+        alpha = np.hstack([alpha, np.zeros((len(alpha), n - alpha.shape[1]))])
+    return alpha
+
+
 _NORMALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -290,7 +302,8 @@ def mesh_normals(model) -> LinearMeshNormals:
         return _NORMALS[model]
     except (KeyError, TypeError):
         pass
-    normals = LinearMeshNormals(model.faces, model.render_mean, model.render_basis)
+    normals = LinearMeshNormals(model.faces, model.render_mean,
+                                getattr(model, "channel_basis", model.render_basis))
     with contextlib.suppress(TypeError):  # not weak-referenceable: no cache
         _NORMALS[model] = normals
     return normals
@@ -382,7 +395,8 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     model
         An :class:`~festvis.model.ArticulatoryModel`.
     alpha
-        (T, 6) parameters; row k is the frame at time k / fps.
+        (T, 6) parameters, or (T, n_channels) with the tongue channels
+        (:meth:`festvis.curves.Curves.channels`); row k is the frame at time k / fps.
     fps
         Frames per second.
     out
@@ -477,7 +491,7 @@ def render_curves(curves, model, out: str | os.PathLike[str], *,
     segments_end = None if utt is None else float(utt.end)
     options = RenderOptions(view=view, size=tuple(size), background=tuple(background),
                             backend=backend, antialias=antialias, samples=samples)
-    return render_animation(model, np.asarray(curves.alpha), float(curves.fps), out,
+    return render_animation(model, np.asarray(curves.channels(model)), float(curves.fps), out,
                             segments_end=segments_end, audio=audio, options=options,
                             encoder=encoder, quiet=quiet, processes=processes)
 
@@ -487,5 +501,5 @@ def render_still(model, alpha: np.ndarray | None = None,
     """Render one frame of ``model`` at parameters ``alpha`` (6,) (default: the rest viseme)."""
     if alpha is None:
         alpha = model.alpha_of("_") if model.has_viseme("_") else np.zeros(6)
-    a = np.asarray(alpha, dtype=float).reshape(1, 6)
+    a = np.asarray(alpha, dtype=float).reshape(1, -1)
     return next(iter_frames(model, a, options, quiet=True))

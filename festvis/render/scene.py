@@ -241,8 +241,14 @@ class LinearMeshNormals:
         self.n_params = n_comp - 1
 
     def __call__(self, alpha: np.ndarray) -> np.ndarray:
-        """(V, 3) float32 unit normals at parameters ``alpha`` (K,)."""
+        """(V, 3) float32 unit normals at parameters ``alpha`` (K,).
+
+        Fewer values than K are the first ones, the rest zero (the six parameters of a
+        head whose basis also has its tongue channels: the neutral tongue).
+        """
         a = np.concatenate([[1.0], np.asarray(alpha, dtype=float).reshape(-1)])
+        if 7 <= len(a) < self.n_params + 1:
+            a = np.concatenate([a, np.zeros(self.n_params + 1 - len(a))])
         if len(a) != self.n_params + 1:
             raise UsageError(f"alpha must have {self.n_params} values, got {len(a) - 1}")
         weights = (a[self._i] * a[self._j]).astype(np.float32)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import fields as dc_fields
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ from .mesh import PARTS, HeadMesh, build_mesh
 from .points import PointSet, head_points
 from .synthetic import generate_corpus, load_targets
 from .texture import make_texture
+from .tongue import tongue_rig
 
 SKULL_FRAME = ("nose_root", "eye_right_outer", "eye_left_outer", "upper_incisor")
 #: Regularization of the fitted skin binding (see :func:`fitted_binding`).
@@ -163,4 +165,5 @@ def build_generic_head(texture_size: int = 256):
         "generator_gesture_correlations": corr,
         "licence": LICENCE,
     })
+    model = replace(model, tongue_rig=tongue_rig(mesh, model.render_mean))
     return model, result, parts
