@@ -30,7 +30,7 @@ from .frames import check_fps, frame_times
 from .segments import Utterance
 from .tongue import CHANNELS as TONGUE_CHANNELS
 from .tongue import UNIT as TONGUE_UNIT
-from .tongue import target_values, tongue_trajectory
+from .tongue import floor_tongue, target_values, tongue_trajectory
 from .visemes import Target, VisemeMap, load_viseme_map, select_targets
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -194,12 +194,14 @@ def shown_tongue(coart: CoarticulationModel, utt: Utterance, targets: list[Targe
                  times: np.ndarray, alpha: np.ndarray,
                  model: ArticulatoryModel | None) -> np.ndarray:
     """The tongue channels (T, 4) in mm as festvis shows them: the phones' targets
-    (:func:`festvis.tongue.target_values`) through the coarticulation model, kept inside
-    the mouth of ``model`` at each frame's ``alpha``
-    (:func:`festvis.model.tongue_rig.limit_tongue`; unchanged without a rig)."""
+    (:func:`festvis.tongue.target_values`) through the coarticulation model, above the
+    floor of the mouth (:func:`festvis.tongue.floor_tongue`) and inside the mouth of
+    ``model`` at each frame's ``alpha`` (:func:`festvis.model.tongue_rig.limit_tongue`;
+    unchanged without a rig)."""
     from .model.tongue_rig import limit_tongue
 
-    raw = tongue_trajectory(coart, utt.segments, targets, target_values(targets, utt), times)
+    raw = floor_tongue(tongue_trajectory(coart, utt.segments, targets,
+                                         target_values(targets, utt), times))
     return limit_tongue(raw, alpha, model) if model is not None else raw
 
 

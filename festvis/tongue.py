@@ -65,7 +65,10 @@ Coarticulation: the same model that moves the six parameters moves the four chan
 Öhman, CoSi) gives the tongue the coefficients of its jaw column, which those tables set
 high for lingual consonants (they need the jaw that carries the tongue) and low for /h/.
 The lip-only post-steps (the rounding lead, the lips' and jaw's kinematic limits) do not
-apply to the tongue.
+apply to the tongue. The tongue cannot go lower than the floor of the mouth: where a model
+overshoots (the cubic spline between close key frames), the heights are held at the lowest
+target of the table, the open vowels' (:func:`floor_tongue`); the ridge, palate and teeth
+above are the head's (:func:`festvis.model.tongue_rig.limit_tongue`).
 """
 
 from __future__ import annotations
@@ -242,6 +245,18 @@ def target_values(targets: Sequence[Any], utt: Utterance,
     return out
 
 
+def floor_tongue(values: np.ndarray, table: TongueTable | None = None) -> np.ndarray:
+    """Tongue channels (T, 4) mm with the tip and body no lower than the table's lowest
+    target heights (the open vowels: the tongue on the floor of the mouth)."""
+    table = table or load_table()
+    body = min(table.vowel_height.values())
+    tip = min([table.tip_follows_body * body, *(c[0] for c in table.consonant.values())])
+    out = np.array(values, dtype=float)
+    out[:, 0] = np.maximum(out[:, 0], tip)
+    out[:, 2] = np.maximum(out[:, 2], body)
+    return out
+
+
 def tongue_trajectory(coart: Any, segments: Sequence[Segment], targets: Sequence[Any],
                       values: np.ndarray, times: np.ndarray) -> np.ndarray:
     """The tongue channels (T, 4) in mm at ``times`` (s), coarticulated by ``coart``.
@@ -278,5 +293,6 @@ def tongue_trajectory(coart: Any, segments: Sequence[Segment], targets: Sequence
     return out
 
 
-__all__ = ["CHANNELS", "UNIT", "TongueTable", "is_dental", "load_table", "parse_table",
+__all__ = ["CHANNELS", "UNIT", "TongueTable", "floor_tongue", "is_dental", "load_table",
+           "parse_table",
            "phone_target", "target_values", "tongue_trajectory", "vowel_target"]

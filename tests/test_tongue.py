@@ -24,7 +24,7 @@ from festvis.model import load_model, load_model_file, save_model
 from festvis.model.modelfile import model_to_arrays
 from festvis.phonesets import canonicalize
 from festvis.segments import Segment, Utterance
-from festvis.tongue import CHANNELS, phone_target, target_values, vowel_target
+from festvis.tongue import CHANNELS, floor_tongue, phone_target, target_values, vowel_target
 
 DATA = Path(__file__).parent / "data"
 OLD_HEAD = DATA / "procedural_head_2026-12-16.npz"
@@ -91,6 +91,9 @@ def test_every_model_moves_the_tongue(head, name):
     assert tip[phones == "n"].max() > tip[centres].max() + 8.0, name  # the tip rises
     body = curves.tongue[:, BODY_H]
     assert body[centres].max() < -1.5, name  # the open vowels lower the body
+    # never below the floor of the mouth (the spline would dip 7 mm under it: an overshoot)
+    assert np.array_equal(floor_tongue(curves.tongue), curves.tongue), name
+    assert tip.min() >= vowel_target("a")[TIP_H] - 1e-9, name
 
 
 def test_curves_write_the_tongue(head):
