@@ -94,6 +94,8 @@ def test_grid_frames_equal_the_composite_of_per_model_renders(head):
     labels = ["a", "b", "c", "d", "e"]  # five: a 3 x 2 grid with an empty cell
     rng = np.random.default_rng(7)
     alphas = [_poses(head, 6, seed=s) for s in range(4)] + [rng.normal(0, 0.5, (3, 6))]
+    alphas[2] = alphas[1].copy()  # two models that agree: one drawing for both
+    alphas[3][2:4] = alphas[3][1]  # a pose held for three frames: drawn once
     grid = layout(len(labels), (96, 72))
     frames = [compose(c, labels, grid, "a:")
               for c in grid_cells(head, scene, alphas, 6, cols=grid.cols)]
@@ -105,6 +107,49 @@ def test_grid_frames_equal_the_composite_of_per_model_renders(head):
         assert frame.shape == expected.shape == (grid.size[1], grid.size[0], 3)
         diff = np.abs(frame.astype(int) - expected.astype(int))
         assert diff.max() <= 2 and (diff.max(axis=2) > 0).mean() < 0.002
+
+
+def test_cells_drawn_are_only_the_changed_ones(head):
+    from festvis.compare.video import head_scene
+    from festvis.render.animate import mesh_normals
+    from festvis.render.moderngl_backend import GridRenderer
+
+    scene = head_scene(head, (64, 48))
+    normals = mesh_normals(head)
+    a, b = _poses(head, 2)
+    cells = [(head.render_vertices(x[None])[0], normals(x)) for x in (a, b, a)]
+    with GridRenderer(scene, 3, 3) as g:
+        first = [c.copy() for c in g.render_cells(*zip(*cells, strict=True))]
+        assert g._to_draw == [0, 1]  # the third cell shows the first's picture
+        again = [c.copy() for c in g.render_cells(*zip(*cells, strict=True))]
+        assert g._to_draw == []  # nothing changed: nothing drawn
+        swapped = [c.copy() for c in g.render_cells(*zip(cells[1], cells[0], cells[2],
+                                                              strict=True))]
+        assert g._to_draw == [0, 1]  # b, a drawn; the third is the second's twin
+    assert np.array_equal(first[0], first[2]) and not np.array_equal(first[0], first[1])
+    assert all(np.array_equal(x, y) for x, y in zip(first, again, strict=True))
+    assert np.array_equal(swapped[0], first[1]) and np.array_equal(swapped[1], first[0])
+    assert np.array_equal(swapped[2], first[0])
+
+
+def test_cells_redrawn_in_place_are_the_single_renderers_frames(head):
+    """Poses changing in some cells only (the others kept, or copied from a twin)."""
+    from festvis.compare.video import head_scene
+    from festvis.render.animate import mesh_normals
+    from festvis.render.moderngl_backend import GridRenderer
+
+    scene = head_scene(head, (96, 72))
+    normals = mesh_normals(head)
+    p = _poses(head, 5, seed=3)
+    frames = [[p[0], p[1], p[2], p[3], p[4]], [p[0], p[3], p[2], p[3], p[4]],
+              [p[4], p[3], p[4], p[3], p[4]], [p[1], p[1], p[1], p[1], p[1]],
+              [p[2], p[1], p[0], p[1], p[2]]]
+    with GridRenderer(scene, 5, 3) as g:  # a 3 x 2 grid with an empty cell
+        for poses in frames:
+            cells = g.render_cells([head.render_vertices(a[None])[0] for a in poses],
+                                   [normals(a) for a in poses])
+            for cell, single in zip(cells, _single(scene, head, poses), strict=True):
+                assert np.abs(cell.astype(int) - single.astype(int)).max() <= 2
 
 
 def test_grid_renderer_checks_its_input(head):

@@ -502,7 +502,7 @@ class ModernGLRenderer(BaseRenderer):
             ctx.disable(ctx.CULL_FACE)
         else:
             ctx.enable(ctx.CULL_FACE)
-        ctx.clear(*self._bg, 1.0, depth=1.0)
+        self._clear()
         if self._texture is not None:
             self._texture.use(0)
         self._draw_mesh()
@@ -511,6 +511,10 @@ class ModernGLRenderer(BaseRenderer):
         if self._fxaa_mark is not None:
             self._fxaa(vertices)
         return self._read()
+
+    def _clear(self) -> None:
+        """Clear the bound draw framebuffer to the background (a hook for the grid)."""
+        self._ctx.clear(*self._bg, 1.0, depth=1.0)
 
     def _draw_mesh(self) -> None:
         """The draw call(s) of the mesh, into the bound framebuffer (a hook for the grid)."""
@@ -626,6 +630,12 @@ class GridRenderer(ModernGLRenderer):
     renderer per cell would do all of that once per cell, and the cells would then be
     copied into the grid.
 
+    A cell whose vertices and normals are those it was last drawn with is not drawn
+    again (its picture is still in the framebuffer), and one with the very vertices and
+    normals of another cell of the same frame is that cell's picture: in a comparison
+    the models often rest in the same pose in pauses, and hold their last pose to the
+    end of a longer recording.
+
     A cell shows what a :class:`ModernGLRenderer` of ``scene`` shows for the same
     vertices (``tests/test_compare_video.py`` states how closely): the viewport moves
     the picture by whole pixels, and the gutter of background between the cells keeps
@@ -651,6 +661,10 @@ class GridRenderer(ModernGLRenderer):
         self.viewports = [((j % cols) * (cw + gutter), height - ch - (j // cols) * (ch + gutter),
                            cw, ch) for j in range(n_cells)]
         n = scene.n_vertices
+        #: what each cell's region of the framebuffer shows: (vertices, normals) or None
+        self._shown: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n_cells
+        self._to_draw: list[int] = list(range(n_cells))
+        self._cleared = False
         grid = dataclasses.replace(
             scene, size=(width, height), n_vertices=n * n_cells,
             faces=np.concatenate([scene.faces + j * n for j in range(n_cells)]),
@@ -664,12 +678,20 @@ class GridRenderer(ModernGLRenderer):
         self._mvp = mvp.astype(np.float32)
         self._prog["mvp"].write(mvp.T.astype("f4").tobytes())
 
+    def _clear(self) -> None:
+        if not self._cleared or len(self._to_draw) == self.n_cells:
+            super()._clear()  # the gutters and empty cells too, once at least
+            self._cleared = True
+            return
+        for j in self._to_draw:  # the other cells keep their pictures
+            self._ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
+
     def _draw_mesh(self) -> None:
         ctx = self._ctx
         count = 3 * len(self.cell_scene.faces)
-        for j, viewport in enumerate(self.viewports):
-            ctx.viewport = viewport
-            ctx.scissor = viewport  # nothing of a cell's mesh outside its cell
+        for j in self._to_draw:
+            ctx.viewport = self.viewports[j]
+            ctx.scissor = self.viewports[j]  # nothing of a cell's mesh outside its cell
             self._vao.render(vertices=count, first=j * count)
         ctx.scissor = None
         ctx.viewport = (0, 0, *self.scene.size)
@@ -699,7 +721,24 @@ class GridRenderer(ModernGLRenderer):
             raise ValueError(f"expected {self.n_cells} vertex and normal arrays, got "
                              f"{len(vertices)} and {len(normals)}")
         check = self.cell_scene.check_vertices
-        frame = self.render(np.concatenate([check(v) for v in vertices]),
-                            np.concatenate([check(v) for v in normals]))
+        cells = [(check(v), check(nr)) for v, nr in zip(vertices, normals, strict=True)]
+        source = list(range(self.n_cells))  # the cell whose picture each cell shows
+        self._to_draw = []
+        for j, cell in enumerate(cells):
+            twin = next((i for i in range(j) if source[i] == i and _same(cells[i], cell)), None)
+            if twin is not None:
+                source[j] = twin
+                self._shown[j] = None  # not drawn: its region does not show this frame
+            elif not _same(self._shown[j], cell):
+                self._to_draw.append(j)
+                self._shown[j] = (cell[0].copy(), cell[1].copy())
+        frame = self.render(np.concatenate([v for v, _ in cells]),
+                            np.concatenate([nr for _, nr in cells]))
         height = self.scene.size[1]
-        return [frame[height - y - h:height - y, x:x + w] for x, y, w, h in self.viewports]
+        views = [frame[height - y - h:height - y, x:x + w] for x, y, w, h in self.viewports]
+        return [views[i] for i in source]
+
+
+def _same(a: tuple[np.ndarray, np.ndarray] | None, b: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether two cells' (vertices, normals) are the same, value for value."""
+    return a is not None and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
