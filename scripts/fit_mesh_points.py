@@ -21,6 +21,9 @@ the figures this script prints, single vertex against fitted combination.
     python scripts/fit_mesh_points.py            # fit, print the test figures, write the file
     python scripts/fit_mesh_points.py --check    # print the figures of the file as it is
 
+It also prints the figures on 40 ARTICULATED test renders (the mouth and jaw in one of the
+base model's corpus visemes), which the fit does not train on.
+
 Needs the extra ``festvis[auto]``.
 """
 
@@ -40,6 +43,11 @@ OUT = Path(__file__).resolve().parents[1] / "festvis" / "individualize" / "mesh_
 NEIGHBOURS = 12
 #: Ridge weight per case, in (outer-eye distance)^2 units.
 RIDGE = 1e-3
+#: Seeds of the articulated test set (mouth and jaw in a corpus viseme; not trained on: a
+#: fit on half-articulated renders moved the rest-position lip corners by 2 px and still
+#: left the articulated ones 3.5-4 px off, so the fit is on heads at rest, as in photos
+#: taken for individualization, and these figures say how far a moving mouth takes it).
+ARTICULATED_SEEDS = range(20_000, 20_040)
 
 
 def random_case(rng: np.random.Generator) -> dict:
@@ -55,6 +63,8 @@ def random_case(rng: np.random.Generator) -> dict:
         "key": (rng.uniform(-0.6, 0.6), rng.uniform(-0.7, 0.0), -1.0),
         "key_i": rng.uniform(2.2, 3.8), "fill_i": rng.uniform(0.5, 1.6),
         "ambient": rng.uniform(0.15, 0.4), "size": int(rng.choice([384, 448, 512, 576, 640])),
+        # for the articulated test set: one of the base model's corpus visemes, at random
+        "viseme": float(rng.uniform()),
     }
 
 
@@ -83,8 +93,9 @@ def deformation(c: dict):
     return f
 
 
-def render_case(base, c: dict):
-    """(mesh points (468, 3) px, true points {name: (2,)} px)."""
+def render_case(base, c: dict, articulate: bool = False):
+    """(mesh points (468, 3) px, true points {name: (2,)} px); ``articulate``: the mouth
+    and jaw in the case's viseme, else at rest."""
     from festvis.individualize.facemesh import find_face_mesh
     from festvis.individualize.synthetic import make_synthetic_person
     from festvis.render.scene import Light
@@ -92,21 +103,25 @@ def render_case(base, c: dict):
     tex = np.clip(np.rint(np.asarray(base.texture, float) * c["tint"]), 0, 255).astype(np.uint8)
     lights = (Light(direction=c["key"], intensity=c["key_i"]),
               Light(direction=(-0.6, -0.1, -1.0), intensity=c["fill_i"]))
+    alpha = None
+    if articulate:
+        alpha = base.viseme_alpha[int(c["viseme"] * len(base.viseme_alpha))]
     person = make_synthetic_person(base, size=(c["size"], c["size"]), noise_px=0.0,
                                    deformation=deformation(c), texture=tex, lights=lights,
-                                   ambient=c["ambient"])
+                                   ambient=c["ambient"], alpha=alpha)
     mesh = find_face_mesh(person.front)
     truth = person.landmarks.front.points
     return mesh.points, {n: np.asarray(v, float) for n, v in truth.items()}
 
 
-def collect(base, seeds) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+def collect(base, seeds, articulate: bool = False
+            ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """Mesh points (N, 468, 3), truth {name: (N, 2)} and scale (N,) of the cases."""
     from festvis.individualize.auto import MESH_VERTEX
 
     meshes, truths, scales = [], {n: [] for n in MESH_VERTEX}, []
     for s in seeds:
-        m, t = render_case(base, random_case(np.random.default_rng(s)))
+        m, t = render_case(base, random_case(np.random.default_rng(s)), articulate)
         meshes.append(m)
         for n in MESH_VERTEX:
             truths[n].append(t[n])
@@ -209,6 +224,18 @@ def main() -> None:
     for n in table:
         print(f"    {n:<18} {np.median(e_single[n]):6.2f} -> {np.median(e_fit[n]):5.2f} "
               f"(max {e_single[n].max():5.2f} -> {e_fit[n].max():5.2f})")
+    ar = collect(base, ARTICULATED_SEEDS, articulate=True)
+    size_ar = np.array([random_case(np.random.default_rng(s))["size"]
+                        for s in ARTICULATED_SEEDS])
+    print(f"articulated test set ({len(ARTICULATED_SEEDS)} renders, a corpus viseme each, "
+          f"seeds {ARTICULATED_SEEDS.start}-{ARTICULATED_SEEDS.stop - 1}):")
+    a_single = errors(ar[0], ar[1], single, size_ar)
+    a_fit = errors(ar[0], ar[1], table, size_ar)
+    report("single vertex", a_single)
+    report("fitted combination", a_fit)
+    for n in ("lip_corner_left", "lip_corner_right", "lower_lip", "chin"):
+        print(f"    {n:<18} {np.median(a_single[n]):6.2f} -> {np.median(a_fit[n]):5.2f} "
+              f"(max {a_single[n].max():5.2f} -> {a_fit[n].max():5.2f})")
     if not args.check:
         from festvis.individualize.build import reference_positions
         from festvis.individualize.projections import neutral_points

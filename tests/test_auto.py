@@ -114,6 +114,20 @@ def test_the_fitted_table_is_only_used_for_the_head_it_was_fitted_for(model):
                                                          MESH_VERTEX.items()}
 
 
+def test_a_synthetic_person_can_be_photographed_speaking(model, person):
+    """The articulated test renders of fit_mesh_points.py: the points are marked where the
+    pose puts them; the ground truth stays the neutral head."""
+    from festvis.individualize.synthetic import make_synthetic_person
+
+    speaking = make_synthetic_person(model, noise_px=0.0, alpha=model.alpha_of("a:"))
+    rest, a = person.landmarks.front.points, speaking.landmarks.front.points
+    assert a["lower_lip"][1] > rest["lower_lip"][1] + 5 and a["chin"][1] > rest["chin"][1] + 3
+    # (the camera frames the posed head: the open jaw moves the framing by a pixel)
+    assert np.allclose(a["eye_outer_left"], rest["eye_outer_left"], atol=1.5)
+    assert np.array_equal(speaking.neutral, person.neutral)
+    assert not np.array_equal(speaking.front, person.front)
+
+
 def test_a_bad_mesh_point_file_is_a_model_error(tmp_path):
     from festvis.errors import ModelError
     from festvis.individualize.auto import MESH_POINTS_FILE, mesh_point_table

@@ -78,7 +78,8 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
                           noise_px: float = 1.0, seed: int = 0, deformation=smooth_deformation,
                           known_distance: bool = True, backend: str = "moderngl",
                           texture: np.ndarray | None = None, lights=None,
-                          ambient: float | None = None) -> SyntheticPerson:
+                          ambient: float | None = None,
+                          alpha: np.ndarray | None = None) -> SyntheticPerson:
     """Deform ``model``'s head, render two photos and mark its reference points.
 
     Parameters
@@ -106,6 +107,10 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     lights, ambient
         The scene's :class:`~festvis.render.scene.Light` tuple and ambient level; default
         the renderer's (varied for the training renders of ``scripts/fit_mesh_points.py``).
+    alpha
+        The articulation the photos show (default: the rest position); the reference
+        points are marked where they lie in that pose. The ground truth stays the neutral
+        shape and the visemes.
     """
     from ..render.base import create_renderer
     from ..render.camera import frame_camera
@@ -115,7 +120,14 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     neutral = neutral_points(model)
     anchors = resolve(model, neutral)
     target = deformation(neutral)
-    verts = deformation(model.render_from_points(neutral))
+    posed = neutral if alpha is None else model.points(np.asarray(alpha, dtype=float))
+    posed_verts = model.render_from_points(posed)
+    verts = deformation(posed_verts)
+
+    def marked(name: str) -> np.ndarray:
+        a = anchors[name]
+        return posed[a.index] if a.kind == "point" else posed_verts[a.index]
+
     from ..render.animate import head_vertices
 
     # a portrait of the head and neck: a mesh that goes on to the shoulders is cut where the
@@ -136,7 +148,7 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
         with create_renderer(scene, backend) as renderer:
             photos[view] = renderer.render(verts)
         names = [p.name for p in points_for(view, "right", refs)]
-        px = camera.project(deformation(np.array([anchors[n].position for n in names])), size)
+        px = camera.project(deformation(np.array([marked(n) for n in names])), size)
         px = px + rng.normal(scale=noise_px, size=px.shape)
         px = np.clip(px, 0.0, [size[0], size[1]])
         views[view] = ViewLandmarks(size, {n: (float(u), float(v)) for n, (u, v)
