@@ -192,3 +192,15 @@ def test_arkit_tongue_out_only_for_a_dental(head):
     assert np.all((out >= 0) & (out <= 1))
     none = fit_arkit(head, curves.alpha, curves.times).weights[:, ARKIT_NAMES.index("tongueOut")]
     assert not none.any()
+
+
+def test_a_still_face_keeps_its_tongue_still(head):
+    """Batch's audio-only control (``face = still``): no tongue moving behind still lips."""
+    from festvis.batch.item import _still
+
+    curves = compute_curves(utt_of("_ 150\na 150\nl 90\na 150\n_ 150\n"), head)
+    assert np.abs(curves.tongue).max() > 10.0
+    still = _still(curves, head)
+    assert not np.abs(still.tongue).any()
+    v = head.render_vertices(still.channels(head))
+    assert np.allclose(v, v[0])

@@ -93,10 +93,11 @@ def load_source(source: SpeechSource, workdir: Path, phoneset: str | None = None
 
 
 def _still(curves: Any, model: Any) -> Any:
-    """``curves`` with the face held at the rest position on every frame."""
+    """``curves`` with the face held at the rest position on every frame (the tongue too:
+    its rest is zero on every channel)."""
     rest = model.alpha_of("_") if model.has_viseme("_") else np.zeros(curves.alpha.shape[1])
     alpha = np.broadcast_to(np.asarray(rest, dtype=float), curves.alpha.shape).copy()
-    return replace(curves, alpha=alpha)
+    return replace(curves, alpha=alpha, tongue=np.zeros_like(np.asarray(curves.tongue)))
 
 
 def _soundtrack(config: ItemConfig, own_wav: Path | None, workdir: Path,
