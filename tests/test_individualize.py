@@ -254,6 +254,21 @@ def test_the_individualized_model_renders(individualized, person, tmp_path):
     assert np.abs(arr[2] - arr[4]).mean() > 0.05  # /a:/ and /b/ look different
 
 
+def test_the_individualized_head_keeps_its_tongue(model, individualized):
+    """The tongue rig carries over, its limits moved with the upper incisor."""
+    from festvis.model.tongue_rig import LIMITS
+
+    rig, base = individualized.tongue_rig, model.tongue_rig
+    assert rig is not None and len(rig.vertices) >= len(base.vertices)
+    # the tip is the base's tip vertex (its seam copy): the same displacement per mm
+    assert np.array_equal(rig.basis[:, rig.reference[0]], base.basis[:, base.reference[0]])
+    ui = model.landmarks["upper_incisor"]
+    shift = individualized.mean[ui] - model.mean[ui]
+    for name in LIMITS:
+        axis = 1 if name.endswith("_y") else 2
+        assert rig.limit(name) == pytest.approx(base.limit(name) + shift[axis])
+
+
 def test_cylindrical_texture_keeps_the_sides_of_the_face(model, person, individualized,
                                                          tmp_path):
     """Rendered from the side, the cylindrical texture matches the profile photo better."""

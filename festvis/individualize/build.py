@@ -373,11 +373,12 @@ def individualize(model, landmarks: Landmarks, front_photo: np.ndarray,
     render = _render_mesh(model, result, new_render, tex)
     report = _report(model, landmarks, opts, scaled, ref_fit, result,
                      {v: len(base_proj[v]) for v in VIEWS}, tex)
-    new_model = _assemble(model, result, render, report)
+    new_model = _assemble(model, result, render, report, tex.vertex_map)
     return Individualized(new_model, new_neutral, new_visemes, moved.fields, scaled, report)
 
 
-def _assemble(model, result, render, report: dict[str, Any]):
+def _assemble(model, result, render, report: dict[str, Any],
+              vertex_map: np.ndarray | None = None):
     from ..model.articulatory import ArticulatoryModel
 
     meta = {k: v for k, v in model.metadata.items() if k != "path"}
@@ -391,7 +392,7 @@ def _assemble(model, result, render, report: dict[str, Any]):
         "rms_error_mm_max": float(result.rms_error_mm.max()),
         "rms_error_mm_mean": float(result.rms_error_mm.mean()),
     })
-    return ArticulatoryModel(
+    new = ArticulatoryModel(
         mean=result.mean, basis=result.basis, viseme_labels=tuple(model.viseme_labels),
         viseme_alpha=result.alpha, point_names=tuple(model.point_names),
         groups={k: np.asarray(v, dtype=np.int64) for k, v in model.groups.items()},
@@ -400,6 +401,11 @@ def _assemble(model, result, render, report: dict[str, Any]):
         texture=np.asarray(render.texture, dtype=np.uint8), binding=render.binding,
         variance_explained=result.variance_explained, rms_error_mm=result.rms_error_mm,
         metadata=meta)
+    from dataclasses import replace
+
+    from ..model.tongue_rig import transfer_rig
+
+    return replace(new, tongue_rig=transfer_rig(model.tongue_rig, model, new, vertex_map))
 
 
 def scaled_base(model, scaled: ScaledLandmarks, side: str) -> np.ndarray:

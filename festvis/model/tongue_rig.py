@@ -105,6 +105,41 @@ def limit_tongue(tongue: np.ndarray, alpha: np.ndarray, model) -> np.ndarray:
 
 
 
+def transfer_rig(rig: TongueRig | None, base, new,
+                 vertex_map: np.ndarray | None = None) -> TongueRig | None:
+    """The rig of ``base`` for ``new``, a head deformed from it (individualized).
+
+    ``vertex_map`` (V_new,): the base render vertex each new one is (a texture seam
+    duplicates vertices); default: the same vertices. The basis (mm are mm) carries over
+    through it; the limits, positions of the teeth and palate, move with the upper incisor
+    (the ``upper_incisor`` point of the mean shape, in y and z). ``None`` where a head lacks
+    that point or the map is not of the base's vertices: the new head then has a neutral
+    tongue.
+    """
+    vm = np.arange(base.n_vertices) if vertex_map is None else np.asarray(vertex_map)
+    if rig is None or len(vm) != new.n_vertices or (len(vm) and vm.max() >= base.n_vertices) \
+            or "upper_incisor" not in base.landmarks or "upper_incisor" not in new.landmarks:
+        return None
+    row = np.full(base.n_vertices, -1)
+    row[rig.vertices] = np.arange(len(rig.vertices))
+    new_vertices = np.flatnonzero(row[vm] >= 0)
+    rows = row[vm[new_vertices]]
+    reference = []
+    for r in rig.reference:
+        hit = np.flatnonzero(rows == r)
+        if not len(hit):
+            return None
+        reference.append(int(hit[0]))
+    ui = "upper_incisor"
+    shift = new.mean[new.landmarks[ui]] - base.mean[base.landmarks[ui]]
+    axis = {"tip_max_y": 1, "tip_max_z": 2, "dental_max_z": 2, "incisor_edge_y": 1,
+            "body_max_y": 1}
+    limits = np.array([rig.limit(n) + shift[axis[n]] for n in LIMITS])
+    return TongueRig(channels=rig.channels, vertices=new_vertices.astype(np.int64),
+                     basis=rig.basis[:, rows], reference=np.array(reference, dtype=np.int64),
+                     limits=limits)
+
+
 def tip_ridge_gap_mm(tongue: np.ndarray, alpha: np.ndarray, model) -> np.ndarray | None:
     """How far (mm) the tongue tip is below the ridge at each frame; ``None`` without a rig.
 
@@ -119,4 +154,4 @@ def tip_ridge_gap_mm(tongue: np.ndarray, alpha: np.ndarray, model) -> np.ndarray
     y = (model.render_mean[v, 1] + alpha @ model.render_basis[:, v, 1]
          + np.asarray(tongue, dtype=float) @ rig.basis[:, rig.reference[0], 1])
     return np.maximum(rig.limit("tip_max_y") - y, 0.0) * 10.0
-__all__ = ["LIMITS", "TongueRig", "limit_tongue", "tip_ridge_gap_mm"]
+__all__ = ["LIMITS", "TongueRig", "limit_tongue", "tip_ridge_gap_mm", "transfer_rig"]
