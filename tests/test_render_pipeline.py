@@ -196,3 +196,37 @@ def test_two_pass_fxaa_gives_the_pixels_of_one_pass_fxaa(monkeypatch):
         for a, b, c in zip(two, one, plain, strict=True):
             assert np.array_equal(a, b)
             assert not np.array_equal(a, c)  # FXAA did smooth something
+
+
+def test_polynomial_srgb_and_gamma_keep_the_frames_within_a_level():
+    """The shaders decode the texture's sRGB and encode the output gamma with polynomials
+    instead of pow (1.6 ms less CPU a frame at 640x480 on llvmpipe). Against the exact
+    curves on the bundled head (320x240, front/profile/three-quarter, vertex and pixel
+    shading; measured): without antialiasing at most 1 level, on about 0.5 % of the
+    pixels; with FXAA, whose edge test can flip at a level's difference, about 0.55 % of
+    the pixels differ, and under 0.01 % by more than one level."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, iter_frames
+    from festvis.render import moderngl_backend as mb
+
+    model = load_model()
+    rng = np.random.default_rng(5)
+    alpha = np.vstack([np.zeros(6), np.asarray(model.viseme_alpha)[rng.integers(0, 20, 3)]])
+    for antialias in ("none", "fxaa"):
+        for view in ("front", "three-quarter"):
+            for shading in ("vertex", "pixel"):
+                options = RenderOptions(size=(320, 240), view=view, antialias=antialias,
+                                        shading=shading)
+                approx = np.stack(list(iter_frames(model, alpha, options))).astype(int)
+                exact_shaders, mb.SHADERS = mb.SHADERS, mb.SHADERS_EXACT
+                try:
+                    exact = np.stack(list(iter_frames(model, alpha, options))).astype(int)
+                finally:
+                    mb.SHADERS = exact_shaders
+                diff = np.abs(approx - exact).max(axis=3)
+                assert (diff > 0).any()  # the polynomials are in use: not pow
+                assert (diff > 0).mean() < 0.01
+                if antialias == "none":
+                    assert diff.max() <= 1
+                else:
+                    assert (diff > 1).mean() < 1e-4

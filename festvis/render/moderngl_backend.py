@@ -84,24 +84,55 @@ void light_terms(vec3 n, vec3 position, out vec3 diffuse, out vec3 specular) {
 }
 """
 
+#: the exact sRGB decode and gamma encoding (pow), which :data:`SURFACE_GLSL` approximates
+#: (the tests compare the two)
+EXACT_GLSL = """
+vec3 encode_gamma(vec3 x) {
+    return pow(x, vec3(1.0 / 2.2));
+}
+vec3 srgb_to_linear(vec3 c) {
+    vec3 is_high = step(vec3(0.04045), c);
+    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), is_high);
+}
+"""
+
+#: the sRGB decode and gamma encoding as polynomials (output within one level of
+#: :data:`EXACT_GLSL`'s, at 1.6 ms less CPU a frame at 640x480)
+APPROX_GLSL = """
+// the sRGB curve; above 0.04045 ((c + 0.055) / 1.055)^2.4 as a polynomial of degree 6
+// (relative error under 1.1e-4; llvmpipe's pow, two polynomials and a few bit tricks a
+// channel, cost a tenth of the frame)
+vec3 srgb_to_linear(vec3 c) {
+    vec3 is_high = step(vec3(0.04045), c);
+    vec3 high = ((((((-0.123520444 * c + 0.417065035) * c - 0.630454996) * c + 0.810101133)
+                   * c + 0.490762677) * c + 0.0350795701) * c + 0.000857222556);
+    return mix(c / 12.92, high, is_high);
+}
+
+// x^(1/2.2) for x in 0..1 as a polynomial of degree 5 in x^(1/8) (three square roots;
+// error under 5e-6, a thousandth of an output level), instead of pow
+vec3 encode_gamma(vec3 x) {
+    vec3 r = sqrt(sqrt(sqrt(x)));
+    return clamp((((((-0.0677540792 * r + 0.71044539) * r + 0.428682595) * r - 0.082388452)
+                   * r + 0.0117304353) * r - 0.000720235304), 0.0, 1.0);
+}
+
+"""
+
 SURFACE_GLSL = """
 uniform sampler2D base_texture;  // sRGB, filtered as stored (like pyrender), decoded below
 uniform bool use_texture;
 uniform vec3 base_color;         // linear
 uniform vec3 ambient;
 
-vec3 srgb_to_linear(vec3 c) {
-    vec3 is_high = step(vec3(0.04045), c);
-    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), is_high);
-}
-
+""" + APPROX_GLSL + """
 vec4 shade(vec2 uv, vec3 diffuse, vec3 specular) {
     vec3 albedo = base_color;
     if (use_texture) {
         albedo *= srgb_to_linear(texture(base_texture, uv).rgb);
     }
     vec3 color = albedo * (ambient + diffuse) + specular;
-    return vec4(pow(clamp(color, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+    return vec4(encode_gamma(clamp(color, 0.0, 1.0)), 1.0);
 }
 """
 
@@ -158,6 +189,9 @@ void main() {
 """)
 
 SHADERS = {"pixel": PIXEL_SHADERS, "vertex": VERTEX_SHADERS}
+#: the same with the exact decode and encoding (pow), for the tests to compare
+SHADERS_EXACT = {name: tuple(stage.replace(APPROX_GLSL, EXACT_GLSL) for stage in pair)
+                 for name, pair in SHADERS.items()}
 
 #: FXAA (Lottes' fast approximate anti-aliasing, the compact "FXAA 2" form): a full-screen
 #: pass that blends along luminance edges; a fraction of the cost of multisampling on a
