@@ -4,28 +4,42 @@ A German utterance (espeak-ng, the built-in front end; the curves of the bundled
 generic head with the default coarticulation model), cut or extended to 60 s, is
 rendered at 640x480, 25 fps:
 
-* render   -- alpha -> vertices (one matrix product) -> RGB frame, nothing written;
+* render   -- alpha -> vertices -> RGB frame, nothing written, in this process (llvmpipe
+  with its raster threads, as Mesa chooses them);
 * encode   -- rendered frames (the first 10 s, forwards and backwards again, so that a
   long run does not hold every frame in memory) -> H.264/AAC MP4 with the audio;
-* end2end  -- ``render_animation``: render and encode together, audio muxed in, in two
-  pipelines, each run ``--repeat`` times (median and every run printed, with the load
-  average before each): ``serial`` (the renderer's thread writes each frame into
-  ffmpeg's pipe itself, as before issue 16) and ``overlap`` (a writer thread feeds
-  ffmpeg while the next frames render: the default).
+* end2end  -- ``render_animation`` as ``festvis render`` runs it: each run in a fresh
+  process (so that llvmpipe's threads and the render helpers are set up as for a
+  user), render and encode together, audio muxed in, ``--repeat`` times per pipeline
+  (median and every run printed, with the load average before each):
+
+  - ``old``: one process, llvmpipe's raster threads, the renderer's thread writing each
+    frame into ffmpeg's pipe itself (the pipeline before issue 16, with today's shaders);
+  - ``overlap``: one process, a writer thread feeding ffmpeg while the next frames render;
+  - ``new``: the default: this process and a render helper per further core, each on
+    one raster thread (``LP_NUM_THREADS=0``), and the writer thread
+    (:mod:`festvis.render.parallel`).
+
+  CPU time is the run's process and all its children (helpers, ffmpeg), from the call
+  to ``render_animation`` to its return.
+* short    -- a 1 s video end to end in this process, old against new (median of 5,
+  alternating): a short video must not start later.
 * memory   -- peak resident memory of a fresh process rendering ``--memory-seconds``
-  (60 and 600 s by default) end to end, at ``--memory-size`` (small, so that 600 s
-  takes about a minute; the pipeline's buffers do not depend on the frame count).
+  (60 and 600 s by default) end to end in the new pipeline, at ``--memory-size``
+  (small, so that 600 s takes about a minute; the pipeline's buffers do not depend on
+  the frame count): the main process and, separately, its largest child (a render
+  helper or ffmpeg).
 
 Run::
 
     python scripts/bench_render.py [--size 640x480] [--seconds 60] [--repeat 3]
                                    [--antialias fxaa|msaa|none] [--backends moderngl]
+                                   [--pipelines old overlap new]
                                    [--memory-seconds 60 600] [--memory-size 160x120]
 
 Figures are printed: wall-clock frames/s (what this run achieved, on a machine that may
-be shared: the load average is printed) and CPU time per frame (this process and its
-llvmpipe threads, plus ffmpeg), which depends far less on other processes; nothing is
-asserted.
+be shared: the load average is printed) and CPU time per frame, which depends far less
+on other processes; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -69,9 +83,15 @@ def make_curves(seconds: float, fps: float):
     return model, alpha, wav, utt.end
 
 
+#: end-to-end pipelines: render_animation's arguments
+PIPELINES = {"old": {"overlap": False, "processes": 1},
+             "overlap": {"overlap": True, "processes": 1},
+             "new": {}}
+
+
 def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: str,
-          samples: int, repeat: int) -> dict:
-    from festvis.render import RenderOptions, iter_frames, render_animation
+          samples: int, repeat: int, pipelines: list[str]) -> dict:
+    from festvis.render import RenderOptions, iter_frames
     from festvis.render.video import EncoderSettings, FrameWriter, fit_audio, read_audio
 
     options = RenderOptions(size=size, backend=backend, shading=shading, antialias=antialias,
@@ -86,7 +106,8 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
     t_render, c_render = time.perf_counter() - t0, cpu() - c0
 
     audio = fit_audio(read_audio(wav), n / fps)  # exactly as long as the video
-    out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "out.mp4"
+    tmp = Path(tempfile.mkdtemp(prefix="bench-render-"))
+    out = tmp / "out.mp4"
     t0, c0 = time.perf_counter(), cpu()
     with FrameWriter(out, fps=fps, size=size, audio=audio, n_frames=n,
                      encoder=EncoderSettings(), overlap=False) as writer:
@@ -94,38 +115,63 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
             cycle, j = divmod(k, len(frames))
             writer.append(frames[j if cycle % 2 == 0 else len(frames) - 1 - j], copy=False)
     t_encode, c_encode = time.perf_counter() - t0, cpu() - c0
+    encoded = out.stat().st_size
     del frames
 
-    runs = {}
-    for overlap in (False, True):
-        runs[overlap] = []
-        for _ in range(repeat):
+    np.save(tmp / "alpha.npy", alpha)
+    look = [backend, shading, antialias, str(samples), f"{size[0]}x{size[1]}", str(fps)]
+    runs: dict[str, list] = {name: [] for name in pipelines}
+    sizes = {}
+    for _ in range(repeat):
+        for name in pipelines:  # interleaved, so that other work loads each alike
             load = os.getloadavg()[0]
-            t0, c0 = time.perf_counter(), cpu()
-            render_animation(model, alpha, fps, out, segments_end=n / fps, audio=audio,
-                             options=options, quiet=True, overlap=overlap)
-            t_total, c_total = time.perf_counter() - t0, cpu() - c0
-            runs[overlap].append((n / t_total, 1000 * c_total / n, load))
+            done = subprocess.run([sys.executable, __file__, "--run-child", name,
+                                   str(tmp / "alpha.npy"), str(wav), str(tmp / f"{name}.mp4"),
+                                   *look], capture_output=True, text=True, check=True)
+            wall, used, nbytes = done.stdout.split()[-3:]
+            runs[name].append((n / float(wall), 1000 * float(used) / n, load))
+            sizes[name] = int(nbytes)
     return {"render": n / t_render, "encode": n / t_encode,
             "cpu_render": 1000 * c_render / n, "cpu_encode": 1000 * c_encode / n,
-            "serial": runs[False], "overlap": runs[True], "bytes": out.stat().st_size}
+            "runs": runs, "bytes": encoded, "sizes": sizes}
 
 
-def short_video(model, alpha, wav, size, fps, backend: str) -> dict[bool, float]:
-    """Median wall seconds of a whole short video (render_animation) per pipeline."""
+def run_child(name: str, alpha_path: str, wav: str, out: str, backend: str, shading: str,
+              antialias: str, samples: str, size: str, fps: str) -> None:
+    """Child process: one end-to-end run of pipeline ``name``; print wall s, CPU s, bytes."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, render_animation
+    from festvis.render.video import fit_audio, read_audio
+
+    model = load_model()
+    alpha = np.load(alpha_path)
+    fps_value = float(fps)
+    w, h = (int(x) for x in size.split("x"))
+    audio = fit_audio(read_audio(wav), len(alpha) / fps_value)
+    options = RenderOptions(size=(w, h), backend=backend, shading=shading,
+                            antialias=antialias, samples=int(samples))
+    t0, c0 = time.perf_counter(), cpu()
+    render_animation(model, alpha, fps_value, out, segments_end=len(alpha) / fps_value,
+                     audio=audio, options=options, quiet=True, **PIPELINES[name])
+    print(f"{time.perf_counter() - t0:.6f} {cpu() - c0:.6f} {Path(out).stat().st_size}")
+
+
+def short_video(model, alpha, wav, size, fps, backend: str) -> dict[str, float]:
+    """Median wall seconds of a whole short video (render_animation) per pipeline, in this
+    process (old: serial writing, one process; new: the defaults)."""
     from festvis.render import RenderOptions, render_animation
     from festvis.render.video import fit_audio, read_audio
 
     audio = fit_audio(read_audio(wav), len(alpha) / fps)
     out = Path(tempfile.mkdtemp(prefix="bench-render-")) / "short.mp4"
     options = RenderOptions(size=size, backend=backend)
-    times: dict[bool, list[float]] = {False: [], True: []}
+    times: dict[str, list[float]] = {"old": [], "new": []}
     for _ in range(5):
-        for overlap in (False, True):
+        for name in times:
             t0 = time.perf_counter()
             render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps,
-                             audio=audio, options=options, quiet=True, overlap=overlap)
-            times[overlap].append(time.perf_counter() - t0)
+                             audio=audio, options=options, quiet=True, **PIPELINES[name])
+            times[name].append(time.perf_counter() - t0)
     return {k: statistics.median(v) for k, v in times.items()}
 
 
@@ -152,7 +198,8 @@ def memory_run(seconds: float, size: str, fps: float) -> None:
     render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps, audio=audio,
                      options=RenderOptions(size=(w, h)), quiet=True)
     elapsed = time.perf_counter() - t0
-    print(f"{peak_rss_mb():.1f} {elapsed:.1f} {out.stat().st_size}")
+    child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print(f"{peak_rss_mb():.1f} {child:.1f} {elapsed:.1f} {out.stat().st_size}")
 
 
 def peak_rss_mb() -> float:
@@ -181,8 +228,14 @@ def main() -> int:
     parser.add_argument("--samples", type=int, default=4, help="with --antialias msaa")
     parser.add_argument("--memory-seconds", type=float, nargs="*", default=[60.0, 600.0])
     parser.add_argument("--memory-size", default="160x120")
+    parser.add_argument("--pipelines", nargs="+", default=list(PIPELINES),
+                        choices=list(PIPELINES))
     parser.add_argument("--memory-child", type=float, help=argparse.SUPPRESS)
+    parser.add_argument("--run-child", nargs=10, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.run_child is not None:
+        run_child(*args.run_child)
+        return 0
     if args.memory_child is not None:
         memory_run(args.memory_child, args.memory_size, args.fps)
         return 0
@@ -197,12 +250,11 @@ def main() -> int:
           f"{os.cpu_count()} CPUs, load average {load_text()}")
     for backend in args.backends:
         r = bench(backend, model, alpha, wav, (w, h), args.fps, args.shading, args.antialias,
-                  args.samples, args.repeat)
+                  args.samples, args.repeat, args.pipelines)
         print(f"{backend:9s} render alone {r['render']:7.1f} frames/s ({r['cpu_render']:.1f} ms "
               f"CPU a frame)   encode alone {r['encode']:7.1f} frames/s "
               f"({r['cpu_encode']:.1f} ms CPU a frame)   mp4 {r['bytes'] / 1e6:.2f} MB")
-        for name in ("serial", "overlap"):
-            runs = r[name]
+        for name, runs in r["runs"].items():
             fps_median = statistics.median(x[0] for x in runs)
             each = ", ".join(f"{f:.1f} (load {ld:.1f})" for f, _, ld in runs)
             cpu_median = statistics.median(x[1] for x in runs)
@@ -210,21 +262,23 @@ def main() -> int:
                   f"{fps_median / args.fps:.2f}x real time; runs: {each} frames/s; "
                   f"{cpu_median:.1f} ms CPU a frame, {cpu_median * fps_median / 1000:.2f} cores "
                   f"busy on average (2 idle cores: at most "
-                  f"{2000 / cpu_median:.0f} frames/s = {2000 / cpu_median / args.fps:.1f}x)")
+                  f"{2000 / cpu_median:.0f} frames/s = {2000 / cpu_median / args.fps:.1f}x); "
+                  f"mp4 {r['sizes'][name] / 1e6:.2f} MB")
         first = alpha[:round(args.fps)]
         short = short_video(model, first, wav, (w, h), args.fps, backend)
         print(f"{'':9s} a {len(first) / args.fps:g} s video end to end (median of 5, "
-              f"alternating): serial "
-              f"{short[False]:.3f} s, overlap {short[True]:.3f} s (load {load_text()})")
+              f"alternating): old {short['old']:.3f} s, new {short['new']:.3f} s "
+              f"(load {load_text()})")
         sys.stdout.flush()
     for seconds in args.memory_seconds:
         load = load_text()
         out = subprocess.run([sys.executable, __file__, "--memory-child", str(seconds),
                               "--memory-size", args.memory_size, "--fps", str(args.fps)],
                              capture_output=True, text=True, check=True)
-        peak, elapsed, size = out.stdout.split()[-3:]
+        peak, child, elapsed, size = out.stdout.split()[-4:]
         print(f"memory: {seconds:g} s of speech at {args.memory_size} end to end: peak RSS "
-              f"{float(peak):.1f} MB, {float(elapsed):.1f} s, mp4 {int(size) / 1e6:.2f} MB "
+              f"{float(peak):.1f} MB (largest child, a render helper or ffmpeg: "
+              f"{float(child):.1f} MB), {float(elapsed):.1f} s, mp4 {int(size) / 1e6:.2f} MB "
               f"(load average before: {load})")
         sys.stdout.flush()
     return 0
