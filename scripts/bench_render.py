@@ -1,8 +1,8 @@
 """Benchmark: frames/s of rendering, of encoding, and end to end; old and new pipeline.
 
-A German utterance (espeak-ng, the built-in front end; the curves of the bundled
-generic head with the default coarticulation model), cut or extended to 60 s, is
-rendered at 640x480, 25 fps:
+A German utterance (espeak-ng, the built-in front end, its text said as often as it
+takes; the curves of the bundled generic head with the default coarticulation model),
+cut to 60 s of speech, is rendered at 640x480, 25 fps:
 
 * render   -- alpha -> vertices -> RGB frame, nothing written, in this process (llvmpipe
   with its raster threads, as Mesa chooses them);
@@ -16,9 +16,12 @@ rendered at 640x480, 25 fps:
   - ``old``: one process, llvmpipe's raster threads, the renderer's thread writing each
     frame into ffmpeg's pipe itself (the pipeline before issue 16, with today's shaders);
   - ``overlap``: one process, a writer thread feeding ffmpeg while the next frames render;
-  - ``new``: the default: this process and a render helper per further core, each on
-    one raster thread (``LP_NUM_THREADS=0``), and the writer thread
-    (:mod:`festvis.render.parallel`).
+  - ``new``: the default: this process and a render helper per further idle core, each
+    on one raster thread (``LP_NUM_THREADS=0``), and the writer thread
+    (:mod:`festvis.render.parallel`); on a busy machine no helper (then as ``overlap``);
+  - ``helpers``: as ``new`` with a helper per further core whatever the load.
+
+  The number of helpers each run used is printed.
 
   CPU time is the run's process and all its children (helpers, ffmpeg), from the call
   to ``render_animation`` to its return.
@@ -66,7 +69,8 @@ KEEP = 250
 
 
 def make_curves(seconds: float, fps: float):
-    """Curves of an espeak-ng utterance, cut or extended (rest) to exactly ``seconds``."""
+    """Curves of an espeak-ng utterance (:data:`TEXT`, said as often as it takes to last
+    ``seconds``: speech throughout, about 12.5 s each), cut to exactly ``seconds``."""
     from festvis.curves import compute_curves
     from festvis.model import load_model
     from festvis.phonesets import canonicalize
@@ -74,7 +78,8 @@ def make_curves(seconds: float, fps: float):
 
     model = load_model()
     tmp = Path(tempfile.mkdtemp(prefix="bench-render-"))
-    utt, wav = synthesize(TEXT, wav_out=tmp / "speech.wav")
+    times = max(1, int(np.ceil(seconds / 12.0)))
+    utt, wav = synthesize(" ".join([TEXT] * times), wav_out=tmp / "speech.wav")
     curves = compute_curves(canonicalize(utt), model, fps=fps)
     n = round(seconds * fps)
     alpha = curves.alpha[:n]
@@ -86,7 +91,8 @@ def make_curves(seconds: float, fps: float):
 #: end-to-end pipelines: render_animation's arguments
 PIPELINES = {"old": {"overlap": False, "processes": 1},
              "overlap": {"overlap": True, "processes": 1},
-             "new": {}}
+             "new": {},
+             "helpers": {"processes": os.cpu_count() or 1}}
 
 
 def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: str,
@@ -128,8 +134,8 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
             done = subprocess.run([sys.executable, __file__, "--run-child", name,
                                    str(tmp / "alpha.npy"), str(wav), str(tmp / f"{name}.mp4"),
                                    *look], capture_output=True, text=True, check=True)
-            wall, used, nbytes = done.stdout.split()[-3:]
-            runs[name].append((n / float(wall), 1000 * float(used) / n, load))
+            helpers, wall, used, nbytes = done.stdout.split()[-4:]
+            runs[name].append((n / float(wall), 1000 * float(used) / n, load, int(helpers)))
             sizes[name] = int(nbytes)
     return {"render": n / t_render, "encode": n / t_encode,
             "cpu_render": 1000 * c_render / n, "cpu_encode": 1000 * c_encode / n,
@@ -150,10 +156,16 @@ def run_child(name: str, alpha_path: str, wav: str, out: str, backend: str, shad
     audio = fit_audio(read_audio(wav), len(alpha) / fps_value)
     options = RenderOptions(size=(w, h), backend=backend, shading=shading,
                             antialias=antialias, samples=int(samples))
+    from festvis.render import animate
+
+    used = []
+    count = animate.helper_count
+    animate.helper_count = lambda *a: used.append(count(*a)) or used[-1]  # type: ignore
     t0, c0 = time.perf_counter(), cpu()
     render_animation(model, alpha, fps_value, out, segments_end=len(alpha) / fps_value,
                      audio=audio, options=options, quiet=True, **PIPELINES[name])
-    print(f"{time.perf_counter() - t0:.6f} {cpu() - c0:.6f} {Path(out).stat().st_size}")
+    print(f"{max(used, default=0)} {time.perf_counter() - t0:.6f} {cpu() - c0:.6f} "
+          f"{Path(out).stat().st_size}")
 
 
 def short_video(model, alpha, wav, size, fps, backend: str) -> dict[str, float]:
@@ -243,7 +255,7 @@ def main() -> int:
     model, alpha, wav, speech = make_curves(args.seconds, args.fps)
     n = len(alpha)
     print(f"utterance: {args.seconds:g} s ({n} frames at {args.fps:g} fps; speech "
-          f"{speech:.2f} s, cut, or held at rest after it), {w}x{h}, shading {args.shading}, "
+          f"{speech:.2f} s, cut), {w}x{h}, shading {args.shading}, "
           f"antialias {args.antialias}"
           f"{f' x{args.samples}' if args.antialias == 'msaa' else ''} (pyrender: always msaa x4), "
           f"mesh {model.render_mean.shape[0]} vertices / {len(model.faces)} triangles, "
@@ -256,7 +268,7 @@ def main() -> int:
               f"({r['cpu_encode']:.1f} ms CPU a frame)   mp4 {r['bytes'] / 1e6:.2f} MB")
         for name, runs in r["runs"].items():
             fps_median = statistics.median(x[0] for x in runs)
-            each = ", ".join(f"{f:.1f} (load {ld:.1f})" for f, _, ld in runs)
+            each = ", ".join(f"{f:.1f} (load {ld:.1f}, {h} helpers)" for f, _, ld, h in runs)
             cpu_median = statistics.median(x[1] for x in runs)
             print(f"{'':9s} end2end {name:8s} median {fps_median:7.1f} frames/s = "
                   f"{fps_median / args.fps:.2f}x real time; runs: {each} frames/s; "

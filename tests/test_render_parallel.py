@@ -3,6 +3,8 @@ one, whoever draws which frame, also when a helper dies on the way."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -34,25 +36,33 @@ def _video(model, alpha, path, processes):
     return path.read_bytes()
 
 
-def _count_helper_frames(monkeypatch, *, odd_to_helpers: bool = True, kill_after=None):
-    """Odd chunks are left to the helpers (this process never claims them); count the
-    frames that came from a helper; optionally kill the helper after some frames."""
-    counts = {"helper": 0, "drawn_here": 0}
-    claim, frame = par._Team.claim_for_me, par._Team.frame
+def _count_helper_frames(monkeypatch, *, kill_after=None, draw_ahead: bool = False):
+    """Odd chunks are left to the helpers (this process never claims them at their turn,
+    nor, unless ``draw_ahead``, while it waits); count the frames that came from a helper
+    and the chunks drawn ahead; optionally kill the helpers after some frames."""
+    counts = {"helper": 0, "drawn_here": 0, "ahead": 0}
+    claim, claim_next, frame = par._Team.claim_for_me, par._Team.claim_next, par._Team.frame
 
     def claim_for_me(self, chunk):
-        return False if odd_to_helpers and chunk % 2 else claim(self, chunk)
+        return False if chunk % 2 else claim(self, chunk)
 
-    def counted(self, k, chunk):
+    def next_chunk(self):
+        got = claim_next(self) if draw_ahead else -1
+        counts["ahead"] += got >= 0
+        return got
+
+    def counted(self, k, chunk, timeout):
         if kill_after is not None and counts["helper"] == kill_after:
             for helper in self.helpers:
                 helper.proc.kill()
                 helper.proc.wait()
-        got = frame(self, k, chunk)
-        counts["helper" if got is not None else "drawn_here"] += 1
+        got = frame(self, k, chunk, timeout)
+        if got is not False:
+            counts["helper" if got is not None else "drawn_here"] += 1
         return got
 
     monkeypatch.setattr(par._Team, "claim_for_me", claim_for_me)
+    monkeypatch.setattr(par._Team, "claim_next", next_chunk)
     monkeypatch.setattr(par._Team, "frame", counted)
     return counts
 
@@ -67,6 +77,17 @@ def test_helpers_draw_the_same_bytes(model, tmp_path, monkeypatch):
     assert together == alone
 
 
+def test_this_process_draws_ahead_while_it_waits(model, tmp_path, monkeypatch):
+    """While a helper starts (about 1.5 s), this process draws the next chunks ahead
+    instead of waiting; the frames still come in order."""
+    alpha = _alpha(model, 6 * par.CHUNK)
+    alone = _video(model, alpha, tmp_path / "one.mp4", processes=1)
+    counts = _count_helper_frames(monkeypatch, draw_ahead=True)
+    together = _video(model, alpha, tmp_path / "two.mp4", processes=2)
+    assert counts["ahead"] >= 1
+    assert together == alone
+
+
 def test_a_helper_that_dies_leaves_its_frames_to_this_process(model, tmp_path, monkeypatch):
     alpha = _alpha(model, 4 * par.CHUNK)
     alone = _video(model, alpha, tmp_path / "one.mp4", processes=1)
@@ -76,11 +97,17 @@ def test_a_helper_that_dies_leaves_its_frames_to_this_process(model, tmp_path, m
     assert together == alone
 
 
-def test_how_many_helpers():
+def test_how_many_helpers(monkeypatch):
     assert par.helper_count(10_000, processes=1) == 0
     assert par.helper_count(10, processes=3) == 2
+    assert 0.0 <= par.idle_cores(0.05) <= (os.cpu_count() or 1) + 1e-9
+    monkeypatch.setattr(par, "idle_cores", lambda: 1.9)
     assert par.helper_count(par.MIN_FRAMES - 1) == 0  # a short video: this process alone
-    assert par.helper_count(par.MIN_FRAMES) == min(par.cores(), par.MAX_HELPERS + 1) - 1
+    assert par.helper_count(par.MIN_FRAMES) == 1  # two idle cores: one helper
+    monkeypatch.setattr(par, "idle_cores", lambda: 1.3)
+    assert par.helper_count(par.MIN_FRAMES) == 0  # the other core is busy
+    monkeypatch.setattr(par, "idle_cores", lambda: 15.8)
+    assert par.helper_count(par.MIN_FRAMES) == par.MAX_HELPERS
 
 
 def test_helper_error_is_a_warning_and_the_frames_still_come(model, tmp_path, monkeypatch):

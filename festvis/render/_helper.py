@@ -26,7 +26,7 @@ def main(argv: list[str]) -> int:
         free = list(range(SLOTS))
         with create_renderer(job.scene, job.backend) as renderer:
             next(render_frames(job, renderer, range(0, 1)))  # ready before claiming
-            while (chunk := shared.claim()) < job.n_chunks:
+            while (chunk := shared.claim(limit=job.n_chunks)) >= 0:
                 out.write(f"claim {chunk}\n")
                 out.flush()
                 frames = job.chunk(chunk)

@@ -468,9 +468,10 @@ def _video_frames(model, alpha: np.ndarray, options: RenderOptions, quiet: bool,
     raster thread each)."""
     if options.transparent:
         return iter_rgba_frames(model, alpha, options, quiet=quiet)
-    if helper_count(len(alpha), processes):
+    helpers = helper_count(len(alpha), processes)  # decided once (it samples the load)
+    if helpers:
         one_raster_thread()
-    return iter_frames(model, alpha, options, quiet=quiet, processes=processes)
+    return iter_frames(model, alpha, options, quiet=quiet, processes=helpers + 1)
 
 
 def render_curves(curves, model, out: str | os.PathLike[str], *,

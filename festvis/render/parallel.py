@@ -56,6 +56,8 @@ SLOTS = 2 * CHUNK
 MIN_FRAMES = 250
 #: At most this many helpers, whatever the number of cores.
 MAX_HELPERS = 3
+#: Chunks this process may draw ahead while it waits for a helper's frames.
+AHEAD = 2
 #: Seconds between checks that a helper whose frames are awaited is still alive.
 POLL_S = 0.5
 
@@ -110,14 +112,40 @@ def helper_count(n_frames: int, processes: int | None = None) -> int:
     """How many helper processes to spawn for a video of ``n_frames``.
 
     ``processes`` is the number of rendering processes asked for (1: this one alone);
-    ``None`` chooses: one per core (at most :data:`MAX_HELPERS` helpers) for a video of
-    at least :data:`MIN_FRAMES` frames, none for a shorter one.
+    ``None`` chooses: one per idle core (:func:`idle_cores`; at most :data:`MAX_HELPERS`
+    helpers) for a video of at least :data:`MIN_FRAMES` frames, none for a shorter one.
+    On a machine busy with other work the helpers only compete with it (measured on 2
+    cores at a load of 6: 30 % slower than one process whose llvmpipe threads take their
+    share), while on idle cores they keep both busy (one process with llvmpipe's threads
+    keeps about 1.6 busy).
     """
     if processes is not None:
         return max(0, min(int(processes), MAX_HELPERS + 1) - 1)
     if n_frames < MIN_FRAMES:
         return 0
-    return max(0, min(cores(), MAX_HELPERS + 1) - 1)
+    return max(0, min(round(idle_cores()), MAX_HELPERS + 1) - 1)
+
+
+def idle_cores(sample_s: float = 0.1) -> float:
+    """How many of this machine's cores are idle now: ``/proc/stat`` over ``sample_s``
+    seconds (this process sleeps meanwhile, so its own earlier work does not count, as it
+    would in the load average); elsewhere, the cores less the 1-minute load average."""
+    import time
+
+    def ticks() -> tuple[int, int]:
+        with open("/proc/stat", encoding="ascii") as stat:
+            values = [int(v) for v in stat.readline().split()[1:]]
+        return values[3] + values[4], sum(values[:8])  # idle + iowait, all but guests
+
+    try:
+        idle0, total0 = ticks()
+        time.sleep(sample_s)
+        idle1, total1 = ticks()
+    except (OSError, ValueError, IndexError):
+        return max(0.0, cores() - os.getloadavg()[0])
+    if total1 <= total0:
+        return 0.0
+    return (os.cpu_count() or 1) * (idle1 - idle0) / (total1 - total0)
 
 
 def render_frames(job: FrameJob, renderer, frames: range) -> Iterator[np.ndarray]:
@@ -178,11 +206,12 @@ class SharedFrames:
     def _counter(self) -> int:
         return struct.unpack("<q", self.map[0:8])[0]
 
-    def claim(self, chunk: int | None = None, stop: int | None = None) -> int:
-        """Take the next chunk; with ``chunk``, only if it is that one (else -1).
+    def claim(self, chunk: int | None = None, stop: int | None = None,
+              limit: int | None = None) -> int:
+        """Take the next chunk; with ``chunk``, only if it is that one; with ``limit``, only
+        if it is below it. Returns the chunk taken, or -1.
 
-        Returns the chunk taken, or -1. With ``stop``, the counter is set to ``stop``
-        (nothing more can be claimed) and -1 returned.
+        With ``stop``, the counter is set to ``stop`` (nothing more can be claimed).
         """
         fcntl.lockf(self.fd, fcntl.LOCK_EX)
         try:
@@ -190,7 +219,7 @@ class SharedFrames:
             if stop is not None:
                 self._set_counter(stop)
                 return -1
-            if chunk is not None and value != chunk:
+            if (chunk is not None and value != chunk) or (limit is not None and value >= limit):
                 return -1
             self._set_counter(value + 1)
             return value
@@ -302,15 +331,22 @@ class _Team:
                                   f"({' '.join(words[1:])}); the main process draws its "
                                   "frames", RuntimeWarning, stacklevel=4)
 
-    def frame(self, k: int, chunk: int) -> np.ndarray | None:
-        """Frame ``k`` (of ``chunk``) from its helper, or None if that helper is gone."""
-        while k not in self.arrived:
+    def claim_next(self) -> int:
+        """Claim the next chunk nobody has, for this process to draw ahead (-1: none)."""
+        return self.shared.claim(limit=self.job.n_chunks)
+
+    def frame(self, k: int, chunk: int, timeout: float) -> np.ndarray | bool | None:
+        """Frame ``k`` (of ``chunk``) from its helper; None if that helper is gone, False
+        if the frame has not come within ``timeout`` seconds."""
+        if k not in self.arrived:
             helper = self.owner.get(chunk)
             gone = (self.helpers[helper].dead if helper is not None
                     else all(h.dead for h in self.helpers))
             if gone:
                 return None
-            self._read(POLL_S)
+            self._read(timeout)
+            if k not in self.arrived:
+                return False
         helper, slot = self.arrived.pop(k)
         frame = self.shared.slot(helper, slot).copy()
         self.helpers[helper].release(slot)
@@ -325,19 +361,50 @@ class _Team:
 
 
 def parallel_frames(job: FrameJob, helpers: int) -> Iterator[np.ndarray]:
-    """Yield every frame of ``job`` in order, drawn here and by ``helpers`` processes."""
+    """Yield every frame of ``job`` in order, drawn here and by ``helpers`` processes.
+
+    While a helper's frame is awaited, this process draws the next unclaimed chunk ahead
+    (at most :data:`AHEAD` chunks kept), so that it is never idle while work is left.
+    """
     team = _Team(job, helpers)
+    ahead: dict[int, list[np.ndarray]] = {}  # chunk -> frames drawn ahead here
     try:
         with create_renderer(job.scene, job.backend) as renderer:
             for chunk in range(job.n_chunks):
-                frames = job.chunk(chunk)
-                if team.claim_for_me(chunk):
-                    yield from render_frames(job, renderer, frames)
-                    continue
-                for k in frames:
-                    frame = team.frame(k, chunk)
-                    if frame is None:  # the helper died: draw it here
-                        frame = next(render_frames(job, renderer, range(k, k + 1)))
-                    yield frame
+                if chunk in ahead:
+                    yield from ahead.pop(chunk)
+                elif team.claim_for_me(chunk):
+                    yield from render_frames(job, renderer, job.chunk(chunk))
+                else:
+                    yield from _helper_chunk(team, job, renderer, chunk, ahead)
     finally:
         team.close()
+
+
+def _helper_chunk(team: _Team, job: FrameJob, renderer, chunk: int,
+                  ahead: dict[int, list[np.ndarray]]) -> Iterator[np.ndarray]:
+    """The frames of a chunk a helper claimed, drawing ahead while they are awaited."""
+    for k in job.chunk(chunk):
+        if chunk in ahead:  # drawn here after all (claimed while it was awaited)
+            yield from ahead.pop(chunk)[k - job.chunk(chunk).start:]
+            return
+        while True:
+            can_draw = len(ahead) < AHEAD
+            frame = team.frame(k, chunk, 0.0 if can_draw else POLL_S)
+            if frame is not False:
+                break
+            extra = team.claim_next() if can_draw else -1
+            if extra >= 0:
+                ahead[extra] = list(render_frames(job, renderer, job.chunk(extra)))
+                if extra == chunk:
+                    break
+            elif can_draw:  # nothing left to draw ahead: wait for the helper
+                frame = team.frame(k, chunk, POLL_S)
+                if frame is not False:
+                    break
+        if chunk in ahead:
+            yield from ahead.pop(chunk)[k - job.chunk(chunk).start:]
+            return
+        if frame is None:  # the helper died: draw it here
+            frame = next(render_frames(job, renderer, range(k, k + 1)))
+        yield frame
