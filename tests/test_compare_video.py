@@ -126,6 +126,14 @@ def test_cells_drawn_are_only_the_changed_ones(head):
         swapped = [c.copy() for c in g.render_cells(*zip(cells[1], cells[0], cells[2],
                                                               strict=True))]
         assert g._to_draw == [0, 1]  # b, a drawn; the third is the second's twin
+        whole = g.render(np.concatenate([c[0] for c in cells]),
+                         np.concatenate([c[1] for c in cells])).copy()
+        assert g._to_draw == [0, 1, 2]  # render() itself draws every cell
+        assert g.render_cells(*zip(*cells, strict=True)) and g._to_draw == [0, 1]  # forgot all
+    assert whole.shape == (48, 3 * 64 + 2 * 8, 3)
+    for j, picture in enumerate(first):
+        cell = whole[:, j * 72:j * 72 + 64].astype(int)
+        assert np.abs(cell - picture.astype(int)).max() <= 2
     assert np.array_equal(first[0], first[2]) and not np.array_equal(first[0], first[1])
     assert all(np.array_equal(x, y) for x, y in zip(first, again, strict=True))
     assert np.array_equal(swapped[0], first[1]) and np.array_equal(swapped[1], first[0])

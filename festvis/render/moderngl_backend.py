@@ -698,6 +698,7 @@ class GridRenderer(ModernGLRenderer):
         #: what each cell's region of the framebuffer shows: (vertices, normals) or None
         self._shown: list[tuple[np.ndarray, np.ndarray] | None] = [None] * n_cells
         self._to_draw: list[int] = list(range(n_cells))
+        self._selected: list[int] | None = None  # set while render_cells draws
         self._cleared = False
         grid = dataclasses.replace(
             scene, size=(width, height), n_vertices=n * n_cells,
@@ -744,12 +745,19 @@ class GridRenderer(ModernGLRenderer):
         self._read_fbo.read_into(self._readback, components=3, alignment=1)
         return self._readback[::-1]
 
+    def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        if self._selected is None:  # render() itself, not render_cells: every cell
+            self._to_draw = list(range(self.n_cells))
+            self._shown = [None] * self.n_cells
+        return super()._render(vertices, normals)
+
     def render_cells(self, vertices, normals) -> list[np.ndarray]:
         """Render one mesh per cell; return one (H, W, 3) uint8 view per cell, row 0 at top.
 
         ``vertices`` and ``normals``: one (V, 3) array per cell, in cm. The views look
         into the renderer's read-back buffer, which the next call overwrites: copy
-        what is to be kept.
+        what is to be kept. (:meth:`render` of all cells' vertices concatenated gives
+        the whole grid, also as such a view, every cell drawn.)
         """
         if len(vertices) != self.n_cells or len(normals) != self.n_cells:
             raise ValueError(f"expected {self.n_cells} vertex and normal arrays, got "
@@ -766,8 +774,12 @@ class GridRenderer(ModernGLRenderer):
             elif not _same(self._shown[j], cell):
                 self._to_draw.append(j)
                 self._shown[j] = (cell[0].copy(), cell[1].copy())
-        frame = self.render(np.concatenate([v for v, _ in cells]),
-                            np.concatenate([nr for _, nr in cells]))
+        self._selected = self._to_draw
+        try:
+            frame = self.render(np.concatenate([v for v, _ in cells]),
+                                np.concatenate([nr for _, nr in cells]))
+        finally:
+            self._selected = None
         height = self.scene.size[1]
         views = [frame[height - y - h:height - y, x:x + w] for x, y, w, h in self.viewports]
         return [views[i] for i in source]
