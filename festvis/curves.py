@@ -30,7 +30,7 @@ from .frames import check_fps, frame_times
 from .segments import Utterance
 from .tongue import CHANNELS as TONGUE_CHANNELS
 from .tongue import UNIT as TONGUE_UNIT
-from .tongue import floor_tongue, target_values, tongue_trajectory
+from .tongue import floor_tongue, hold_contact, target_values, tongue_trajectory
 from .visemes import Target, VisemeMap, load_viseme_map, select_targets
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -195,14 +195,17 @@ def shown_tongue(coart: CoarticulationModel, utt: Utterance, targets: list[Targe
                  model: ArticulatoryModel | None) -> np.ndarray:
     """The tongue channels (T, 4) in mm as festvis shows them: the phones' targets
     (:func:`festvis.tongue.target_values`) through the coarticulation model, above the
-    floor of the mouth (:func:`festvis.tongue.floor_tongue`) and inside the mouth of
-    ``model`` at each frame's ``alpha`` (:func:`festvis.model.tongue_rig.limit_tongue`;
-    unchanged without a rig)."""
+    floor of the mouth (:func:`festvis.tongue.floor_tongue`), the tip at the ridge through
+    every t d n l (:func:`festvis.tongue.hold_contact`) and inside the mouth of ``model``
+    at each frame's ``alpha`` (:func:`festvis.model.tongue_rig.limit_tongue`; the last two
+    need the model's tongue rig)."""
     from .model.tongue_rig import limit_tongue
 
     raw = floor_tongue(tongue_trajectory(coart, utt.segments, targets,
-                                         target_values(targets, utt), times))
-    return limit_tongue(raw, alpha, model) if model is not None else raw
+                                         target_values(targets, utt, model=model), times))
+    if model is None:
+        return raw
+    return limit_tongue(hold_contact(raw, alpha, times, utt.segments, model), alpha, model)
 
 
 # ---------------------------------------------------------------------------

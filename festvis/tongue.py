@@ -39,7 +39,11 @@ the resting dorsum):
   closed jaw (19 mm): the tip aims past the ridge and the ridge stops it (the "virtual
   target" of lingual stops, Löfqvist & Gracco 2002, JASA 111, 2811-2827), which
   :func:`festvis.model.tongue_rig.limit_tongue` enforces (never above the ridge and
-  palate, never through the upper incisors).
+  palate, never through the upper incisors). With a head's tongue rig the target is
+  instead ``contact`` = 5 mm past the contact at the target's own jaw (a lower jaw needs
+  a higher tip), and the stops, the nasal and the lateral (``t d n l ts``: a central
+  closure) hold the tip at the ridge through their whole duration (:func:`hold_contact`),
+  as the viseme map holds the lips closed through a bilabial.
 * **Dentals** (English ``θ ð``, which festvis maps onto German s z): the tip between the
   teeth, 14 mm forward to just past the incisors' edges and up to their level
   (interdental realisations: Ladefoged & Maddieson 1996, *The Sounds of the World's
@@ -91,6 +95,11 @@ CHANNELS: tuple[str, ...] = ("tongue_tip_height", "tongue_tip_advance", "tongue_
 #: Unit of every channel.
 UNIT = "mm"
 TARGETS_FILE = ("tongue", "targets.toml")
+#: Phones whose tip closes against the ridge for their whole duration (stops, nasal,
+#: lateral; not the grooved fricatives s z), held there by :func:`hold_contact`.
+CONTACT_PHONES = ("t", "d", "n", "l", "ts")
+#: Seconds over which :func:`hold_contact` fades in before and out after such a phone.
+CONTACT_RAMP_S = 0.04
 PLACES = ("bilabial", "labiodental", "dental", "alveolar", "postalveolar", "palatal", "velar",
           "uvular", "glottal")
 
@@ -111,6 +120,9 @@ class TongueTable:
         Context class (a, i, u, 9) -> canonical vowel.
     dental_labels
         Phone-set name -> source labels that are dental.
+    contact
+        Place -> mm past the ridge contact the tip aims at (places whose tip closes
+        against the ridge); used with a head's tongue rig, which knows where the ridge is.
     """
 
     vowel_height: dict[str, float]
@@ -119,6 +131,7 @@ class TongueTable:
     consonant: dict[str, tuple[float, float, float, float, float]]
     context_vowel: dict[str, str]
     dental_labels: dict[str, frozenset[str]]
+    contact: dict[str, float]
 
 
 def _num(value: Any, where: str, path: str) -> float:
@@ -137,6 +150,7 @@ def parse_table(raw: dict[str, Any], path: str = "tongue targets") -> TongueTabl
                  for k, v in vowel["body_front"].items()}
         follow = _num(vowel["tip_follows_body"], "vowel.tip_follows_body", path)
         cons: dict[str, tuple[float, float, float, float, float]] = {}
+        contact: dict[str, float] = {}
         for place in PLACES:
             entry = raw["consonant"][place]
             tip, body = entry["tip"], entry["body"]
@@ -148,6 +162,8 @@ def parse_table(raw: dict[str, Any], path: str = "tongue targets") -> TongueTabl
             if not 0.0 <= share <= 1.0:
                 raise InputError(f"consonant.{place}.context must lie in 0..1", file=path)
             cons[place] = (vals[0], vals[1], vals[2], vals[3], share)
+            if "contact" in entry:
+                contact[place] = _num(entry["contact"], f"consonant.{place}.contact", path)
         ctx = {str(k): str(v) for k, v in raw["context_vowel"].items()}
         dental = {str(k): frozenset(str(x) for x in v)
                   for k, v in raw.get("dental_labels", {}).items()}
@@ -156,7 +172,7 @@ def parse_table(raw: dict[str, Any], path: str = "tongue targets") -> TongueTabl
     except (TypeError, AttributeError):
         raise InputError("tongue targets are malformed (see the shipped targets.toml)",
                          file=path) from None
-    return TongueTable(height, front, follow, cons, ctx, dental)
+    return TongueTable(height, front, follow, cons, ctx, dental, contact)
 
 
 @cache
@@ -181,6 +197,15 @@ def vowel_target(phone: str, table: TongueTable | None = None) -> np.ndarray:
     return np.array([k * body_h, k * max(body_f, 0.0), body_h, body_f])
 
 
+def consonant_place(phone: str, dental: bool = False) -> str:
+    """The place of a canonical consonant for its tongue (affricates: their second part's,
+    ts: s; ``dental``: a dental whatever the phone)."""
+    if dental:
+        return "dental"
+    f = features(phone)
+    return str(features(f.parts[-1]).place) if f.parts else str(f.place)
+
+
 def phone_target(phone: str, context: str | None = None, *, dental: bool = False,
                  table: TongueTable | None = None) -> np.ndarray:
     """The four channels (mm) of a canonical phone in a vowel context.
@@ -201,9 +226,7 @@ def phone_target(phone: str, context: str | None = None, *, dental: bool = False
         return np.zeros(len(CHANNELS))
     if f.kind == "vowel":
         return vowel_target(phone, table)
-    place = "dental" if dental else str(f.place)
-    if f.parts and not dental:  # affricates: the place of their second part (ts: s)
-        place = str(features(f.parts[-1]).place)
+    place = consonant_place(phone, dental)
     tip_h, tip_a, body_h, body_f, share = table.consonant[place]
     own = np.array([tip_h, tip_a, body_h, body_f])
     if context is None or context not in table.context_vowel:
@@ -223,14 +246,21 @@ def is_dental(segment: Segment, phoneset: str | None, table: TongueTable | None 
     return segment.label in labels
 
 
-def target_values(targets: Sequence[Any], utt: Utterance,
-                  table: TongueTable | None = None) -> np.ndarray:
+def target_values(targets: Sequence[Any], utt: Utterance, table: TongueTable | None = None,
+                  model: Any = None) -> np.ndarray:
     """The tongue channels (K, 4) in mm of each target (key frame) of ``utt``.
 
     A target realises ``target.part`` (a canonical phone) in its vowel context
-    ``target.context``; the rest position ``_`` and pauses are zero.
+    ``target.context``; the rest position ``_`` and pauses are zero. With a ``model`` that
+    has a tongue rig, the tip of a place with a ``contact`` entry (the alveolars) aims that
+    far past the ridge as the head is at the target (its alpha: a lower jaw needs a
+    higher tip; :func:`festvis.model.tongue_rig.tip_contact_mm`), instead of the table's
+    fixed height.
     """
+    from .model.tongue_rig import tip_contact_mm
+
     table = table or load_table()
+    rig = getattr(model, "tongue_rig", None)
     out = np.zeros((len(targets), len(CHANNELS)))
     cache_: dict[tuple[str, str | None, bool], np.ndarray] = {}
     for i, t in enumerate(targets):
@@ -242,6 +272,10 @@ def target_values(targets: Sequence[Any], utt: Utterance,
         if key not in cache_:
             cache_[key] = phone_target(part, t.context, dental=dental, table=table)
         out[i] = cache_[key]
+        if rig is not None and t.role == "consonant" and t.alpha is not None:
+            over = table.contact.get(consonant_place(part, dental))
+            if over is not None:
+                out[i, 0] = tip_contact_mm(model, t.alpha, out[i]) + over
     return out
 
 
@@ -254,6 +288,40 @@ def floor_tongue(values: np.ndarray, table: TongueTable | None = None) -> np.nda
     out = np.array(values, dtype=float)
     out[:, 0] = np.maximum(out[:, 0], tip)
     out[:, 2] = np.maximum(out[:, 2], body)
+    return out
+
+
+def hold_contact(tongue: np.ndarray, alpha: np.ndarray, times: np.ndarray,
+                 segments: Sequence[Segment], model: Any,
+                 ramp_s: float = CONTACT_RAMP_S) -> np.ndarray:
+    """The tip at the ridge in every frame of a ``t d n l ts`` (a head with a tongue rig).
+
+    The tongue's counterpart of the lips held closed through a bilabial: these phones
+    close the oral tract (or, /l/, its midline) with the tip against the ridge for their
+    whole duration, which a blend of key frames need not do. The tip height becomes at
+    least ``k(t) * contact(t)``, the height that touches the ridge at that frame's jaw
+    (:func:`festvis.model.tongue_rig.tip_contact_mm`), with ``k`` 1 over the segment and a
+    raised cosine over ``ramp_s`` s on each side: continuous, and only ever raising the
+    tip (towards a contact the rig's limit then holds).
+    """
+    from .model.tongue_rig import tip_contact_mm
+
+    out = np.array(tongue, dtype=float)
+    if getattr(model, "tongue_rig", None) is None or not len(out):
+        return out
+    t = np.asarray(times, dtype=float)
+    k = np.zeros(len(t))
+    for s in segments:
+        if s.phone not in CONTACT_PHONES or s.end <= s.start:
+            continue
+        before = np.clip((t - (s.start - ramp_s)) / ramp_s, 0.0, 1.0)
+        after = np.clip(((s.end + ramp_s) - t) / ramp_s, 0.0, 1.0)
+        w = np.minimum(0.5 - 0.5 * np.cos(np.pi * before), 0.5 - 0.5 * np.cos(np.pi * after))
+        k = np.maximum(k, w)
+    if not k.any():
+        return out
+    contact = np.asarray(tip_contact_mm(model, alpha, out), dtype=float)
+    out[:, 0] = np.maximum(out[:, 0], k * contact)
     return out
 
 
@@ -293,6 +361,8 @@ def tongue_trajectory(coart: Any, segments: Sequence[Segment], targets: Sequence
     return out
 
 
-__all__ = ["CHANNELS", "UNIT", "TongueTable", "floor_tongue", "is_dental", "load_table",
+__all__ = ["CHANNELS", "CONTACT_PHONES", "UNIT", "TongueTable", "consonant_place",
+           "floor_tongue", "hold_contact", "is_dental",
+           "load_table",
            "parse_table",
            "phone_target", "target_values", "tongue_trajectory", "vowel_target"]

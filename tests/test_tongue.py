@@ -204,3 +204,25 @@ def test_a_still_face_keeps_its_tongue_still(head):
     assert not np.abs(still.tongue).any()
     v = head.render_vertices(still.channels(head))
     assert np.allclose(v, v[0])
+
+
+@pytest.mark.parametrize("name", available_models())
+def test_tip_at_the_ridge_in_every_frame_of_t_d_n_l(head, name):
+    """The tongue's closure norm: every video frame inside a t, d, n, l (or ts) has the tip
+    at the ridge (within 0.1 mm), in the test phone files, for every model."""
+    from festvis.model.tongue_rig import tip_ridge_gap_mm
+    from festvis.readers import read
+
+    seen = 0
+    for f in ("guten_tag_wie_geht_es_ihnen.pho", "lampe.pho", "abend.pho", "stuhl.pho",
+              "strumpf.pho"):
+        utt = canonicalize(read(str(DATA / f)))
+        curves = compute_curves(utt, head, coarticulation=name)
+        gap = tip_ridge_gap_mm(curves.tongue, curves.alpha, head)
+        for s in utt.segments:
+            if s.phone in ("t", "d", "n", "l", "ts"):
+                k = np.flatnonzero((curves.times >= s.start - 1e-9)
+                                   & (curves.times < s.end - 1e-9))
+                seen += len(k)
+                assert np.all(gap[k] <= 0.1), (f, s.phone, s.start, gap[k])
+    assert seen >= 10

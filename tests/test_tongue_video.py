@@ -1,4 +1,4 @@
-"""The tongue on decoded video: its tip shows between the teeth at /n/ and /l/, never at /m/.
+"""The tongue on decoded video: raised between the teeth at /n/ and /l/, never seen at /m/.
 
 Real segments (MBROLA .pho text of "Anna", "alle", "Ama" with de1-like durations, and the
 segments espeak-ng, festvis's built-in German front end, gives "Anna", "alle", "Mama") go through
@@ -15,15 +15,17 @@ Per frame, inside the gap between the upper and lower incisors' edges (the model
 ``upper_incisor`` / ``lower_incisor`` points projected through the camera) over the middle
 half of the mouth's width:
 
-* *up*: the share of the gap's top quarter that shows the tip;
-* *floor*: the share of the gap's lower half that shows the tip.
+* *up*: the share of the gap's top quarter that shows tongue (tip or the rest);
+* *floor*: the share of the gap's lower half that shows the tip (apex and blade).
 
-The tip is "between the teeth, up at the ridge" when it fills the top of the gap and the
-floor of the mouth shows below it (up high, floor low); a tongue lying on the floor of the
-mouth, as in /a/ or as a model without a tongue rig renders /n/, fills the bottom of the
-gap instead. During /p b m/ no tongue pixel shows anywhere in the frame (the lips are
-closed in front of it). ``test_neutral_tongue_fails_the_tip_test`` renders the same /n/
-without the tongue rig and shows that the measure then says "not up": the test can fail.
+At /n/ and /l/ the tip is at the alveolar ridge (``test_tongue.py`` holds it there in every
+frame), which lies behind the upper incisors, above their edge: seen from the front the
+raised front of the tongue (blade and underside) fills the gap right up to the upper teeth
+and the apex has left the floor of the mouth (up high, floor low). A tongue lying on the
+floor of the mouth, as in /a/ or as a model without a tongue rig renders /n/, shows its apex
+low in the gap instead. During /p b m/ no tongue pixel shows anywhere in the frame (the lips
+are closed in front of it). ``test_neutral_tongue_fails_the_tip_test`` renders the same /n/
+without the tongue rig and shows that the measure then says "not raised": the test can fail.
 """
 
 from __future__ import annotations
@@ -44,9 +46,9 @@ OPTIONS = RenderOptions(view="front", size=SIZE, framing="mouth")
 #: cm from the apex back along the tongue that counts as its tip (apex and blade)
 TIP_CM = 2.0
 GREEN, BLUE = (0, 255, 0), (0, 0, 255)
-#: the tip is up: at least this share of the gap's top quarter shows it ...
+#: the tongue is raised: at least this share of the gap's top quarter shows tongue ...
 UP_MIN = 0.5
-#: ... and the floor of the mouth shows below it: at most this share of the lower half
+#: ... and its apex has left the floor: at most this share of the lower half shows it
 FLOOR_MAX = 0.35
 #: MBROLA-style segments (ms) of the three words (de1-like durations)
 PHO = {
@@ -60,10 +62,12 @@ def marked(model, rig: bool = True):
     """The model with its tongue in marker colours (and, with ``rig=False``, no rig)."""
     tex = np.asarray(model.texture)
     h, w, _ = tex.shape
-    pad, band = 8, 16  # pad: the last column repeated, so nothing samples across
+    # pad: the last column repeated, so that the head's own colours never sample the
+    # markers; green and blue side by side, so that a triangle between the tip and the rest
+    # blends green into blue (never through another colour)
+    pad, band = 8, 16
     extra = [np.repeat(tex[:, -1:], pad, axis=1),
              np.tile(np.array(GREEN, np.uint8), (h, band, 1)),
-             np.repeat(tex[:, -1:], pad, axis=1),
              np.tile(np.array(BLUE, np.uint8), (h, band, 1))]
     new = np.concatenate([tex, *extra], axis=1)
     width = new.shape[1]
@@ -72,7 +76,7 @@ def marked(model, rig: bool = True):
     tongue = model.tongue_rig.vertices
     rest = model.render_mean[tongue]
     tip = tongue[rest[:, 2] > rest[:, 2].max() - TIP_CM]
-    uv[tongue] = [(w + 2 * pad + band + band / 2) / width, 0.5]
+    uv[tongue] = [(w + pad + band + band / 2) / width, 0.5]
     uv[tip] = [(w + pad + band / 2) / width, 0.5]
     return dataclasses.replace(model, texture=new, uv=uv,
                                tongue_rig=model.tongue_rig if rig else None)
@@ -83,6 +87,12 @@ def colour_mask(frames: np.ndarray, colour) -> np.ndarray:
     k = int(np.argmax(colour))
     others = [c for c in range(3) if c != k]
     return (f[..., k] > f[..., others[0]] + 60) & (f[..., k] > f[..., others[1]] + 60)
+
+
+def tongue_mask(frames: np.ndarray) -> np.ndarray:
+    """Pixels of either marker or a blend of the two (green and blue well above red)."""
+    f = frames.astype(np.int32)
+    return np.maximum(f[..., 1], f[..., 2]) > f[..., 0] + 60
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +110,7 @@ def render_word(model, utt, path):
     frames = iio.imread(path)
     assert len(frames) == curves.n_frames
     tip = colour_mask(frames, GREEN)
-    anywhere = tip | colour_mask(frames, BLUE)
+    anywhere = tongue_mask(frames)
     cam = model_scene(model, OPTIONS).camera
     pts = model.points(curves.alpha)
     upper = cam.project(pts[:, model.landmarks["upper_incisor"]], SIZE)
@@ -116,7 +126,7 @@ def render_word(model, utt, path):
         if y1 - y0 < 4:
             continue
         quarter = max(1, (y1 - y0) // 4)
-        up[k] = tip[k, y0:y0 + quarter, cols].mean()
+        up[k] = anywhere[k, y0:y0 + quarter, cols].mean()
         floor[k] = tip[k, (y0 + y1) // 2:y1, cols].mean()
     return curves, up, floor, anywhere.reshape(len(frames), -1).sum(axis=1)
 

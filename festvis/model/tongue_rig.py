@@ -140,6 +140,21 @@ def transfer_rig(rig: TongueRig | None, base, new,
                      limits=limits)
 
 
+def tip_contact_mm(model, alpha: np.ndarray, tongue: np.ndarray) -> np.ndarray | float:
+    """The tip height channel (mm) at which the tip touches the ridge, for parameters
+    ``alpha`` (..., 6) and the other channels of ``tongue`` (..., 4); ``nan`` without a rig."""
+    rig: TongueRig | None = getattr(model, "tongue_rig", None)
+    if rig is None:
+        return float("nan")
+    v = int(rig.vertices[rig.reference[0]])
+    b = rig.basis[:, rig.reference[0], 1]
+    others = np.array(tongue, dtype=float)
+    others[..., 0] = 0.0
+    y = model.render_mean[v, 1] + np.asarray(alpha, dtype=float) @ model.render_basis[:, v, 1]
+    out = (rig.limit("tip_max_y") - y - others @ b) / b[0]
+    return float(out) if np.ndim(out) == 0 else out
+
+
 def tip_ridge_gap_mm(tongue: np.ndarray, alpha: np.ndarray, model) -> np.ndarray | None:
     """How far (mm) the tongue tip is below the ridge at each frame; ``None`` without a rig.
 
@@ -154,4 +169,5 @@ def tip_ridge_gap_mm(tongue: np.ndarray, alpha: np.ndarray, model) -> np.ndarray
     y = (model.render_mean[v, 1] + alpha @ model.render_basis[:, v, 1]
          + np.asarray(tongue, dtype=float) @ rig.basis[:, rig.reference[0], 1])
     return np.maximum(rig.limit("tip_max_y") - y, 0.0) * 10.0
-__all__ = ["LIMITS", "TongueRig", "limit_tongue", "tip_ridge_gap_mm", "transfer_rig"]
+__all__ = ["LIMITS", "TongueRig", "limit_tongue", "tip_contact_mm", "tip_ridge_gap_mm",
+           "transfer_rig"]
