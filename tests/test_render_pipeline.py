@@ -230,3 +230,39 @@ def test_polynomial_srgb_and_gamma_keep_the_frames_within_a_level():
                     assert diff.max() <= 1
                 else:
                     assert (diff > 1).mean() < 1e-4
+
+
+def test_fxaa_in_bands_changes_no_pixel(monkeypatch):
+    """FXAA runs in one box per band of rows around the mesh's projected vertices (most of
+    the background beside a head on shoulders is left out); the whole frame smoothed
+    gives the very same frames, in every view, at rest and in extreme poses."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, iter_frames
+    from festvis.render.moderngl_backend import ModernGLRenderer
+
+    model = load_model()
+    rng = np.random.default_rng(3)
+    alpha = np.vstack([np.zeros(6), np.clip(rng.normal(0.0, 1.0, (3, 6)), -3, 3)])
+    used = []
+    boxes = ModernGLRenderer._fxaa_boxes
+
+    def counted(self, vertices):
+        got = boxes(self, vertices)
+        used.append(got)
+        return got
+
+    for view in ("front", "profile", "three-quarter"):
+        for size in ((320, 240), (203, 151)):  # odd sizes: a partial last band
+            options = RenderOptions(size=size, view=view)
+            with monkeypatch.context() as patch:
+                patch.setattr(ModernGLRenderer, "_fxaa_boxes", counted)
+                banded = list(iter_frames(model, alpha, options))
+            with monkeypatch.context() as patch:
+                patch.setattr(ModernGLRenderer, "_fxaa_boxes",
+                              lambda self, v, s=size: [(0, 0, *s)])
+                whole = list(iter_frames(model, alpha, options))
+            for a, b in zip(banded, whole, strict=True):
+                assert np.array_equal(a, b)
+    area = [sum(w * h for _, _, w, h in got) for got in used if got is not None]
+    assert len(area) == len(used)  # no fallback to one box on the bundled head
+    assert max(area) < 0.8 * 320 * 240  # the bands leave background out

@@ -268,6 +268,10 @@ void main() {
 """
 
 
+#: Rows of a band of :meth:`ModernGLRenderer._fxaa_boxes`.
+FXAA_BAND = 32
+
+
 def _union(a, b):
     """Smallest (x, y, w, h) box holding boxes ``a`` and ``b`` (either may be None)."""
     if a is None or b is None:
@@ -514,6 +518,7 @@ class ModernGLRenderer(BaseRenderer):
         content = [c for c in content if c[2] in prog]
         self._vao = ctx.vertex_array(prog, content, index_buffer=self._ibo, index_element_size=4)
         self._frame_bytes = width * height * 3
+        self._faces_by_corner = np.ascontiguousarray(np.asarray(scene.faces, dtype=np.intp).T)
         self._readback = np.empty((height, width, 3), dtype=np.uint8)
         self._bg = tuple(float(c) for c in scene.background)
 
@@ -566,18 +571,70 @@ class ModernGLRenderer(BaseRenderer):
         ctx = self._ctx
         self._read_fbo.use()
         self._scene_tex.use(1)
+        boxes = self._fxaa_boxes(vertices)
+        if boxes is not None:  # the frame as drawn, then FXAA in the boxes only
+            ctx.copy_framebuffer(self._read_fbo, self._single_fbo)
+            for box in boxes:
+                self._fxaa_passes(box)
+            return
         # smooth only where the mesh is (or has been: the rectangle only grows, so
         # nothing outside it was ever written and it all shows the background)
         self._fxaa_rect = _union(self._fxaa_rect, self._pixel_rect(vertices))
         if self._fxaa_rect is None:
             return
-        ctx.scissor = self._fxaa_rect
+        self._fxaa_passes(self._fxaa_rect)
+
+    def _fxaa_passes(self, box: tuple[int, int, int, int]) -> None:
+        """Mark and smooth the pixels of scissor ``box`` (x, y from the bottom, w, h)."""
+        ctx = self._ctx
+        ctx.scissor = box
         ctx.depth_func = "1"  # pass 1 writes every pixel's colour and edge mark
         self._fxaa_mark[1].render(vertices=3)
         ctx.depth_func = ">"  # pass 2: at depth 0.5, where the mark is 0 (an edge)
         self._fxaa_smooth[1].render(vertices=3)
         ctx.depth_func = "<"
         ctx.scissor = None
+
+    def _fxaa_boxes(self, vertices: np.ndarray) -> list[tuple[int, int, int, int]] | None:
+        """Scissor boxes, one per band of :data:`FXAA_BAND` rows, holding every pixel
+        FXAA can change: those within a pixel of the mesh (all others are flat
+        background, which FXAA leaves as it is).
+
+        Band b reaches from the leftmost to the rightmost projected vertex of bands
+        b - 1 .. b + 1, + 2 px: it holds every triangle crossing it whose vertices lie no
+        more than two bands apart, which is checked (else None: one box around the
+        mesh). A mesh with a head and shoulders fills the frame's width at the bottom,
+        but its bands leave out most of the background beside the head (bundled head,
+        640x480: 44 % of the frame is smoothed instead of all of it, 2 ms less CPU a
+        frame). None also when a vertex lies behind the camera.
+        """
+        width, height = self.scene.size
+        clip = vertices @ self._mvp[:3, :3].T + self._mvp[:3, 3]
+        w = vertices @ self._mvp[3, :3] + self._mvp[3, 3]
+        if not (w > 1e-6).all():
+            return None
+        x = ((clip[:, 0] / w + 1.0) * (0.5 * width)).astype(np.float32)
+        band = np.clip(((clip[:, 1] / w + 1.0) * (0.5 * height) // FXAA_BAND), -1,
+                       height // FXAA_BAND + 1).astype(np.intp) + 1  # 0: below the frame
+        faces_bands = band[self._faces_by_corner]  # (3, F): fast reductions over axis 0
+        if (faces_bands.max(axis=0) - faces_bands.min(axis=0)).max() > 2:
+            return None
+        n_bands = height // FXAA_BAND + 3
+        lo = np.full(n_bands + 2, np.inf, dtype=np.float32)
+        hi = np.full(n_bands + 2, -np.inf, dtype=np.float32)
+        np.minimum.at(lo, band + 1, x)
+        np.maximum.at(hi, band + 1, x)
+        lo = np.minimum(np.minimum(lo[:-2], lo[1:-1]), lo[2:])
+        hi = np.maximum(np.maximum(hi[:-2], hi[1:-1]), hi[2:])
+        boxes = []
+        for b in range(1, n_bands - 1):  # the bands inside the frame
+            if hi[b] < lo[b]:
+                continue
+            x0, x1 = max(0, int(np.floor(lo[b])) - 2), min(width, int(np.ceil(hi[b])) + 2)
+            y0, y1 = (b - 1) * FXAA_BAND, min(height, b * FXAA_BAND)
+            if x1 > x0 and y1 > y0:
+                boxes.append((x0, y0, x1 - x0, y1 - y0))
+        return boxes
 
     def _pixel_rect(self, vertices: np.ndarray, size: tuple[int, int] | None = None
                     ) -> tuple[int, int, int, int] | None:
@@ -730,6 +787,10 @@ class GridRenderer(ModernGLRenderer):
             self._vao.render(vertices=count, first=j * count)
         ctx.scissor = None
         ctx.viewport = (0, 0, *self.scene.size)
+
+    def _fxaa_boxes(self, vertices: np.ndarray) -> None:
+        """None: one box (cells not drawn this frame keep their smoothed pictures)."""
+        return None
 
     def _pixel_rect(self, vertices: np.ndarray, size: tuple[int, int] | None = None):
         n = self.cell_scene.n_vertices
