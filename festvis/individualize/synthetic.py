@@ -74,6 +74,27 @@ class SyntheticPerson:
     visemes: np.ndarray
 
 
+def _posed(model, neutral: np.ndarray, anchors, alpha, deformation
+           ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The deformed render vertices (V, 3) in pose ``alpha`` (None: at rest) and where
+    each reference point's anchor lies on them (name -> (3,), cm)."""
+    posed = neutral if alpha is None else model.points(np.asarray(alpha, dtype=float))
+    posed_verts = model.render_from_points(posed)
+    marks = {n: posed[a.index] if a.kind == "point" else posed_verts[a.index]
+             for n, a in anchors.items()}
+    names = list(marks)
+    moved = deformation(np.array([marks[n] for n in names]))
+    return deformation(posed_verts), dict(zip(names, moved, strict=True))
+
+
+def _eye_distance(anchors, deformation) -> KnownDistance:
+    """The person's true outer eye-corner distance, as a measured distance (cm, 2 decimals)."""
+    a, b = deformation(np.array([anchors["eye_outer_left"].position,
+                                 anchors["eye_outer_right"].position]))
+    return KnownDistance("front", "eye_outer_left", "eye_outer_right",
+                         round(float(np.linalg.norm(a - b)), 2))
+
+
 def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: float = 2.0,
                           noise_px: float = 1.0, seed: int = 0, deformation=smooth_deformation,
                           known_distance: bool = True, backend: str = "moderngl",
@@ -120,14 +141,7 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
     neutral = neutral_points(model)
     anchors = resolve(model, neutral)
     target = deformation(neutral)
-    posed = neutral if alpha is None else model.points(np.asarray(alpha, dtype=float))
-    posed_verts = model.render_from_points(posed)
-    verts = deformation(posed_verts)
-
-    def marked(name: str) -> np.ndarray:
-        a = anchors[name]
-        return posed[a.index] if a.kind == "point" else posed_verts[a.index]
-
+    verts, marks = _posed(model, neutral, anchors, alpha, deformation)
     from ..render.animate import head_vertices
 
     # a portrait of the head and neck: a mesh that goes on to the shoulders is cut where the
@@ -148,18 +162,13 @@ def make_synthetic_person(model, *, size: tuple[int, int] = (480, 640), fov_y: f
         with create_renderer(scene, backend) as renderer:
             photos[view] = renderer.render(verts)
         names = [p.name for p in points_for(view, "right", refs)]
-        px = camera.project(deformation(np.array([marked(n) for n in names])), size)
+        px = camera.project(np.array([marks[n] for n in names]), size)
         px = px + rng.normal(scale=noise_px, size=px.shape)
         px = np.clip(px, 0.0, [size[0], size[1]])
         views[view] = ViewLandmarks(size, {n: (float(u), float(v)) for n, (u, v)
                                            in zip(names, px, strict=True)},
                                     image=f"{view}.png")
-    kd = None
-    if known_distance:
-        a, b = deformation(np.array([anchors["eye_outer_left"].position,
-                                     anchors["eye_outer_right"].position]))
-        kd = KnownDistance("front", "eye_outer_left", "eye_outer_right",
-                           round(float(np.linalg.norm(a - b)), 2))
+    kd = _eye_distance(anchors, deformation) if known_distance else None
     lm = Landmarks(views["front"], views["profile"], "right", kd, "synthetic")
     visemes = deformation(model.points(model.viseme_alpha))
     return SyntheticPerson(photos["front"], photos["profile"], lm, target, visemes)
