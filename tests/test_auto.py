@@ -200,7 +200,7 @@ def test_frontal_points_on_a_render_of_the_bundled_head(model, bundled_render):
            for n in truth}
     e = np.array(list(err.values()))
     print(f"median {np.median(e):.2f} px, max {e.max():.2f} px")
-    # measured: median 0.81 px, max 2.87 px (the neck's outline); the issue asks for 2 and 6
+    # measured: median 0.78 px, max 2.88 px (the neck's outline); the issue asks for 2 and 6
     assert np.median(e) < 2.0 and e.max() < 6.0, err
     assert found.mouth.neutral, found.mouth
     assert found.sources["head_top"] == "silhouette"
@@ -226,7 +226,7 @@ def test_the_fitted_points_hold_on_test_renders_of_posed_lit_heads(model):
     e0 = np.concatenate(list(fit.errors(meshes, truths, single, size).values()))
     print(f"median {np.median(e):.2f} px, 95% {np.percentile(e, 95):.2f} px "
           f"(anatomical {np.median(e0):.2f}, {np.percentile(e0, 95):.2f})")
-    # measured on all 80: median 1.00 px, 95% 2.75 px (anatomical vertices 4.17, 7.67)
+    # measured on all 80: median 1.00 px, 95% 2.76 px (anatomical vertices 4.17, 7.66)
     assert np.median(e) < 1.5 and np.percentile(e, 95) < 4.0
     assert np.median(e) < 0.5 * np.median(e0)
 
@@ -342,7 +342,7 @@ def test_auto_beats_the_unchanged_base_head_on_the_synthetic_person(model):
     assert rms(result.model) < 0.7 * rms(model)
     alone, _ = individualize_auto(model, p.front, None)
     assert rms(alone.model) < 0.7 * rms(model)
-    # with the known eye distance (the scale a frontal photo cannot give): 0.75 mm, where the
+    # with the known eye distance (the scale a frontal photo cannot give): 0.77 mm, where the
     # landmarks marked with 1 px noise give 1.18 mm
     kd = p.landmarks.known_distance
     scaled, _ = individualize_auto(model, p.front, p.profile, known_distance=kd)
