@@ -6,19 +6,37 @@ plan the timeline (frames against segments and audio, see
 turn each frame's six parameters into render vertices (one matrix product), render
 them, and stream the frames to the writer, which muxes in the audio.
 
-Where a frame's time goes (bundled head, 10,706 vertices / 20,984 triangles, 640x480,
-FXAA, Mesa llvmpipe on 2 cores; CPU time, measured with ``scripts/bench_render.py`` and
-by timing each GL call; issue 16): vertices and normals on the CPU about 1 ms (one
-matrix product per 64 frames, normals a quadratic form in alpha; a vertex shader would
-save part of that 5 %), llvmpipe's vertex processing and triangle set-up about 3 ms,
-fragments about 8 ms (of which the texture fetch about 3.5 and the sRGB decode about
-1), FXAA about 3.5 ms (4x multisampling instead: about 15 ms more), read-back and the
-row flip about 1 ms, uploads and state changes under 0.1 ms; ffmpeg about 4-5 ms
-(colour conversion to yuv420p about 1, x264 ``veryfast`` about 3, ``ultrafast`` saves
-1 ms but writes files 7 times larger). Rendering and encoding overlap: the writer hands
-frames to ffmpeg on its own thread (:class:`~festvis.render.video.FrameWriter`), so
-the end-to-end rate is bound by the sum of the CPU times, about 21 ms a frame, on the
-two cores together.
+Where a frame's time goes (bundled MakeHuman head, 5,020 vertices / 9,888 triangles,
+head and shoulders, 640x480, FXAA, Mesa llvmpipe 22.3 on 2 cores; CPU time of each GL
+step timed alone with ``glFinish`` on a shared machine (load 2-8), so +-1 ms; issue 16):
+
+* vertices (``einsum``, no BLAS threads) and normals (a quadratic form in alpha) on the
+  CPU: 0.4-0.6 ms (a vertex shader would save part of that; it was left);
+* llvmpipe's vertex processing, triangle set-up, rasterization and clear: 3.8 ms
+  (overdraw is small: 106,000 fragments shaded for 97,000 mesh pixels, so drawing front
+  to back would save under 10 % of the fragments);
+* fragments: 5.9 ms with ``pow`` for the texture's sRGB decode (1.3 ms) and the output
+  gamma (1.4 ms), about 3.5 ms with the polynomials used now; trilinear filtering costs
+  1 ms over bilinear but was kept (bilinear changes 2.5 % of the pixels, by up to 84
+  levels, where the texture is minified);
+* FXAA: 8 ms as one pass (its branch runs both sides on llvmpipe), 3.5 ms as the two
+  passes of :mod:`~festvis.render.moderngl_backend` over the whole frame, about 2 ms in
+  the bands around the mesh (44 % of the frame); 4x multisampling instead: about 15 ms
+  more;
+* read-back as RGB and the row flip: 0.55 ms (RGBA would read in 0.06 ms, but dropping
+  the alpha in NumPy costs 5 ms);
+* llvmpipe's own raster threads: 0.5-2.7 ms a frame of hand-over (19.8 ms a frame with
+  two, 17.1 ms with none, before the shader work), which is why helper processes draw on
+  one thread each (:mod:`~festvis.render.parallel`);
+* ffmpeg: 3.3-4.4 ms (x264 ``veryfast`` with one thread or x264's own choice alike; the
+  RGB to yuv420p conversion about 1 ms: yuv420p input took 2.4 ms; ``superfast`` saves
+  0.4 ms but writes 3 times larger files, ``ultrafast`` 5.5 times).
+
+Rendering and encoding overlap: the writer hands frames to ffmpeg on its own thread
+(:class:`~festvis.render.video.FrameWriter`); a long video on idle cores is also drawn
+by helper processes, so that the cores are busy for the whole video; the end-to-end
+rate is then bound by the sum of the CPU times, about 14-16 ms a frame, on the cores
+together.
 """
 
 from __future__ import annotations
