@@ -9,7 +9,8 @@ The shaders implement the same metallic-roughness BRDF (metallic 0) as pyrender'
 with the texture filtered as stored and decoded from sRGB in the shader, and gamma-2.2
 output; back faces are culled as pyrender does; rasterization, multisampling (4x) and
 read-back orientation are the same too, so with per-pixel shading the two backends give
-the same frames (the tests compare them).
+the same frames to within one level (the sRGB decode and the gamma are polynomials here,
+:data:`APPROX_GLSL`; the tests compare them).
 
 Options that pyrender lacks, for speed on a software rasterizer: lighting per vertex
 (``Scene.shading = "vertex"``), and FXAA (``Scene.fxaa``), two full-screen passes after
@@ -136,7 +137,7 @@ vec4 shade(vec2 uv, vec3 diffuse, vec3 specular) {
 }
 """
 
-#: shading "pixel": the BRDF per fragment (pyrender's way; identical frames)
+#: shading "pixel": the BRDF per fragment (pyrender's way; the same frames within a level)
 PIXEL_SHADERS = ("""
 #version 330
 uniform mat4 mvp;
