@@ -1,10 +1,29 @@
 """The side-by-side video of a comparison: one head per model, labelled, with the audio.
 
-All models are rendered by one renderer (the same scene: mesh, texture, camera,
-lights), frame by frame, and tiled by :mod:`festvis.compare.grid`; the frames
-go through :class:`festvis.render.video.FrameWriter`, which muxes the audio in
+All models are rendered in one pass per frame (the same scene: mesh, texture, camera,
+lights) into one framebuffer, a viewport per model
+(:class:`festvis.render.moderngl_backend.GridRenderer`; other backends render each
+head on its own), and put into the labelled grid of :mod:`festvis.compare.grid`; the
+frames go through :class:`festvis.render.video.FrameWriter`, which muxes the audio in
 and writes atomically. The timeline follows :func:`festvis.render.video.plan_timeline`:
 the video lasts as long as the longer of the segmentation and the audio.
+
+Where the time of ``festvis compare`` goes (issue 16; ``scripts/bench_compare_video.py``'s
+case: four models, 3.9 s of speech, 98 frames, heads at 640x480, a 1280x1040 grid; CPU
+seconds measured on the 2-core machine at a load of about 7, the figures that depend
+least on the other work there): start-up and imports 0.3; curves at 100 and 25
+frames/s, measures and events of the four models 1.3 (compute_curves eight times,
+the first with the coarticulation models' imports); the video 7.5, of which 5.7 in
+this process (llvmpipe drawing 348 of the 392 heads, about 14 ms each with the FXAA
+passes; the other 44 are unchanged since the last frame or the same pose as another
+model's) and 1.8 in ffmpeg (x264 ``veryfast`` on the 1280x1040 grid); the two plots
+2.8 (matplotlib's import and drawing, PNG and SVG each), in a second process
+(:mod:`festvis.compare.beside`) started before the curves, so that they take the core
+the video leaves; tables, JSON and the page 0.1. The same case at 9f534e4 (a renderer's frame per
+model, composited; the plots drawn before the video) took 16.9 s CPU against 14.3 s
+(``--baseline 9f534e4``, medians of three runs alternating, load 7 to 11). So at
+640x480 the two cores have about 13 s of CPU work: over 6 s of wall-clock time even
+were every second of it shared perfectly; at 320x240 heads about 9 s (at load 11).
 """
 
 from __future__ import annotations
