@@ -213,34 +213,12 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         specs, figures = _plot_specs(comp, tmp / "plots", sound)
         files += ["plots/parameters.png", "plots/parameters.svg", "plots/measures.png",
                   "plots/measures.svg"]
-        notes = list(comp.notes)
-        video_src, video_note = None, ""
-        # the plots are drawn in a second process while this one renders the video (on
-        # two cores the two take about as long as the video alone)
-        with contextlib.ExitStack() as stack:
-            if beside is None:
-                beside = stack.enter_context(Beside(enabled=video, preload=PLOT_MODULES))
-            plots = beside
-            plots.submit(draw_plots, specs)
-            if video:
-                from .video import write_side_by_side
-
-                _, vnotes = write_side_by_side(
-                    tmp / VIDEO_NAME, comp.head, labels,
-                    [r.video_curves.channels(comp.head) for r in comp.runs],
-                    comp.utterance.segments, fps=comp.fps, cell=cell, audio=sound, view=view,
-                    framing=framing, backend=backend, quiet=quiet)
-                notes += vnotes
-            plots.wait()
+        notes = list(comp.notes) + _plots_and_video(
+            comp, tmp, specs, sound, video=video, beside=beside, cell=cell, view=view,
+            framing=framing, backend=backend, quiet=quiet)
+        video_src = VIDEO_NAME if video else None
         if video:
-            video_src = VIDEO_NAME
             files.append(VIDEO_NAME)
-            video_note = ("One head per model, same frames; the band under the heads names "
-                          "the phone being spoken. "
-                          + ("With the audio of " + Path(str(sound)).name + "."
-                             if sound is not None else "No audio (the input has none)."))
-        else:
-            video_note = "No video in this report (written with --no-video)."
         md_head = [f"# Coarticulation models on {Path(str(comp.utterance.source)).name}", "",
                    *(f"- {k}: {v}" for k, v in _meta(comp)), ""]
         put("measures.md", "\n".join(md_head) + "\n" + "\n".join(to_markdown(t) for t in tables))
@@ -253,11 +231,45 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         downloads += [("tables (Markdown)", "measures.md"), ("all figures (JSON)", MARKER)]
         page = Page(f"Coarticulation models on {Path(str(comp.utterance.source)).name}",
                     meta=_meta(comp), figures=figures, tables=tables, video=video_src,
-                    video_note=video_note, downloads=downloads, notes=notes)
+                    video_note=_video_note(video, sound), downloads=downloads, notes=notes)
         put("index.html", render_page(page))
         comp.notes[:] = notes
         put(MARKER, report_json(comp, sorted([*files, MARKER])))
     return out_dir
+
+
+def _plots_and_video(comp: Comparison, tmp: Path, specs: list, sound, *, video: bool,
+                     beside: Beside | None, cell: tuple[int, int], view: str, framing: str,
+                     backend: str, quiet: bool) -> list[str]:
+    """Draw the plots and, with ``video``, render the video into ``tmp``; the video's notes.
+
+    The plots are drawn in a second process while this one renders the video (on two
+    cores the two take about as long as the video alone): ``beside``, or one started here.
+    """
+    notes: list[str] = []
+    with contextlib.ExitStack() as stack:
+        if beside is None:
+            beside = stack.enter_context(Beside(enabled=video, preload=PLOT_MODULES))
+        beside.submit(draw_plots, specs)
+        if video:
+            from .video import write_side_by_side
+
+            _, notes = write_side_by_side(
+                tmp / VIDEO_NAME, comp.head, comp.labels,
+                [r.video_curves.channels(comp.head) for r in comp.runs],
+                comp.utterance.segments, fps=comp.fps, cell=cell, audio=sound, view=view,
+                framing=framing, backend=backend, quiet=quiet)
+        beside.wait()
+    return list(notes)
+
+
+def _video_note(video: bool, sound) -> str:
+    """What the page says under the video (or instead of it)."""
+    if not video:
+        return "No video in this report (written with --no-video)."
+    return ("One head per model, same frames; the band under the heads names the phone being "
+            "spoken. " + ("With the audio of " + Path(str(sound)).name + "."
+                          if sound is not None else "No audio (the input has none)."))
 
 
 def _meta(comp: Comparison) -> list[tuple[str, str]]:
