@@ -298,11 +298,11 @@ def hold_contact(tongue: np.ndarray, alpha: np.ndarray, times: np.ndarray,
 
     The tongue's counterpart of the lips held closed through a bilabial: these phones
     close the oral tract (or, /l/, its midline) with the tip against the ridge for their
-    whole duration, which a blend of key frames need not do. The tip height becomes at
-    least ``k(t) * contact(t)``, the height that touches the ridge at that frame's jaw
-    (:func:`festvis.model.tongue_rig.tip_contact_mm`), with ``k`` 1 over the segment and a
-    raised cosine over ``ramp_s`` s on each side: continuous, and only ever raising the
-    tip (towards a contact the rig's limit then holds).
+    whole duration, which a blend of key frames need not do. The tip height ``h`` is moved
+    the share ``k(t)`` of the way up to ``contact(t)``, the height that touches the ridge
+    at that frame's jaw (:func:`festvis.model.tongue_rig.tip_contact_mm`), with ``k`` 1
+    over the segment, a raised cosine over ``ramp_s`` s on each side and 0 elsewhere
+    (where the tip is left as it is): continuous, and only ever raising the tip.
     """
     from .model.tongue_rig import tip_contact_mm
 
@@ -321,7 +321,8 @@ def hold_contact(tongue: np.ndarray, alpha: np.ndarray, times: np.ndarray,
     if not k.any():
         return out
     contact = np.asarray(tip_contact_mm(model, alpha, out), dtype=float)
-    out[:, 0] = np.maximum(out[:, 0], k * contact)
+    tip = out[:, 0].copy()
+    out[:, 0] = np.maximum(tip, tip + k * (contact - tip))
     return out
 
 

@@ -226,3 +226,17 @@ def test_tip_at_the_ridge_in_every_frame_of_t_d_n_l(head, name):
                 seen += len(k)
                 assert np.all(gap[k] <= 0.1), (f, s.phone, s.start, gap[k])
     assert seen >= 10
+
+
+def test_contact_hold_leaves_other_frames_alone(head):
+    """Away from t d n l the hold changes nothing (an open vowel's tip stays below rest)."""
+    from festvis.tongue import hold_contact
+
+    curves = compute_curves(utt_of("_ 100\na: 300\nn 80\na: 300\n_ 100\n"), head)
+    low = np.full((curves.n_frames, 4), -1.0)
+    held = hold_contact(low, curves.alpha, curves.times, curves.utterance.segments, head)
+    seg = next(s for s in curves.utterance.segments if s.phone == "n")
+    far = (curves.times < seg.start - 0.05) | (curves.times > seg.end + 0.05)
+    assert np.array_equal(held[far], low[far])
+    inside = (curves.times >= seg.start) & (curves.times < seg.end)
+    assert np.all(held[inside, 0] > 10.0)
