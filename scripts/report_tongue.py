@@ -4,8 +4,8 @@
 For "Anna" (/n/) and "alle" (/l/), from a .pho and from espeak-ng, rendered to MP4 by the real
 pipeline (front view, mouth framing, 640x480) with the tongue in marker colours and decoded
 back: inside the gap between the incisors' edges, the share of the gap's top quarter that shows
-the tongue tip (*up*) and of its lower half (*floor*), at the consonant's best frame and at the
-middle of the open vowel before it; the same /n/ rendered without the tongue rig (the neutral
+the tongue (*up*) and of its lower half that shows its apex (*floor*), at the consonant's best
+frame and at the frame of the open vowel before it where the curves have the tip lowest; the same /n/ rendered without the tongue rig (the neutral
 tongue); and for "Ama" / "Mama" the most tongue pixels seen in any frame of /m/. The
 measurement is the test's (``tests/test_tongue_video.py``, imported from there).
 
@@ -51,7 +51,7 @@ def main() -> int:
                     inside = frames_of(curves, phone)
                     best = inside[np.argmax(up[inside] - floor[inside])]
                     vowel = frames_of(curves, "a")
-                    mid = vowel[len(vowel) // 2]
+                    mid = vowel[np.argmin(curves.tongue[vowel, 0])]  # its tip lowest
                     print(f"{source:6s} {word:5s} /{phone}/ {'rig    ' if rig else 'neutral'}"
                           f"  frame {best}: up {up[best]:.2f} floor {floor[best]:.2f}"
                           f"   /a/ frame {mid}: up {up[mid]:.2f} floor {floor[mid]:.2f}")

@@ -159,10 +159,11 @@ def test_tip_shows_between_the_teeth(head, tmp_path, source, word, phone):
     best = inside[np.argmax(up[inside] - floor[inside])]
     assert up[best] >= UP_MIN, (word, up[inside], floor[inside])
     assert floor[best] <= FLOOR_MAX, (word, up[inside], floor[inside])
-    # in the open vowel before it the tip lies low: not up at the ridge
+    # in the open vowel before it, where the curves have the tip lowest, the video shows
+    # the apex low in the gap: not raised
     vowel = frames_of(curves, "a")
-    vowel = vowel[len(vowel) // 2:len(vowel) // 2 + 1]
-    assert up[vowel].max() < UP_MIN or floor[vowel].min() > FLOOR_MAX
+    low = vowel[np.argmin(curves.tongue[vowel, 0])]
+    assert up[low] < UP_MIN or floor[low] > FLOOR_MAX, (up[vowel], floor[vowel])
 
 
 def test_neutral_tongue_fails_the_tip_test(head, tmp_path):
