@@ -5,8 +5,8 @@ For "Anna" (/n/) and "alle" (/l/), from a .pho and from espeak-ng, rendered to M
 pipeline (front view, mouth framing, 640x480) with the tongue in marker colours and decoded
 back: inside the gap between the incisors' edges, the share of the gap's top quarter that shows
 the tongue (*up*) and of its lower half that shows its apex (*floor*), at the consonant's best
-frame and at the frame of the open vowel before it where the curves have the tip lowest; the same /n/ rendered without the tongue rig (the neutral
-tongue); and for "Ama" / "Mama" the most tongue pixels seen in any frame of /m/. The
+frame and at the frame of the open vowel before it where the curves have the tip lowest; the
+same words rendered without the tongue rig (the neutral tongue); and for "Ama" / "Mama" the most tongue pixels seen in any frame of /m/. The
 measurement is the test's (``tests/test_tongue_video.py``, imported from there).
 
 Usage::
