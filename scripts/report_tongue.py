@@ -6,8 +6,9 @@ pipeline (front view, mouth framing, 640x480) with the tongue in marker colours 
 back: inside the gap between the incisors' edges, the share of the gap's top quarter that shows
 the tongue (*up*) and of its lower half that shows its apex (*floor*), at the consonant's best
 frame and at the frame of the open vowel before it where the curves have the tip lowest; the
-same words rendered without the tongue rig (the neutral tongue); and for "Ama" / "Mama" the most tongue pixels seen in any frame of /m/. The
-measurement is the test's (``tests/test_tongue_video.py``, imported from there).
+same words rendered without the tongue rig (the neutral tongue); and for "Ama" / "Mama" the most
+tongue pixels seen in any frame of /m/. The measurement is the test's
+(``tests/test_tongue_video.py``, imported from there).
 
 Usage::
 
