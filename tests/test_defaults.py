@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 import imageio.v3 as iio
+import numpy as np
 
 from festvis.cli import build_parser, main
 
@@ -41,11 +42,13 @@ def test_model_show_all_is_a_sheet_of_mouths(tmp_path):
     assert rows * 180 < sheet.shape[0] < rows * (180 + 60)
     # a mouth close-up: the first tile is mostly face (the whole head leaves ~70% background)
     tile = sheet[:180, :240].astype(int)
-    background = (tile.min(axis=2) > 245).mean()
+    grey = (107, 115, 122)  # the default background, #6b737a
+    background = (np.abs(tile - grey).max(axis=2) <= 6).mean()
     assert background < 0.4
     # one viseme alone is still the whole head at 480x480
     single = tmp_path / "one.png"
     assert main(["-q", "model", "show", "-o", str(single)]) == 0
     image = iio.imread(single)
     assert image.shape[:2] == (480, 480)
-    assert (image.min(axis=2) > 245).mean() > 0.5  # MakeHuman head: 58 % (procedural: > 60 %)
+    # MakeHuman head: 58 % (procedural: > 60 %)
+    assert (np.abs(image.astype(int) - grey).max(axis=2) <= 6).mean() > 0.5

@@ -119,8 +119,7 @@ def test_face_units_are_the_shapes_of_the_bundled_head(model):
         else:
             assert not shapes.shapes[i].any() and shapes.origin[i] == NO_SHAPE
     assert {n for n, o in zip(ARKIT_NAMES, shapes.origin, strict=True) if o == GENERATOR} == {
-        "jawForward", "mouthUpperUpLeft", "mouthUpperUpRight", "mouthLowerDownLeft",
-        "mouthLowerDownRight"}
+        "jawForward", "mouthLowerDownLeft", "mouthLowerDownRight"}
     # the generator's own jaw rotation is a different shape: the fit does not use it
     assert np.abs(gen.shapes[k] - shapes.shapes[k]).max() > 0.1
 

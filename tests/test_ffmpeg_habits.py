@@ -137,7 +137,8 @@ def test_n_never_replaces_and_y_does(tmp_path, capsys):
 
 def test_transparent_png_frames_composite_back_to_the_white_render(tmp_path):
     plain, clear = tmp_path / "plain", tmp_path / "clear"
-    assert main(["-q", "render", PHO, "-o", f"{plain}/", "--size", "96x72"]) == 0
+    assert main(["-q", "render", PHO, "-o", f"{plain}/", "--size", "96x72", "--background",
+                 "white"]) == 0
     assert main(["-q", "render", PHO, "-o", f"{clear}/", "--size", "96x72", "--background",
                  "transparent"]) == 0
     rgba = iio.imread(clear / "frame_00010.png")

@@ -190,7 +190,8 @@ def _front_eye(model):
     from festvis.render import RenderOptions
     from festvis.render.animate import model_scene
 
-    return np.array(model_scene(model, RenderOptions(view="front", size=SIZE)).camera.eye)
+    return np.array(model_scene(model, RenderOptions(view="front", framing="head",
+                                                     size=SIZE)).camera.eye)
 
 
 def test_page_writes_atomically(tmp_path):

@@ -23,7 +23,11 @@ def model():
     return load_model()
 
 
-def background_fraction(frame: np.ndarray, rgb=(255, 255, 255), tol: int = 6) -> float:
+#: The default background, #6b737a (festvis.render.animate.DEFAULT_BACKGROUND).
+GREY = (107, 115, 122)
+
+
+def background_fraction(frame: np.ndarray, rgb=GREY, tol: int = 6) -> float:
     return float(np.all(np.abs(frame.astype(int) - rgb) <= tol, axis=2).mean())
 
 
@@ -58,7 +62,7 @@ def test_render_every_input_format(realdata, tmp_path, name):
     assert len(files) == max(1, round(utt.end * 10))
     first = iio.imread(files[0])
     assert first.shape == (72, 96, 3)
-    # a face in the middle, background (white) around it
+    # a face in the middle, background (grey) around it
     assert 0.2 < background_fraction(first) < 0.9
     assert background_fraction(first[28:44, 40:56]) < 0.05
 
@@ -186,7 +190,7 @@ def test_model_show_contact_sheet(tmp_path, model):
     # each row's label strip has dark text pixels
     tile_h = sheet.shape[0] // rows
     strip = sheet[tile_h - (tile_h - 64):tile_h]
-    assert (strip.min(axis=2) < 100).sum() > 20
+    assert (np.abs(strip.astype(int) - GREY).max(axis=2) > 80).sum() > 20
 
 
 def test_model_show_chosen_visemes_and_framing(tmp_path, model):
@@ -223,7 +227,7 @@ def test_model_show_views_put_the_nose_where_the_camera_says(tmp_path, model, vi
         # seen from the speaker's right the face looks right: at the nose tip's row the
         # head's rightmost pixel is the nose tip
         row = img[int(nose[1])]
-        skin = np.nonzero(np.any(np.abs(row - 255) > 6, axis=1))[0]
+        skin = np.nonzero(np.any(np.abs(row - GREY) > 6, axis=1))[0]
         assert abs(skin.max() - nose[0]) <= 3
         assert nose[0] > root[0]
     else:
@@ -231,9 +235,9 @@ def test_model_show_views_put_the_nose_where_the_camera_says(tmp_path, model, vi
         # pixel lies just inside the projected tip, and the head reaches to the tip at its
         # row (the far cheek of the MakeHuman head can reach a little beyond the nose)
         assert nose[0] > root[0]
-        at = np.nonzero(np.any(np.abs(img[int(nose[1])] - 255) > 6, axis=1))[0]
+        at = np.nonzero(np.any(np.abs(img[int(nose[1])] - GREY) > 6, axis=1))[0]
         assert at.max() >= nose[0] - 3
-        assert np.any(np.abs(img[int(nose[1]), round(nose[0]) - 1] - 255) > 6)
+        assert np.any(np.abs(img[int(nose[1]), round(nose[0]) - 1] - GREY) > 6)
 
 
 def test_model_show_errors(tmp_path, capsys):

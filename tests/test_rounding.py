@@ -168,7 +168,9 @@ def test_the_maps_rounding_lead_sets_the_measured_lead(model, tmp_path, rounded,
           + f"; rounding_lead=None -> {own:.0f}")
     for value in ("0", "50", "120"):
         assert float(value) <= got[value] <= float(value) + RAMP_S * 1000, value
-    assert got["120"] > got["50"] + 50.0 > got["0"] + 80.0
+    # 50 ms more lead than at 0 less the 20 ms the ramp may add at 0 (frames are 10 ms:
+    # tuer/tier measures exactly 30 ms, so the float sum is compared with a tolerance)
+    assert got["120"] > got["50"] + 50.0 > got["0"] + 80.0 - 1e-6
     assert got['"off"'] == got["inf"] == own > got["120"] + 40.0
     # an explicit rounding_lead overrides the map's
     assert lead_ms(model, rounded, spread, vowel, "cohen-massaro", GERMAN_ROUNDING_LEAD_S,

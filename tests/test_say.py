@@ -68,10 +68,11 @@ def test_say_frames_show_a_face_on_the_background(guten_tag):
     out, _ = guten_tag
     frames = read_frames(out)
     first = frames[0].astype(int)
-    white = np.all(first >= 245, axis=2)
-    assert white[:5, :5].all() and white[-5:, -5:].all()  # background in the corners
-    assert not white[50:70, 70:90].any()                  # the face in the middle
-    assert 0.2 < white.mean() < 0.9
+    # the default background, #6b737a (a grey), within the encoder's rounding
+    grey = np.all(np.abs(first - (107, 115, 122)) <= 6, axis=2)
+    assert grey[:5, :5].all() and grey[:5, -5:].all()  # background in the top corners
+    assert not grey[50:70, 70:90].any()                # the face in the middle
+    assert 0.2 < grey.mean() < 0.9
     # the face moves while it speaks
     diffs = [np.abs(frames[k].astype(int) - frames[0]).max() for k in range(len(frames))]
     assert max(diffs) > 60

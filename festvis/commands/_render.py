@@ -16,6 +16,10 @@ from ._common import fps_type
 
 VIEWS = ("front", "profile", "three-quarter")
 BACKENDS = ("moderngl", "pyrender")
+#: The camera framings (festvis.render.FRAMINGS, here without importing the renderer).
+FRAMES = ("shoulders", "head", "face", "mouth")
+#: The default background (festvis.render.animate.BACKGROUND_HEX).
+BACKGROUND = "#6b737a"
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -31,14 +35,16 @@ def add_look_arguments(parser: argparse.ArgumentParser, *, size: str = "640x480"
     parser.add_argument("--view", choices=VIEWS, default="front",
                         help="camera: front (default), profile (from the speaker's right) or "
                              "three-quarter")
-    parser.add_argument("--frame", choices=("head", "face", "mouth"), default="head",
-                        help="what the camera frames: the whole head (default), the face "
-                             "(brows to chin) or the mouth (close-up)")
+    parser.add_argument("--frame", choices=FRAMES, default="shoulders",
+                        help="what the camera frames: head and shoulders (default; the head "
+                             "spans 45%% of the width), the whole head, the face (crown to "
+                             "chin) or the mouth (close-up)")
     parser.add_argument("--size", default=size, metavar="WxH",
                         help="frame size in pixels (default: %(default)s)")
-    parser.add_argument("--background", default="white", metavar="COLOR",
+    parser.add_argument("--background", default=BACKGROUND, metavar="COLOR",
                         help="background colour: a name, #rrggbb or R,G,B, or transparent "
-                             "(PNG frames and .webm: an alpha channel; default: %(default)s)")
+                             "(PNG frames and .webm: an alpha channel; default: %(default)s, "
+                             "a neutral grey)")
     parser.add_argument("--backend", choices=BACKENDS, default="moderngl",
                         help="renderer: moderngl (default, fastest) or pyrender (needs the "
                              "extra festvis[pyrender])")

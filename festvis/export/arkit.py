@@ -9,14 +9,15 @@ combination of the ARKit shapes with every weight bounded to 0..1 (bounded least
 shapes cannot express is the fitting error, reported per frame (RMS and maximum over the
 points, mm).
 
-Which shapes. The bundled head is the MakeHuman head, and its extract carries 13 of
+Which shapes. The bundled head is the MakeHuman head, and its extract carries 15 of
 MakeHuman's CC0 "Face Units", ARKit-named shape targets on the same mesh
 (:data:`festvis.model.generic.makehuman.UNITS`). Every model point is a vertex of that mesh,
 so these ARKit shapes are the face units' own displacements at the points (weight 1 = the
 face unit at full weight, as an ARKit rig's shape key would be), named as the face units and
 ARKit name them: ``jawOpen``, ``mouthClose``, ``mouthFunnel``, ``mouthPucker``,
 ``mouthStretchLeft/Right``, ``mouthPressLeft/Right``, ``mouthRollLower``, ``mouthRollUpper``,
-``eyeBlinkLeft/Right`` and ``tongueOut``. ``tongueOut`` moves only tongue vertices, none of
+``mouthUpperUpLeft/Right`` (the generator's upper-lip raise), ``eyeBlinkLeft/Right`` and
+``tongueOut``. ``tongueOut`` moves only tongue vertices, none of
 them a model point, so it is not fitted to the points: it comes from the tongue channels
 (:func:`tongue_out`), as the share of the way the tongue tip has come from the upper
 incisors' edge towards where the face unit at full weight puts it (2.7 cm in front of the
@@ -27,7 +28,6 @@ weight 1 the largest excursion of that gesture among the corpus visemes:
 
 ==================  ===========================================================
 jawForward          jaw advance
-mouthUpperUpL/R     the upper lip's share of lip opening beyond the jaw, per half
 mouthLowerDownL/R   the lower lip's share of lip opening beyond the jaw, per half
 ==================  ===========================================================
 

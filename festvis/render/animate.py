@@ -72,6 +72,11 @@ from .video import (
 
 ANTIALIAS = ("fxaa", "msaa", "none")
 
+#: The default background, ``#6b737a``: a neutral mid grey (a touch cool, so the skin stands
+#: out), not white, which glares around a face and flattens the hair and the pale skin.
+BACKGROUND_HEX = "#6b737a"
+DEFAULT_BACKGROUND = (107 / 255, 115 / 255, 122 / 255)
+
 #: Frames whose vertices are computed in one matrix product (bounds memory for long videos).
 CHUNK_FRAMES = 64
 
@@ -85,11 +90,13 @@ class RenderOptions:
     view
         ``"front"``, ``"profile"`` or ``"three-quarter"``.
     framing
-        ``"head"`` (the whole head, default), ``"face"`` or ``"mouth"`` (close-up).
+        ``"shoulders"`` (head and shoulders, the default for speech: the head spans
+        :data:`SHOULDERS_HEAD_SHARE` of the width), ``"head"`` (the whole head),
+        ``"face"`` (crown to chin) or ``"mouth"`` (close-up).
     size
         (width, height) in pixels.
     background
-        sRGB colour in 0..1.
+        sRGB colour in 0..1 (default :data:`DEFAULT_BACKGROUND`, a neutral grey).
     backend
         ``"moderngl"`` (default) or ``"pyrender"``.
     antialias
@@ -111,9 +118,9 @@ class RenderOptions:
     """
 
     view: str = "front"
-    framing: str = "head"
+    framing: str = "shoulders"
     size: tuple[int, int] = (640, 480)
-    background: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    background: tuple[float, float, float] = DEFAULT_BACKGROUND
     backend: str = DEFAULT_BACKEND
     antialias: str = "fxaa"
     samples: int = 4
@@ -138,8 +145,9 @@ class RenderResult:
     notes: list[str] = field(default_factory=list)
 
 
-#: What the camera frames: the whole head, the face (brows to chin), or the mouth.
-FRAMINGS = ("head", "face", "mouth")
+#: What the camera frames: head and shoulders (the default for speech), the whole head, the
+#: face (crown to chin) or the mouth.
+FRAMINGS = ("shoulders", "head", "face", "mouth")
 
 _FRAMING_LANDMARKS = {
     "face": ("eye_left_outer", "eye_right_outer", "eye_left_upper", "eye_right_upper",
@@ -147,17 +155,25 @@ _FRAMING_LANDMARKS = {
     "mouth": ("lip_corner_left", "lip_corner_right", "subnasale", "menton", "pogonion"),
 }
 #: Extra room around the landmark box, cm: (x, y below, y above); the face box reaches
-#: up from the eyes to the brows and forehead.
+#: up from the eyes to the brows and forehead (and :func:`framing_points` on to the crown).
 _FRAMING_PAD = {"face": (0.8, 0.8, 3.0), "mouth": (0.8, 0.5, 0.5)}
+#: Head-and-shoulders framing: the head (ear to ear) spans this share of the frame width
+#: (see :func:`~festvis.render.camera.shoulders_camera`). On the bundled head at 640x480,
+#: measured on the render (tests/test_framing.py): the head at the eyes 0.43 of the width,
+#: the face between the cheeks at the nose tip 0.38, at the mouth corners 0.30; the top of
+#: the shoulders fills the bottom row. 0.5 would leave no shoulders in a 4:3 frame.
+SHOULDERS_HEAD_SHARE = 0.45
+#: ... and the top of the head this share of the half-height below the top edge.
+SHOULDERS_TOP_MARGIN = 0.06
 
 
 def framing_bounds(model, framing: str = "head") -> np.ndarray:
     """(2, 3) box in cm that the camera frames.
 
-    ``head`` is :func:`model_bounds`; ``face`` and ``mouth`` are boxes around the
-    model's landmarks (eyes, jaw angles, chin, nose tip; lip corners, subnasale,
-    chin) over all corpus visemes, padded. A model without those landmarks gets the
-    whole head.
+    ``head`` is :func:`model_bounds` (so is ``shoulders``: the head it is framed on);
+    ``face`` and ``mouth`` are boxes around the model's landmarks (eyes, jaw angles, chin,
+    nose tip; lip corners, subnasale, chin) over all corpus visemes, padded. A model
+    without those landmarks gets the whole head.
 
     The box is computed once per model and framing and then kept (it takes every
     render vertex at every viseme, a noticeable part of a short video's rendering
@@ -165,7 +181,7 @@ def framing_bounds(model, framing: str = "head") -> np.ndarray:
     """
     if framing not in FRAMINGS:
         raise UsageError(f"unknown framing {framing!r}; expected one of: {', '.join(FRAMINGS)}")
-    if framing == "head":
+    if framing in ("head", "shoulders"):
         return model_bounds(model)
     return _cached_bounds(model, framing, _framing_bounds)
 
@@ -180,6 +196,51 @@ def _framing_bounds(model, framing: str) -> np.ndarray:
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     px, below, above = _FRAMING_PAD[framing]
     return np.array([lo - np.array([px, below, 0.5]), hi + np.array([px, above, 0.5])])
+
+
+def framing_points(model, framing: str) -> np.ndarray:
+    """(N, 3) cm: the render vertices a ``face`` or ``shoulders`` camera fits.
+
+    ``shoulders``: the head proper (:func:`head_vertices`); ``face``: the render vertices
+    inside the face box of :func:`framing_bounds` across, from its bottom (under the chin)
+    up to the crown, so that no view cuts off the top of the head. Each at rest and at
+    every corpus viseme (only the vertices that move are repeated). Kept per model.
+    """
+    return _cached_bounds(model, "points-" + framing, _framing_points)
+
+
+def _framing_points(model, what: str) -> np.ndarray:
+    framing = what.split("-", 1)[1]
+    alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
+    verts = model.render_vertices(alphas)
+    keep = head_vertices(model)
+    if framing == "face":
+        box = _cached_bounds(model, "face", _framing_bounds)
+        rest = verts[0]
+        keep = keep & np.all((rest[:, [0, 2]] >= box[0, [0, 2]])
+                             & (rest[:, [0, 2]] <= box[1, [0, 2]]), axis=1) \
+            & (rest[:, 1] >= box[0, 1])
+        if not keep.any():
+            keep = head_vertices(model)
+    moves = np.abs(verts - verts[:1]).max(axis=(0, 2)) > 0.02
+    return np.concatenate([verts[0, keep], verts[1:, keep & moves].reshape(-1, 3)])
+
+
+def framing_camera(model, options: RenderOptions):
+    """The :class:`~festvis.render.camera.Camera` of ``options.framing`` and view."""
+    from .camera import fit_points_camera, shoulders_camera
+
+    framing = options.framing
+    if framing == "shoulders":
+        box = model_bounds(model)
+        return shoulders_camera(framing_points(model, framing), float(box[1, 0] - box[0, 0]),
+                                options.view, options.size, share=SHOULDERS_HEAD_SHARE,
+                                fov_y=options.fov_y, top_margin=SHOULDERS_TOP_MARGIN)
+    if framing == "face":
+        return fit_points_camera(framing_points(model, framing), options.view, options.size,
+                                 fov_y=options.fov_y, margin=options.margin)
+    return frame_camera(framing_bounds(model, framing), options.view, options.size,
+                        fov_y=options.fov_y, margin=options.margin)
 
 
 def model_bounds(model) -> np.ndarray:
@@ -261,8 +322,10 @@ def model_scene(model, options: RenderOptions | None = None) -> Scene:
     if options.antialias not in ANTIALIAS:
         raise UsageError(f"antialias must be one of {', '.join(ANTIALIAS)}, "
                          f"got {options.antialias!r}")
-    camera = frame_camera(framing_bounds(model, options.framing), options.view, options.size,
-                          fov_y=options.fov_y, margin=options.margin)
+    if options.framing not in FRAMINGS:
+        raise UsageError(f"unknown framing {options.framing!r}; expected one of: "
+                         f"{', '.join(FRAMINGS)}")
+    camera = framing_camera(model, options)
     samples = options.samples if options.antialias == "msaa" else 1
     return Scene(faces=model.faces, n_vertices=int(model.render_mean.shape[0]), camera=camera,
                  size=options.size, uv=model.uv, texture=model.texture,
@@ -495,7 +558,7 @@ def _video_frames(model, alpha: np.ndarray, options: RenderOptions, quiet: bool,
 def render_curves(curves, model, out: str | os.PathLike[str], *,
                   audio: str | os.PathLike[str] | Audio | None = None, view: str = "front",
                   size: tuple[int, int] = (640, 480), backend: str = DEFAULT_BACKEND,
-                  background: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                  background: tuple[float, float, float] = DEFAULT_BACKGROUND,
                   antialias: str = "fxaa", samples: int = 4,
                   encoder: EncoderSettings | None = None, quiet: bool = False,
                   processes: int | None = None) -> RenderResult:

@@ -174,3 +174,125 @@ def frame_camera(bounds: np.ndarray, view: str = "front", size: tuple[int, int] 
     near = max(0.01 * distance, distance - extent)
     far = distance + extent
     return Camera(eye=tuple(eye), target=tuple(center), fov_y=fov_y, near=near, far=far)
+
+
+def _centred_shift(u: np.ndarray, depth: np.ndarray) -> tuple[float, float]:
+    """(shift, half-angle) that centres points (coordinate ``u``, depth ``depth``) in view.
+
+    The camera moves by ``shift`` along the image axis; a point's tangent from the optical
+    axis is then ``(u - shift) / depth``. The shift is the one at which the leftmost and
+    rightmost tangents are equal and opposite (found by bisection: each side's extreme is
+    monotone in the shift); the half-angle is that tangent.
+    """
+    lo, hi = float(u.min()) - 1.0, float(u.max()) + 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        t = (u - mid) / depth
+        if t.max() + t.min() > 0:
+            lo = mid
+        else:
+            hi = mid
+    t = (u - 0.5 * (lo + hi)) / depth
+    return 0.5 * (lo + hi), float(t.max())
+
+
+def fit_points_camera(points: np.ndarray, view: str = "front",
+                      size: tuple[int, int] = (640, 480), *, fov_y: float = 20.0,
+                      margin: float = 0.1) -> Camera:
+    """A camera from a named view in which ``points`` just fit, centred in the image.
+
+    Unlike :func:`frame_camera` (which fits the corners of a box round the box's centre),
+    this fits the points themselves and centres their projection: a face seen at
+    three-quarter view is centred on what shows, not on a box corner in front of the ear.
+
+    Parameters
+    ----------
+    points
+        (N, 3) cm, e.g. the render vertices of the face over all visemes.
+    view, size, fov_y, margin
+        As for :func:`frame_camera`: the free border is ``margin`` of the image half-size
+        on the limiting side.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0 or not np.all(np.isfinite(pts)):
+        raise UsageError("framing points must be a non-empty finite (N, 3) array")
+    width, height = size
+    direction = view_direction(view)
+    centre = pts.mean(axis=0)
+    probe = Camera(eye=tuple(centre + direction), target=tuple(centre), fov_y=fov_y)
+    right, up, back = probe.axes()
+    rel = pts - centre
+    u, w, c = rel @ right, rel @ up, rel @ back
+    tan_y = math.tan(math.radians(fov_y) / 2.0) * (1.0 - margin)
+    tan_x = tan_y * width / height
+    # smallest distance (eye to centre along the view) at which both axes fit, by bisection
+    lo, hi = float(c.max()) + 1e-3, float(c.max()) + 10.0 * (np.ptp(u) + np.ptp(w) + 1.0)
+    for _ in range(60):
+        d = 0.5 * (lo + hi)
+        _, tx = _centred_shift(u, d - c)
+        _, ty = _centred_shift(w, d - c)
+        if tx <= tan_x and ty <= tan_y:
+            hi = d
+        else:
+            lo = d
+    d = hi
+    a, _ = _centred_shift(u, d - c)
+    b, _ = _centred_shift(w, d - c)
+    eye = centre + d * back + a * right + b * up
+    target = eye - d * back
+    extent = float(np.linalg.norm(np.ptp(pts, axis=0)))
+    return Camera(eye=tuple(eye), target=tuple(target), fov_y=fov_y,
+                  near=max(0.01 * d, d - float(c.max()) - extent), far=d + extent)
+
+
+def shoulders_camera(head: np.ndarray, head_width: float, view: str = "front",
+                     size: tuple[int, int] = (640, 480), *, share: float = 0.45,
+                     fov_y: float = 20.0, top_margin: float = 0.05) -> Camera:
+    """Head-and-shoulders framing for speech: the head at a set share of the frame width.
+
+    The camera stands at the distance at which a head ``head_width`` cm wide (ear to ear,
+    seen from the front) spans ``share`` of the image width, the same distance in every
+    view, so the face has one size whatever the view; it is shifted so that the head's
+    projection is centred across the image and its top lies ``top_margin`` of the image
+    half-height below the top edge. Whatever the mesh has below the head (neck,
+    shoulders) fills the rest of the frame.
+
+    Parameters
+    ----------
+    head
+        (N, 3) cm: the vertices of the head proper (over all visemes).
+    head_width
+        Ear-to-ear width in cm (the x extent of ``head``).
+    """
+    pts = np.asarray(head, dtype=float).reshape(-1, 3)
+    if len(pts) == 0 or not np.all(np.isfinite(pts)) or not head_width > 0:
+        raise UsageError("head-and-shoulders framing needs head vertices and a positive width")
+    if not 0.0 < share < 1.0:
+        raise UsageError(f"the head's share of the frame width must be in (0, 1), got {share}")
+    width, height = size
+    direction = view_direction(view)
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    probe = Camera(eye=tuple(centre + direction), target=tuple(centre), fov_y=fov_y)
+    right, up, back = probe.axes()
+    rel = pts - centre
+    u, w, c = rel @ right, rel @ up, rel @ back
+    tan_y = math.tan(math.radians(fov_y) / 2.0)
+    tan_x = tan_y * width / height
+    d = head_width / (2.0 * tan_x * share)
+    d = max(d, float(c.max()) + 1e-3)
+    depth = d - c
+    a, _ = _centred_shift(u, depth)
+    # the top: the highest tangent (w - b) / depth equals tan_y (1 - top_margin)
+    lo, hi = float(w.min()) - 10.0 * d, float(w.max())
+    goal = tan_y * (1.0 - top_margin)
+    for _ in range(60):
+        b = 0.5 * (lo + hi)
+        if ((w - b) / depth).max() > goal:
+            lo = b
+        else:
+            hi = b
+    b = hi
+    eye = centre + d * back + a * right + b * up
+    target = eye - d * back
+    return Camera(eye=tuple(eye), target=tuple(target), fov_y=fov_y,
+                  near=max(0.01 * d, 0.5 * d), far=2.0 * d + 200.0)

@@ -15,6 +15,8 @@ gesture fields, each in physical units:
 * lip press (0..1): ``mouthPressLeft`` + ``mouthPressRight`` (bilabials press the lips);
 * lower-lip tuck (mm): ``mouthRollLower`` (the lower lip rolls in under the upper teeth),
   scaled by the midline lower lip's movement;
+* upper-lip raise (mm): ``mouthUpperUpLeft`` + ``mouthUpperUpRight``, scaled so that the
+  midline upper lip rises 1 mm per mm (open and spread vowels bare the upper incisors);
 * larynx height (mm, up): a smooth bump on the front of the neck (the face units have none).
 """
 
@@ -49,6 +51,7 @@ class ArticulatoryState:
     press : lip press, 0..1 (the face units' weight).
     tuck_mm : lower-lip tuck under the upper incisors, mm.
     larynx_mm : larynx height, mm (positive up).
+    raise_mm : upper-lip raise at the midline, mm (positive up).
     """
 
     jaw_deg: float = 0.0
@@ -59,6 +62,7 @@ class ArticulatoryState:
     press: float = 0.0
     tuck_mm: float = 0.0
     larynx_mm: float = 0.0
+    raise_mm: float = 0.0
 
 
 GESTURES = tuple(f.name for f in fields(ArticulatoryState))
@@ -73,8 +77,8 @@ class Fields:
     rest : (V, 3) neutral positions, cm.
     jaw : (V,) jaw weight.
     condyle : (y, z) of the jaw axis.
-    protrusion, spreading, closure, press, tuck, larynx : (V, 3) displacement per mm (per unit
-        for ``press``), cm.
+    protrusion, spreading, closure, press, tuck, larynx, lip_raise : (V, 3) displacement per
+        mm (per unit for ``press``), cm.
     """
 
     rest: np.ndarray
@@ -86,12 +90,14 @@ class Fields:
     press: np.ndarray
     tuck: np.ndarray
     larynx: np.ndarray
+    lip_raise: np.ndarray
 
     def rows(self, idx: np.ndarray) -> Fields:
         """The fields of a subset of the vertices."""
         return Fields(rest=self.rest[idx], jaw=self.jaw[idx], condyle=self.condyle,
                       **{n: getattr(self, n)[idx] for n in
-                         ("protrusion", "spreading", "closure", "press", "tuck", "larynx")})
+                         ("protrusion", "spreading", "closure", "press", "tuck", "larynx",
+                          "lip_raise")})
 
     @property
     def lip(self) -> np.ndarray:
@@ -128,6 +134,11 @@ def make_fields(src: HeadSource | None = None, anat: Anatomy | None = None) -> F
                  & (vv[:, 1] > anat.mouth_y - 3.0) & (np.abs(vv[:, 0]) < 2.6))
     tuck = _smoothed(u["mouthRollLower"], src, chin_fold)
     tuck = tuck * (0.1 / float(np.linalg.norm(tuck[ll])))
+    corners = (src.part_mask("skin") & ~anat.cavity & (np.abs(vv[:, 1] - anat.mouth_y) < 0.8)
+               & (np.abs(vv[:, 0]) > anat.mouth_half_width - 0.2)
+               & (np.abs(vv[:, 0]) < anat.mouth_half_width + 1.2))
+    lift = _smoothed(u["mouthUpperUpLeft"] + u["mouthUpperUpRight"], src, corners)
+    lift = lift * (0.1 / lift[ul, 1])
     v = src.vertices
     skin = src.part_mask("skin") & ~anat.cavity
     lar = np.exp(-((v[:, 0] / LARYNX_EXTENT[0]) ** 2) - ((v[:, 1] - LARYNX[0])
@@ -137,13 +148,14 @@ def make_fields(src: HeadSource | None = None, anat: Anatomy | None = None) -> F
     larynx[:, 1] = 0.1 * lar
     return Fields(rest=v.copy(), jaw=anat.jaw_weight.copy(), condyle=anat.condyle,
                   protrusion=prot, spreading=spread, closure=close, press=press, tuck=tuck,
-                  larynx=larynx)
+                  larynx=larynx, lip_raise=lift)
 
 
-#: Smoothing of the rounding field between the lips and the nose and of the tuck field between
-#: the lower lip and the chin (iterations, step): at the protrusion of /u:/ and the tuck of
-#: /ufu/ the face units would fold the skin at the base of the nostrils and at the lower
-#: vermilion border otherwise.
+#: Smoothing of the rounding field between the lips and the nose, of the tuck field between
+#: the lower lip and the chin and of the upper-lip raise round the mouth corners (iterations,
+#: step): at the protrusion of /u:/, the tuck of /ufu/ and the raise of /a:/ the face units
+#: would fold the skin at the base of the nostrils, at the lower vermilion border and
+#: beside the corners otherwise.
 SMOOTHING = (40, 0.5)
 
 
@@ -178,5 +190,5 @@ def displace(f: Fields, s: ArticulatoryState) -> np.ndarray:
     d[:, 2] += f.jaw * s.jaw_advance_mm / 10.0
     d += (s.protrusion_mm * f.protrusion + s.spreading_mm * f.spreading
           + s.closure_mm * f.closure + s.press * f.press + s.tuck_mm * f.tuck
-          + s.larynx_mm * f.larynx)
+          + s.larynx_mm * f.larynx + s.raise_mm * f.lip_raise)
     return f.rest + d
