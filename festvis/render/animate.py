@@ -198,12 +198,17 @@ def _framing_bounds(model, framing: str) -> np.ndarray:
     return np.array([lo - np.array([px, below, 0.5]), hi + np.array([px, above, 0.5])])
 
 
+#: The face framing takes the top this many cm of the head as well (:func:`framing_points`).
+CROWN_CM = 1.5
+
+
 def framing_points(model, framing: str) -> np.ndarray:
     """(N, 3) cm: the render vertices a ``face`` or ``shoulders`` camera fits.
 
     ``shoulders``: the head proper (:func:`head_vertices`); ``face``: the render vertices
     inside the face box of :func:`framing_bounds` across, from its bottom (under the chin)
-    up to the crown, so that no view cuts off the top of the head. Each at rest and at
+    up, and the top :data:`CROWN_CM` of the head, so that no view cuts off the top of the
+    head. Each at rest and at
     every corpus viseme (only the vertices that move are repeated). Kept per model.
     """
     return _cached_bounds(model, "points-" + framing, _framing_points)
@@ -217,11 +222,12 @@ def _framing_points(model, what: str) -> np.ndarray:
     if framing == "face":
         box = _cached_bounds(model, "face", _framing_bounds)
         rest = verts[0]
-        keep = keep & np.all((rest[:, [0, 2]] >= box[0, [0, 2]])
+        face = keep & np.all((rest[:, [0, 2]] >= box[0, [0, 2]])
                              & (rest[:, [0, 2]] <= box[1, [0, 2]]), axis=1) \
             & (rest[:, 1] >= box[0, 1])
-        if not keep.any():
-            keep = head_vertices(model)
+        # and the crown (the top 1.5 cm of the head), so no view cuts the top of the head
+        crown = keep & (rest[:, 1] >= rest[keep, 1].max() - CROWN_CM)
+        keep = face | crown if face.any() else keep
     moves = np.abs(verts - verts[:1]).max(axis=(0, 2)) > 0.02
     return np.concatenate([verts[0, keep], verts[1:, keep & moves].reshape(-1, 3)])
 

@@ -28,7 +28,8 @@ REG = 0.03
 CORNER_RADIUS = 0.06
 JAW_FRAME = ("lower_incisor", "jawline_right_9", "jawline_left_9", "menton")
 SOURCE = ("geometry: the MakeHuman base mesh and the Face Units shape targets (CC0 1.0, from "
-          f"the anny {ANNY_VERSION} wheel; see NOTICE.md); articulation synthetic: an "
+          f"the anny {ANNY_VERSION} wheel; see NOTICE.md; the upper teeth lowered 2.5 mm, the "
+          "tongue at rest on the floor of the mouth); articulation synthetic: an "
           "articulatory generator driven by per-viseme phonetic targets "
           "(festvis/model/generic/viseme_targets.toml), with seeded noise; not a recording "
           "of a speaker")
@@ -138,7 +139,7 @@ def generic_parts(targets: dict[str, Any] | None = None) -> dict[str, Any]:
     return parts
 
 
-def build_generic_head(texture_size: int = 256):
+def build_generic_head(texture_size: int = 512):
     """Build the generic head model (deterministic).
 
     Returns

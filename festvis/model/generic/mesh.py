@@ -10,6 +10,7 @@ triangles).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
@@ -53,8 +54,14 @@ def _outward(v: np.ndarray, faces: np.ndarray, sel: np.ndarray) -> np.ndarray:
     return f
 
 
-def build_mesh(src: HeadSource | None = None, anat: Anatomy | None = None) -> HeadMesh:
-    """The render mesh of the generic head (deterministic)."""
+def build_mesh(src: HeadSource | None = None, anat: Anatomy | None = None, *,
+               occlusion: bool = True) -> HeadMesh:
+    """The render mesh of the generic head (deterministic).
+
+    ``occlusion=False`` leaves out the baked ambient occlusion of the inside of the mouth
+    (the cavity and tongue then darken with the distance from the lips).
+    """
+    own = src is not None or anat is not None
     src = load_source() if src is None else src
     anat = anatomy() if anat is None else anat
     v = src.vertices.copy()
@@ -70,5 +77,44 @@ def build_mesh(src: HeadSource | None = None, anat: Anatomy | None = None) -> He
     faces = src.faces
     for name in ("eye_left", "eye_right"):
         faces = _outward(v, faces, src.part_mask(name))
+    ao = None
+    if occlusion:
+        ao = mouth_occlusion(v, faces, part, src, anat) if own else _stored_occlusion()
     return HeadMesh(vertices=v, faces=faces.astype(np.int32),
-                    uv=vertex_uv(src, anat, part, PARTS), side=anat.side.copy(), part=part)
+                    uv=vertex_uv(src, anat, part, PARTS, ao), side=anat.side.copy(), part=part)
+
+
+#: The open mouth the inside's ambient occlusion is baked in: as for /a/ (jaw 10 degrees, the
+#: lips about 15 mm apart).
+OCCLUSION_POSE = {"jaw_deg": 10.0, "closure_mm": -2.0}
+
+
+def mouth_occlusion(v: np.ndarray, faces: np.ndarray, part: np.ndarray, src: HeadSource,
+                    anat: Anatomy) -> np.ndarray:
+    """(V,) ambient occlusion of the cavity, teeth and tongue with the mouth open (1 elsewhere).
+
+    See :mod:`festvis.model.generic.occlusion`; the head is opened by the articulatory
+    generator (:data:`OCCLUSION_POSE`).
+    """
+    from .articulation import ArticulatoryState, displace, make_fields
+    from .occlusion import ambient_occlusion
+
+    f = make_fields(src, anat)
+    opened = v + displace(f, ArticulatoryState(**OCCLUSION_POSE)) - f.rest
+    inside = np.isin(part, [PARTS.index(n) for n in ("cavity", "upper_teeth", "lower_teeth",
+                                                     "tongue")])
+    centre = np.array([0.0, anat.mouth_y, 0.0])
+    return ambient_occlusion(opened, faces, inside, centre)
+
+
+@cache
+def _stored_occlusion() -> np.ndarray:
+    """:func:`mouth_occlusion` of the stored head (computed once; a few seconds)."""
+    src = load_source()
+    anat = anatomy()
+    return _occlusion_of(src, anat)
+
+
+def _occlusion_of(src: HeadSource, anat: Anatomy) -> np.ndarray:
+    mesh = build_mesh(src, anat, occlusion=False)
+    return mouth_occlusion(mesh.vertices, mesh.faces, mesh.part, src, anat)
