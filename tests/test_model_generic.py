@@ -116,16 +116,15 @@ def test_consonants_inherit_the_rounding_of_their_context(measured):
                 > measured["lip_protrusion_mm"]["i" + c + "i"]), c
 
 
-#: The README's figures for the bundled head ("98.7 % of the corpus variance", "within
-#: 0.62 mm RMS", "r = 0.99", "r = -0.92", "r = 0.49"), each with the margin of its last
+#: The README's figures for the bundled head ("98.4 % of the corpus variance", "within
+#: 0.76 mm RMS", "r = 0.99", "r = -0.93", "r = 0.50"), each with the margin of its last
 #: printed digit. A new head updates the README and these together (the MakeHuman head of
-#: issue 13 replaced the procedural one's 0.49 mm, -0.97 and 0.49; lowering its upper
-#: teeth by 2.5 mm and the upper-lip raise turned 98.8 %, 0.80 mm, r = 1.00 and r = 0.46
-#: into these).
-README_VARIANCE = 0.987
-README_RMS_MM = 0.62
-README_R = {("jaw1", "jaw_opening_mm"): 0.99, ("lips1", "lip_width_mm"): -0.92,
-            ("lar1", "larynx_height_mm"): 0.49}
+#: issue 13 replaced the procedural one's 0.49 mm, -0.97 and 0.49; the upper-lip raise
+#: turned 98.8 %, 0.80 mm, r = 1.00, -0.92 and 0.46 into these).
+README_VARIANCE = 0.984
+README_RMS_MM = 0.76
+README_R = {("jaw1", "jaw_opening_mm"): 0.99, ("lips1", "lip_width_mm"): -0.93,
+            ("lar1", "larynx_height_mm"): 0.50}
 
 
 def test_six_parameters_explain_the_corpus(model, corpus):

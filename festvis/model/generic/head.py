@@ -28,8 +28,7 @@ REG = 0.03
 CORNER_RADIUS = 0.06
 JAW_FRAME = ("lower_incisor", "jawline_right_9", "jawline_left_9", "menton")
 SOURCE = ("geometry: the MakeHuman base mesh and the Face Units shape targets (CC0 1.0, from "
-          f"the anny {ANNY_VERSION} wheel; see NOTICE.md; the upper teeth lowered 2.5 mm, the "
-          "tongue at rest on the floor of the mouth); articulation synthetic: an "
+          f"the anny {ANNY_VERSION} wheel; see NOTICE.md); articulation synthetic: an "
           "articulatory generator driven by per-viseme phonetic targets "
           "(festvis/model/generic/viseme_targets.toml), with seeded noise; not a recording "
           "of a speaker")

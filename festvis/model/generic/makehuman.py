@@ -54,15 +54,6 @@ UNITS = ("jawOpen", "mouthPucker", "mouthFunnel", "mouthClose", "mouthPressLeft"
          "eyeBlinkRight", "tongueOut")
 #: MakeHuman vertex of the nose root (sellion), the origin.
 NOSE_ROOT_VERTEX = 132
-#: How far (cm) :func:`load_source` lowers MakeHuman's upper teeth. As modelled, their
-#: biting edge lies level with the lips' contact line and 0.7 mm above the lower incisors'
-#: edge, so the upper lip hides them at every opening; a relaxed adult shows about 2 mm of
-#: the upper incisors below the upper lip with the lips apart (Vig & Brundo 1978, Am. J.
-#: Orthod. 74:335-341: 1.9 mm in men, 3.4 mm in women), and the incisors overlap by 2-3 mm
-#: (overbite). Lowered by 2.5 mm the edge is 2.5 mm below the lip line (between the two
-#: figures) and overlaps the lower incisors by 1.8 mm, 4 mm in front of them (overjet), so
-#: the arches do not meet.
-UPPER_TEETH_DROP_CM = 0.25
 
 
 @dataclass(frozen=True)
@@ -168,20 +159,7 @@ def source_bytes(source: HeadSource) -> bytes:
 
 
 def load_source(path: Path = EXTRACT_FILE) -> HeadSource:
-    """Read the stored extract (``makehuman_head.npz``), the upper teeth placed.
-
-    The extract is MakeHuman's mesh as it is; the head is built on it with the upper teeth
-    lowered by :data:`UPPER_TEETH_DROP_CM` (the one change to MakeHuman's geometry besides
-    the tongue's rest position, :data:`festvis.model.generic.mesh.TONGUE_DROP`).
-    """
-    source = _read_source(path)
-    vertices = source.vertices.copy()
-    vertices[source.part_mask("upper_teeth"), 1] -= UPPER_TEETH_DROP_CM
-    return HeadSource(vertices=vertices, faces=source.faces, part=source.part,
-                      source_index=source.source_index, units=source.units)
-
-
-def _read_source(path: Path) -> HeadSource:
+    """Read the stored extract (``makehuman_head.npz``)."""
     with np.load(path) as f:
         n = len(f["vertices"])
         units = {}
