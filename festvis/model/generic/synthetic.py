@@ -30,6 +30,8 @@ REST = "_"
 _GESTURES = tuple(f.name for f in fields(ArticulatoryState))
 #: Lower lip to upper incisor distance a labiodental is solved for, mm.
 LABIODENTAL_CONTACT_MM = 0.2
+#: The share of a vowel's upper-lip raise that adds to its lip aperture (:func:`_aperture`).
+RAISE_OPENS = 0.25
 
 
 def corpus_labels() -> tuple[str, ...]:
@@ -41,6 +43,19 @@ def load_targets(path: Path = TARGETS_FILE) -> dict[str, Any]:
     """Read the target table (TOML)."""
     with open(path, "rb") as fh:
         return tomllib.load(fh)
+
+
+def _aperture(spec: dict[str, Any]) -> float:
+    """A vowel's lip aperture target, mm: ``aperture_mm`` plus a share of its upper-lip raise.
+
+    The raise opens the lips from above; the closure the generator solves for, which moves
+    mostly the lower lip, would otherwise lift the lower lip by nearly as much as the upper
+    lip rose (and cover the tongue in the gap between the incisors); all of the raise added
+    opens the vowels so wide that running speech no longer closes the lips within 1 mm in
+    every frame of a bilabial (spline: 1.36 mm; half: 1.05 mm; a quarter: 0.83 mm,
+    :data:`RAISE_OPENS`).
+    """
+    return float(spec["aperture_mm"]) + RAISE_OPENS * float(spec.get("raise_mm", 0.0))
 
 
 class _Generator:
@@ -101,7 +116,7 @@ class _Generator:
         vals = {g: float(spec[g]) for g in _GESTURES if g in spec}
         s = ArticulatoryState(**vals)
         if "aperture_mm" in spec:
-            s = self.with_aperture(s, float(spec["aperture_mm"]))
+            s = self.with_aperture(s, _aperture(spec))
         return s
 
     def consonant_state(self, spec: dict[str, Any], ctx: ArticulatoryState) -> tuple[
@@ -140,7 +155,7 @@ def viseme_states(points: PointSet, head: Fields,
     for v in VOWELS:
         spec = targets["vowels"][v]
         s = jittered(base_vowels[v], keep=("closure_mm",))
-        ap = float(spec["aperture_mm"]) + jitter["closure_mm"] * float(rng.normal())
+        ap = _aperture(spec) + jitter["closure_mm"] * float(rng.normal())
         states[v] = gen.with_aperture(s, ap)
     ctx_vowel = {c: targets["contexts"][c] for c in CONTEXTS}
     for k in CONSONANTS:
