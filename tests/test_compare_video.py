@@ -134,10 +134,13 @@ def test_cells_drawn_are_only_the_changed_ones(head):
     for j, picture in enumerate(first):
         cell = whole[:, j * 72:j * 72 + 64].astype(int)
         assert np.abs(cell - picture.astype(int)).max() <= 2
-    assert np.array_equal(first[0], first[2]) and not np.array_equal(first[0], first[1])
+    def close(x, y):  # the same pose drawn in another cell: within a level or two
+        return np.abs(x.astype(int) - y.astype(int)).max() <= 2
+
+    assert np.array_equal(first[0], first[2]) and not close(first[0], first[1])
     assert all(np.array_equal(x, y) for x, y in zip(first, again, strict=True))
-    assert np.array_equal(swapped[0], first[1]) and np.array_equal(swapped[1], first[0])
-    assert np.array_equal(swapped[2], first[0])
+    assert close(swapped[0], first[1]) and close(swapped[1], first[0])
+    assert np.array_equal(swapped[2], swapped[1])
 
 
 def test_cells_redrawn_in_place_are_the_single_renderers_frames(head):
