@@ -200,7 +200,7 @@ def test_frontal_points_on_a_render_of_the_bundled_head(model, bundled_render):
            for n in truth}
     e = np.array(list(err.values()))
     print(f"median {np.median(e):.2f} px, max {e.max():.2f} px")
-    # measured: median 0.78 px, max 2.88 px (the neck's outline); the issue asks for 2 and 6
+    # measured: median 1.01 px, max 3.00 px (the neck's outline); the issue asks for 2 and 6
     assert np.median(e) < 2.0 and e.max() < 6.0, err
     assert found.mouth.neutral, found.mouth
     assert found.sources["head_top"] == "silhouette"
@@ -226,7 +226,7 @@ def test_the_fitted_points_hold_on_test_renders_of_posed_lit_heads(model):
     e0 = np.concatenate(list(fit.errors(meshes, truths, single, size).values()))
     print(f"median {np.median(e):.2f} px, 95% {np.percentile(e, 95):.2f} px "
           f"(anatomical {np.median(e0):.2f}, {np.percentile(e0, 95):.2f})")
-    # measured on all 80: median 1.00 px, 95% 2.76 px (anatomical vertices 4.17, 7.66)
+    # measured on all 80: median 1.04 px, 95% 3.01 px (anatomical vertices 4.24, 8.16)
     assert np.median(e) < 1.5 and np.percentile(e, 95) < 4.0
     assert np.median(e) < 0.5 * np.median(e0)
 
@@ -307,7 +307,7 @@ def test_profile_points_from_a_plain_silhouette(model, person):
     truth = person.landmarks.profile.points
     err = {n: float(np.hypot(*np.subtract(found.landmarks.profile.points[n], truth[n])))
            for n in truth}
-    # measured: median 1.48 px, max 2.26 px (the subnasale, which the nose wings hide)
+    # measured: median 1.41 px, max 2.32 px (the subnasale, which the nose wings hide)
     assert np.median(list(err.values())) < 2.0, err
     assert max(err.values()) < 4.0, err
     assert found.has_profile
@@ -338,11 +338,11 @@ def test_auto_beats_the_unchanged_base_head_on_the_synthetic_person(model):
 
     result, found = individualize_auto(model, p.front, p.profile)
     assert found.has_profile
-    # measured: 2.48 mm against 4.22 mm for the base head unchanged (frontal photo alone 2.49)
+    # measured: 2.40 mm against 4.21 mm for the base head unchanged (frontal photo alone 2.44)
     assert rms(result.model) < 0.7 * rms(model)
     alone, _ = individualize_auto(model, p.front, None)
     assert rms(alone.model) < 0.7 * rms(model)
-    # with the known eye distance (the scale a frontal photo cannot give): 0.77 mm, where the
+    # with the known eye distance (the scale a frontal photo cannot give): 0.59 mm, where the
     # landmarks marked with 1 px noise give 1.18 mm
     kd = p.landmarks.known_distance
     scaled, _ = individualize_auto(model, p.front, p.profile, known_distance=kd)

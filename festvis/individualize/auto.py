@@ -176,7 +176,7 @@ def mesh_point_table(path: Path = MESH_POINTS_FILE) -> dict[str, MeshPoint]:
     (:data:`MESH_VERTEX`, the first) plus its nearest mesh neighbours with small ridge-
     regularized weights; the script prints the figures on separate test renders. They
     move each point from MediaPipe's definition (trained on real faces) to the bundled
-    head's reference vertex (by up to 4.5 mm on the astronaut photo). Without the file:
+    head's reference vertex (by up to 5 mm on the astronaut photo). Without the file:
     the anatomical vertex alone.
     """
     if not path.is_file():
