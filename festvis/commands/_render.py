@@ -68,7 +68,12 @@ def _seconds(text: str) -> float:
 
 
 def add_video_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--fps``, ``--crf``, ``--preset``."""
+    """Add ``--fps``, ``--crf``, ``--preset``, ``--no-blinks`` ..."""
+    parser.add_argument("--no-blinks", dest="blinks", action="store_false",
+                        help="keep the eyes open: no seeded blinks (default: about 17 a "
+                             "minute, the same in every run; curves are never affected)")
+    parser.add_argument("--blink-seed", type=int, default=0, metavar="N",
+                        help="seed of the blink schedule (default: %(default)s)")
     parser.add_argument("--fps", type=fps_type, default=25.0, metavar="N",
                         help="frames per second: a number or a fraction as ffmpeg takes it "
                              "(30000/1001, ntsc; default: %(default)s)")
@@ -125,7 +130,9 @@ def look_from_args(args: argparse.Namespace):
                              background=(1.0, 1.0, 1.0) if transparent
                              else parse_color(args.background), backend=args.backend,
                              antialias=args.antialias, samples=args.samples,
-                             shading=args.shading, transparent=transparent)
+                             shading=args.shading, transparent=transparent,
+                             blinks=getattr(args, "blinks", True),
+                             blink_seed=getattr(args, "blink_seed", 0))
     except LimitError as exc:
         raise exc.named(CLI_NAMES) from None
 

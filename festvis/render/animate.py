@@ -55,6 +55,7 @@ from ..errors import UsageError
 from ..options import check_limits
 from ..progress import progress
 from .base import DEFAULT_BACKEND, create_renderer
+from .blinks import blink_basis, frame_weights
 from .camera import frame_camera
 from .parallel import FrameJob, helper_count, one_raster_thread, parallel_frames, render_frames
 from .scene import LinearMeshNormals, Scene
@@ -115,6 +116,9 @@ class RenderOptions:
     transparent
         A transparent background (``--background transparent``): frames are RGBA, for
         PNG frames and WebM (VP9 with alpha); see :func:`iter_rgba_frames`.
+    blinks, blink_seed
+        Seeded eye blinks in a video (``--no-blinks`` turns them off; see
+        :mod:`festvis.render.blinks`): the same seed, the same blinks. Stills never blink.
     """
 
     view: str = "front"
@@ -128,6 +132,8 @@ class RenderOptions:
     fov_y: float = 20.0
     margin: float = 0.08
     transparent: bool = False
+    blinks: bool = True
+    blink_seed: int = 0
 
     def __post_init__(self) -> None:
         # the frame size and samples are checked against the one table of limits
@@ -341,20 +347,29 @@ def model_scene(model, options: RenderOptions | None = None) -> Scene:
 
 def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, *,
                 quiet: bool = True, desc: str = "rendering",
-                processes: int | None = 1) -> Iterator[np.ndarray]:
+                processes: int | None = 1,
+                blink: np.ndarray | None = None) -> Iterator[np.ndarray]:
     """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6), or (T, n_channels)
     with the tongue channels of a model with a tongue rig (six: a neutral tongue).
 
     ``processes``: rendering processes, this one included (see
     :mod:`festvis.render.parallel`); ``None`` chooses from the number of frames and
-    cores. The frames are the same bytes for any number.
+    cores. The frames are the same bytes for any number. ``blink``: (T,) lid closure per
+    frame, 0..1 (:func:`festvis.render.blinks.frame_weights`; ignored for a model without
+    MakeHuman's lids).
     """
     alpha = model_channels(model, alpha)
+    basis = np.asarray(getattr(model, "channel_basis", model.render_basis))
+    normals = mesh_normals(model)
+    lids = None if blink is None else blink_basis(model)
+    if lids is not None:  # the blink as one more channel (its weight, its displacement)
+        basis = np.concatenate([basis, lids[None]])
+        alpha = np.hstack([alpha, np.asarray(blink, dtype=float).reshape(-1, 1)])
+        normals = _blinking_normals(model, basis)
     job = FrameJob(scene=model_scene(model, options),
                    backend=(options or RenderOptions()).backend,
-                   mean=np.asarray(model.render_mean),
-                   basis=np.asarray(getattr(model, "channel_basis", model.render_basis)),
-                   normals=mesh_normals(model), alpha=alpha)
+                   mean=np.asarray(model.render_mean), basis=basis, normals=normals,
+                   alpha=alpha)
     helpers = helper_count(len(alpha), processes)
     frames = parallel_frames(job, helpers) if helpers else _serial_frames(job)
     yield from progress(frames, total=len(alpha), desc=desc, quiet=quiet, unit="frame")
@@ -366,6 +381,21 @@ def _serial_frames(job: FrameJob) -> Iterator[np.ndarray]:
         for start in range(0, job.n_frames, CHUNK_FRAMES):
             yield from render_frames(job, renderer,
                                      range(start, min(job.n_frames, start + CHUNK_FRAMES)))
+
+
+_BLINK_NORMALS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _blinking_normals(model, basis: np.ndarray) -> LinearMeshNormals:
+    """:func:`mesh_normals` with the blink channel (built once per model)."""
+    try:
+        return _BLINK_NORMALS[model]
+    except (KeyError, TypeError):
+        pass
+    normals = LinearMeshNormals(model.faces, model.render_mean, basis)
+    with contextlib.suppress(TypeError):
+        _BLINK_NORMALS[model] = normals
+    return normals
 
 
 def model_channels(model, alpha: np.ndarray) -> np.ndarray:
@@ -423,15 +453,16 @@ def matte(on_black: np.ndarray, on_white: np.ndarray) -> np.ndarray:
     return np.round(rgba).astype(np.uint8)
 
 
-def iter_rgba_frames(model, alpha: np.ndarray, options: RenderOptions, *, quiet: bool = False):
+def iter_rgba_frames(model, alpha: np.ndarray, options: RenderOptions, *, quiet: bool = False,
+                     blink: np.ndarray | None = None):
     r"""(H, W, 4) frames with a transparent background: each frame drawn over black and
     over white and :func:`matte`\ d (twice the rendering time)."""
     from dataclasses import replace
 
     black = replace(options, background=(0.0, 0.0, 0.0), transparent=False)
     white = replace(options, background=(1.0, 1.0, 1.0), transparent=False)
-    over_black = list(iter_frames(model, alpha, black, quiet=True))
-    for k, frame in enumerate(iter_frames(model, alpha, white, quiet=quiet)):
+    over_black = list(iter_frames(model, alpha, black, quiet=True, blink=blink))
+    for k, frame in enumerate(iter_frames(model, alpha, white, quiet=quiet, blink=blink)):
         yield matte(over_black[k], frame)
 
 
@@ -465,6 +496,26 @@ def _cut(frames_alpha: np.ndarray, decoded: Audio | None, timeline: Timeline, st
     notes.append(f"time range {t0:.3f} .. {t1:.3f} s of {end_of_whole:.3f} s: frames "
                  f"{k0} .. {k1 - 1}")
     return frames_alpha, decoded, timeline
+
+
+def _frame_rows(alpha: np.ndarray, options: RenderOptions, timeline: Timeline,
+                decoded: Audio | None, start: float, end: float | None, notes: list[str]):
+    """(frame parameters, blink weights or None, audio, timeline) of the frames to draw.
+
+    The blinks are those of the whole timeline (:func:`festvis.render.blinks.frame_weights`),
+    cut with the frames, so ``--start``/``--end`` show the blinks the whole video has.
+    """
+    frames_alpha = fit_frames(alpha, timeline.n_frames)
+    blink = None
+    if options.blinks:  # carried through the cut as a last column
+        blink = frame_weights(timeline.n_frames, timeline.fps, options.blink_seed)
+        frames_alpha = np.hstack([frames_alpha, blink[:, None]])
+    if start or end is not None:
+        frames_alpha, decoded, timeline = _cut(frames_alpha, decoded, timeline, start, end,
+                                               notes)
+    if blink is not None:
+        frames_alpha, blink = frames_alpha[:, :-1], frames_alpha[:, -1]
+    return frames_alpha, blink, decoded, timeline
 
 
 def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLike[str], *,
@@ -534,11 +585,9 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     if message:
         notes.append(message)
         warnings.warn(message, TimelineWarning, stacklevel=2)
-    frames_alpha = fit_frames(alpha, timeline.n_frames)
-    if start or end is not None:
-        frames_alpha, decoded, timeline = _cut(frames_alpha, decoded, timeline, start, end,
-                                               notes)
-    frames = _video_frames(model, frames_alpha, options, quiet, processes)
+    frames_alpha, blink, decoded, timeline = _frame_rows(alpha, options, timeline, decoded,
+                                                         start, end, notes)
+    frames = _video_frames(model, frames_alpha, options, quiet, processes, blink)
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
                      n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
                      alpha=options.transparent) as writer:
@@ -549,16 +598,18 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
 
 
 def _video_frames(model, alpha: np.ndarray, options: RenderOptions, quiet: bool,
-                  processes: int | None) -> Iterator[np.ndarray]:
+                  processes: int | None, blink: np.ndarray | None = None
+                  ) -> Iterator[np.ndarray]:
     """The frames of :func:`render_animation`: RGBA ones drawn twice for a transparent
     background, else RGB ones, by helper processes too for a long video (then on one
     raster thread each)."""
     if options.transparent:
-        return iter_rgba_frames(model, alpha, options, quiet=quiet)
+        return iter_rgba_frames(model, alpha, options, quiet=quiet, blink=blink)
     helpers = helper_count(len(alpha), processes)  # decided once (it samples the load)
     if helpers:
         one_raster_thread()
-    return iter_frames(model, alpha, options, quiet=quiet, processes=helpers + 1)
+    return iter_frames(model, alpha, options, quiet=quiet, processes=helpers + 1,
+                       blink=blink)
 
 
 def render_curves(curves, model, out: str | os.PathLike[str], *,
@@ -567,7 +618,7 @@ def render_curves(curves, model, out: str | os.PathLike[str], *,
                   background: tuple[float, float, float] = DEFAULT_BACKGROUND,
                   antialias: str = "fxaa", samples: int = 4,
                   encoder: EncoderSettings | None = None, quiet: bool = False,
-                  processes: int | None = None) -> RenderResult:
+                  processes: int | None = None, blinks: bool = True) -> RenderResult:
     """Render :class:`~festvis.curves.Curves` to a video (or GIF / PNG frames).
 
     The audio defaults to the utterance's own (``curves.utterance.audio``), if any.
@@ -578,7 +629,8 @@ def render_curves(curves, model, out: str | os.PathLike[str], *,
         audio = utt.audio
     segments_end = None if utt is None else float(utt.end)
     options = RenderOptions(view=view, size=tuple(size), background=tuple(background),
-                            backend=backend, antialias=antialias, samples=samples)
+                            backend=backend, antialias=antialias, samples=samples,
+                            blinks=blinks)
     return render_animation(model, np.asarray(curves.channels(model)), float(curves.fps), out,
                             segments_end=segments_end, audio=audio, options=options,
                             encoder=encoder, quiet=quiet, processes=processes)
