@@ -32,7 +32,10 @@ its Sibson coordinates are not defined. Such queries raise
 :class:`OutsideHullError` (queries that coincide with a data point are always
 fine). The paper avoids the case by adding reference points on the edge of the
 projections so that every model point lies inside; :mod:`festvis.individualize.dffd`
-does the same with a frame of edge points (see there).
+does the same with a frame of edge points (see there). Close to the hull the cell
+becomes a needle whose length grows as the inverse of the query's distance from the
+hull, and the coordinates, computed in floating point, lose digits accordingly: within
+about 1e-6 of the points' span from the hull they may be wrong in the first digit.
 """
 
 from __future__ import annotations
