@@ -97,3 +97,35 @@ def test_blinks_leave_the_curves_alone(tmp_path):
     assert main(["-q", "curves", str(pho), "-o", str(b)]) == 0
     assert a.read_bytes() == b.read_bytes()
     assert "blink" not in a.read_text().splitlines()[0].lower()
+
+
+def test_batch_blinks_by_default_and_not_with_no_blinks(tmp_path):
+    """``festvis batch`` videos blink as ``render``'s do; ``--no-blinks`` keeps the eyes open
+    and is part of each item's configuration (so the switch re-makes the items)."""
+    import json
+
+    from festvis.model import load_model
+    from festvis.render import RenderOptions
+
+    folder = tmp_path / "in"
+    folder.mkdir()
+    (folder / "long.pho").write_text(PHO, encoding="utf-8")
+    manifest = folder / "m.csv"
+    manifest.write_text("id,input,condition,size,fps\nb,long.pho,v,320x320,25\n",
+                        encoding="utf-8")
+    frames, params = {}, {}
+    for name, extra in (("on", []), ("off", ["--no-blinks"])):
+        out = tmp_path / name
+        assert main(["-q", "batch", str(manifest), "-o", str(out), "--jobs", "1",
+                     *extra]) == 0
+        frames[name] = read_frames(out / "b.mp4")
+        (record,) = json.loads((out / "results.json").read_text(encoding="utf-8"))["items"]
+        params[name] = record["params"]
+    assert params["on"]["blinks"] is True and params["off"]["blinks"] is False
+    model, options = load_model(), RenderOptions(size=(320, 320))
+    dark_on, dark_off = (eye_darkness(frames[k], model, options) for k in ("on", "off"))
+    weights = frame_weights(len(frames["on"]), 25.0)
+    closed = weights > 0.8
+    assert closed.sum() >= 1 and dark_off.min() > 0.02
+    assert dark_on[closed].max() < 0.5 * dark_off[closed].min()
+    assert np.abs(dark_on[weights == 0] - dark_off[weights == 0]).max() < 0.02

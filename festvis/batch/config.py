@@ -58,6 +58,7 @@ class Defaults:
     phoneset: str | None = None
     unknown: str = "error"
     antialias: str | None = None
+    blinks: bool = True
 
 
 @dataclass(frozen=True)
@@ -173,6 +174,10 @@ class ItemConfig:
     antialias
         The renderer's antialiasing (``"fxaa"``, ``"msaa"``, ``"none"``; ``None``: the
         renderer's default).
+    blinks
+        Whether the video's eyes blink (:mod:`festvis.render.blinks`, seed 0 as in
+        ``festvis render``); ``--no-blinks`` keeps them open, e.g. where blinks would be a
+        confound of a perception experiment.
     coarticulation_tables_sha256
         Hash of the shipped coarticulation coefficient tables the model reads
         (``viseme_maps/coarticulation/<model>.toml``, or all of them for a model
@@ -213,6 +218,7 @@ class ItemConfig:
     phoneset: str | None = None
     unknown: str = "error"
     antialias: str | None = None
+    blinks: bool = True
     coarticulation_tables_sha256: str | None = None
     encoder: dict[str, Any] = field(default_factory=dict, hash=False)
     version: str = __version__
@@ -243,6 +249,7 @@ class ItemConfig:
             "phoneset": self.phoneset,
             "unknown": self.unknown,
             "antialias": self.antialias,
+            "blinks": self.blinks,
             "coarticulation_tables_sha256": self.coarticulation_tables_sha256,
             "encoder": self.encoder,
             "festvis_version": self.version,
@@ -662,7 +669,8 @@ class _Resolver:
             view=view, width=width, height=height,
             fps=fps, noise=noise, noise_path=noise_path, noise_written=noise_written,
             noise_sha256=noise_sha, snr_db=snr_db, seed=seed, backend=backend,
-            phoneset=d.phoneset, unknown=unknown, antialias=d.antialias, encoder=self.encoder,
+            phoneset=d.phoneset, unknown=unknown, antialias=d.antialias, blinks=d.blinks,
+            encoder=self.encoder,
             coarticulation_tables_sha256=self.tables_sha(coarticulation),
             extra=dict(row.extra),
         )

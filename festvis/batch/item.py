@@ -183,7 +183,8 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
                 result = render_curves(curves, model, video, audio=wav, view=config.view,
                                        size=(config.width, config.height),
                                        backend=config.backend, encoder=encoder_settings(),
-                                       quiet=quiet, processes=1, **look)
+                                       quiet=quiet, processes=1, blinks=config.blinks,
+                                       **look)
             files["video"] = FileEntry.of(outdir, video)
             if wav is not None:
                 files["wav"] = FileEntry.of(outdir, wav)

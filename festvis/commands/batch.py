@@ -77,6 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     defaults.add_argument("--antialias", metavar="MODE",
                           help="the renderer's antialiasing: fxaa, msaa or none (default: "
                           "the renderer's)")
+    defaults.add_argument("--no-blinks", dest="blinks", action="store_false",
+                          help="keep every item's eyes open (default: seeded blinks, about "
+                          "17 a minute, as festvis render)")
     defaults.add_argument("--phoneset", metavar="NAME",
                           help="phone set of segmentation inputs (default: detected)")
     defaults.add_argument("--unknown", choices=("error", "warn"), default="error",
@@ -99,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                         viseme_map=vmap, view=args.view, size=args.size,
                         fps=args.fps, condition=args.condition, tts=args.tts,
                         backend=args.backend, phoneset=args.phoneset, unknown=args.unknown,
-                        antialias=args.antialias)
+                        antialias=args.antialias, blinks=args.blinks)
 
     def on_failure(where: str, reason: str) -> None:
         print(f"festvis batch: {where}: failed: {reason}", file=sys.stderr)
