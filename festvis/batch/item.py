@@ -128,6 +128,14 @@ def _soundtrack(config: ItemConfig, own_wav: Path | None, workdir: Path,
     return target, info
 
 
+def _look(config: ItemConfig) -> dict:
+    """The item's render settings beyond view and size: blinks, and antialiasing if set."""
+    look: dict = {"blinks": config.blinks}
+    if config.antialias is not None:
+        look["antialias"] = config.antialias
+    return look
+
+
 def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> ItemRecord:
     """Make the outputs of one item and its record.
 
@@ -179,12 +187,10 @@ def make_item(config: ItemConfig, outdir: str | Path, *, quiet: bool = True) -> 
             video = targets[0]
             with warnings.catch_warnings():  # a length mismatch goes into the record's notes
                 warnings.simplefilter("ignore", TimelineWarning)
-                look = {} if config.antialias is None else {"antialias": config.antialias}
                 result = render_curves(curves, model, video, audio=wav, view=config.view,
                                        size=(config.width, config.height),
                                        backend=config.backend, encoder=encoder_settings(),
-                                       quiet=quiet, processes=1, blinks=config.blinks,
-                                       **look)
+                                       quiet=quiet, processes=1, **_look(config))
             files["video"] = FileEntry.of(outdir, video)
             if wav is not None:
                 files["wav"] = FileEntry.of(outdir, wav)
