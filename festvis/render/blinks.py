@@ -27,6 +27,8 @@ from functools import cache
 
 import numpy as np
 
+from ..model.generic.ramps import smoothstep
+
 RATE_PER_MIN = 17.0
 MIN_GAP_S = 1.0
 DURATION_S = (0.15, 0.30)
@@ -59,7 +61,7 @@ def lid_closure(t: np.ndarray, schedule: list[tuple[float, float]]) -> np.ndarra
         opening = np.clip((1.0 - x) / (1.0 - CLOSING), 0.0, 1.0)
         phase = np.where(x < CLOSING, closing, opening)
         inside = (x >= 0.0) & (x <= 1.0)
-        w = np.maximum(w, np.where(inside, phase * phase * (3.0 - 2.0 * phase), 0.0))
+        w = np.maximum(w, np.where(inside, smoothstep(phase), 0.0))
     return w
 
 
@@ -82,8 +84,7 @@ def _makehuman_blink() -> np.ndarray:
     src = load_source()
     d = src.units["eyeBlinkLeft"] + src.units["eyeBlinkRight"]
     lo, hi = LID_TOP_CM
-    t = np.clip((hi - src.vertices[:, 1]) / (hi - lo), 0.0, 1.0)
-    return d * (t * t * (3.0 - 2.0 * t))[:, None]
+    return d * smoothstep((hi - src.vertices[:, 1]) / (hi - lo))[:, None]
 
 
 def blink_basis(model) -> np.ndarray | None:

@@ -20,6 +20,7 @@ import numpy as np
 
 from .anatomy import Anatomy
 from .makehuman import HeadSource
+from .ramps import smoothstep
 
 SKIN = np.array([226, 178, 150], dtype=np.float64)
 LIP = np.array([196, 122, 116], dtype=np.float64)
@@ -62,11 +63,6 @@ def _band_v(name: str) -> float:
     return 0.5 * (a + b)
 
 
-def _smooth(t: np.ndarray) -> np.ndarray:
-    t = np.clip(t, 0.0, 1.0)
-    return t * t * (3 - 2 * t)
-
-
 #: The eye picture's square in the eye band: u from 0 to this (as wide as the band is tall).
 EYE_U = 0.125
 
@@ -80,12 +76,12 @@ def _teeth_picture(s: np.ndarray, t: np.ndarray) -> np.ndarray:
     gap = np.exp(-((to_gap / 0.011) ** 2))[..., None]
     # a tooth's crown rounds off towards the gum between teeth (the papillae)
     crown = 0.55 - 0.12 * gap[..., 0]
-    enamel = TOOTH * (1 - _smooth(1 - tt / 0.12))[..., None] + ENAMEL_EDGE * _smooth(
+    enamel = TOOTH * (1 - smoothstep(1 - tt / 0.12))[..., None] + ENAMEL_EDGE * smoothstep(
         1 - tt / 0.12)[..., None]
     enamel = enamel * (1 - 0.85 * gap) + GAP * 0.85 * gap
-    gum = _smooth((tt - crown) / 0.08 + 0.5)[..., None]
+    gum = smoothstep((tt - crown) / 0.08 + 0.5)[..., None]
     colour = enamel * (1 - gum) + GUM * gum
-    return colour * (1.0 - 0.72 * _smooth(ss / 1.0) ** 0.8)[..., None]
+    return colour * (1.0 - 0.72 * smoothstep(ss / 1.0) ** 0.8)[..., None]
 
 
 def _eye_picture(n: int) -> np.ndarray:
@@ -96,13 +92,13 @@ def _eye_picture(n: int) -> np.ndarray:
     ang = np.arctan2(y, x)
     streak = 0.85 + 0.15 * np.cos(23 * ang) * np.cos(9 * ang + 3 * r)
     iris = IRIS * streak[..., None] * (0.75 + 0.45 * (r / IRIS_R))[..., None]
-    iris = iris * (1 - _smooth((r - 0.8 * IRIS_R) / (0.2 * IRIS_R))[..., None]) + LIMBUS * \
-        _smooth((r - 0.8 * IRIS_R) / (0.2 * IRIS_R))[..., None]
-    sclera = SCLERA * (1.0 - 0.3 * _smooth((r - 0.45) / 0.55))[..., None]
+    iris = iris * (1 - smoothstep((r - 0.8 * IRIS_R) / (0.2 * IRIS_R))[..., None]) + LIMBUS * \
+        smoothstep((r - 0.8 * IRIS_R) / (0.2 * IRIS_R))[..., None]
+    sclera = SCLERA * (1.0 - 0.3 * smoothstep((r - 0.45) / 0.55))[..., None]
     img = np.where((r < IRIS_R)[..., None], iris, sclera)
-    pupil = _smooth((PUPIL_R - r) / 0.02 + 0.5)[..., None]
+    pupil = smoothstep((PUPIL_R - r) / 0.02 + 0.5)[..., None]
     img = img * (1 - pupil) + PUPIL * pupil
-    catch = _smooth((CATCH_R - np.hypot(x - CATCH_AT[0], y - CATCH_AT[1])) / 0.02 + 0.5)
+    catch = smoothstep((CATCH_R - np.hypot(x - CATCH_AT[0], y - CATCH_AT[1])) / 0.02 + 0.5)
     return img * (1 - catch[..., None]) + CATCHLIGHT * catch[..., None]
 
 
@@ -144,10 +140,10 @@ def _hair(v: np.ndarray) -> np.ndarray:
     line = np.interp(z, [-16.0, -12.0, -9.5, -6.5, -3.0, 0.0],
                      [-6.5, -4.0, 1.8, 3.2, 4.6, 5.0])
     ear = (ax > 6.2) & (y < 1.5) & (z > -11.5)
-    scalp = _smooth((y - line) / 0.8 + 0.5) * ~ear
+    scalp = smoothstep((y - line) / 0.8 + 0.5) * ~ear
     brow_y = 1.05 - 0.12 * ((ax - 2.9) / 1.6) ** 2
-    brow = (np.exp(-(((y - brow_y) / 0.28) ** 2)) * _smooth((ax - 1.1) / 0.4)
-            * _smooth((4.9 - ax) / 0.5) * (z > -3.0)) * 0.85
+    brow = (np.exp(-(((y - brow_y) / 0.28) ** 2)) * smoothstep((ax - 1.1) / 0.4)
+            * smoothstep((4.9 - ax) / 0.5) * (z > -3.0)) * 0.85
     return np.maximum(scalp, brow)
 
 
@@ -170,8 +166,8 @@ def vertex_uv(src: HeadSource, anat: Anatomy, part: np.ndarray,
     t = np.clip(np.abs(v[:, 0]) / anat.mouth_half_width, 0.0, 1.0)
     up = anat.mouth_y + 0.75 * (1 - t**2) ** 0.7
     lo = anat.mouth_y - 0.9 * (1 - t**2) ** 0.8
-    lip = np.where(v[:, 1] >= anat.mouth_y, _smooth((up - v[:, 1]) / 0.15 + 0.5),
-                   _smooth((v[:, 1] - lo) / 0.15 + 0.5))
+    lip = np.where(v[:, 1] >= anat.mouth_y, smoothstep((up - v[:, 1]) / 0.15 + 0.5),
+                   smoothstep((v[:, 1] - lo) / 0.15 + 0.5))
     lip = lip * (np.abs(v[:, 0]) < anat.mouth_half_width + 0.1) * (v[:, 2] > -1.6)
     hair = _hair(v)
     b0, b1 = BANDS["skin"]
@@ -185,9 +181,9 @@ def vertex_uv(src: HeadSource, anat: Anatomy, part: np.ndarray,
                  indices=line, min_only=True)
     tg = part == parts.index("tongue")
     if occlusion is None:
-        uv[cav, 0] = 0.02 + 0.96 * _smooth(np.nan_to_num(d[cav], posinf=9.0) / 0.4)
+        uv[cav, 0] = 0.02 + 0.96 * smoothstep(np.nan_to_num(d[cav], posinf=9.0) / 0.4)
         zt = v[tg, 2]
-        uv[tg, 0] = 0.02 + 0.96 * _smooth((zt.max() - zt) / 1.5)
+        uv[tg, 0] = 0.02 + 0.96 * smoothstep((zt.max() - zt) / 1.5)
     else:
         uv[cav, 0] = 0.02 + 0.96 * _darkness(occlusion[cav])
         uv[tg, 0] = 0.02 + 0.96 * _darkness(occlusion[tg])

@@ -28,6 +28,7 @@ import numpy as np
 from ...tongue import CHANNELS
 from ..tongue_rig import LIMITS, TongueRig
 from .mesh import PARTS, HeadMesh
+from .ramps import smoothstep
 
 TIP_FULL = 0.6
 TIP_FADE = 3.2
@@ -36,11 +37,6 @@ BEHIND_TEETH = 0.08
 PAST_EDGE = 0.2
 PALATE_CLEARANCE = 0.3
 MIDLINE = 0.3  # cm: vertices this close to x = 0 are on the midline
-
-
-def _smooth(t: np.ndarray) -> np.ndarray:
-    t = np.clip(t, 0.0, 1.0)
-    return t * t * (3 - 2 * t)
 
 
 def tongue_rig(mesh: HeadMesh, render_rest: np.ndarray) -> TongueRig:
@@ -61,7 +57,7 @@ def tongue_rig(mesh: HeadMesh, render_rest: np.ndarray) -> TongueRig:
     tip = int(np.where(mid)[0][np.argmax(v[mid, 2])])
     body = int(np.argmax(v[:, 1]))
     z_tip, z_body = v[tip, 2], v[body, 2]
-    w_tip = 1.0 - _smooth(((z_tip - v[:, 2]) - TIP_FULL) / (TIP_FADE - TIP_FULL))
+    w_tip = 1.0 - smoothstep(((z_tip - v[:, 2]) - TIP_FULL) / (TIP_FADE - TIP_FULL))
     w_body = np.exp(-0.5 * ((v[:, 2] - z_body) / BODY_WIDTH) ** 2)
     basis = np.zeros((len(CHANNELS), len(tongue), 3))
     basis[0, :, 1] = 0.1 * w_tip
