@@ -163,6 +163,47 @@ def test_cells_redrawn_in_place_are_the_single_renderers_frames(head):
                 assert np.abs(cell.astype(int) - single.astype(int)).max() <= 2
 
 
+def test_grid_fxaa_in_band_boxes_equals_fxaa_over_each_whole_cell(head, monkeypatch):
+    """FXAA only in each drawn cell's band boxes (the rest of the cell cleared to the
+    background) gives the very pixels of FXAA over the cell's whole rectangle, also for
+    cells kept from an earlier frame, at the head's own 640x480."""
+    from festvis.compare.video import head_scene
+    from festvis.render import moderngl_backend
+    from festvis.render.animate import mesh_normals
+
+    scene = head_scene(head, (640, 480))
+    normals = mesh_normals(head)
+    p = _poses(head, 4, seed=5)
+    frames = [[p[0], p[1], p[2], p[3]], [p[0], p[3], p[2], p[1]], [p[1], p[3], p[1], p[1]]]
+    # the head moved well aside in a cell (its old picture lies outside the new bands)
+    moved = [(0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)], [(0, 0, 0)] * 4, \
+        [(6.0, -4.0, 0.0), (0, 0, 0), (-5.0, 3.0, 0.0), (0, 0, 0)]
+
+    def run():
+        out = []
+        with moderngl_backend.GridRenderer(scene, 4, 2) as g:
+            for poses, shifts in zip(frames, moved, strict=True):
+                cells = g.render_cells([head.render_vertices(a[None])[0] + np.asarray(d)
+                                        for a, d in zip(poses, shifts, strict=True)],
+                                       [normals(a) for a in poses])
+                out.append([c.copy() for c in cells])
+        return out
+
+    banded = run()
+    calls = []
+
+    def whole_cell(self, vertices, size=None, faces_by_corner=None):
+        calls.append(size)
+        return None  # no bands: the fallback, one rectangle around the cell's mesh
+
+    monkeypatch.setattr(moderngl_backend.GridRenderer, "_fxaa_boxes", whole_cell)
+    whole = run()
+    assert calls and all(size == (640, 480) for size in calls)
+    for a, b in zip(banded, whole, strict=True):
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x, y)
+
+
 def test_grid_renderer_checks_its_input(head):
     from festvis.compare.video import head_scene
     from festvis.render.moderngl_backend import GridRenderer

@@ -596,10 +596,14 @@ class ModernGLRenderer(BaseRenderer):
         ctx.depth_func = "<"
         ctx.scissor = None
 
-    def _fxaa_boxes(self, vertices: np.ndarray) -> list[tuple[int, int, int, int]] | None:
+    def _fxaa_boxes(self, vertices: np.ndarray, size: tuple[int, int] | None = None,
+                    faces_by_corner: np.ndarray | None = None
+                    ) -> list[tuple[int, int, int, int]] | None:
         """Scissor boxes, one per band of :data:`FXAA_BAND` rows, holding every pixel
         FXAA can change: those within a pixel of the mesh (all others are flat
-        background, which FXAA leaves as it is).
+        background, which FXAA leaves as it is). In a frame of ``size`` (default: the
+        scene's), for the mesh of ``faces_by_corner`` ((3, F) vertex indices; default:
+        the scene's).
 
         Band b reaches from the leftmost to the rightmost projected vertex of bands
         b - 1 .. b + 1, + 2 px: it holds every triangle crossing it whose vertices lie no
@@ -609,7 +613,8 @@ class ModernGLRenderer(BaseRenderer):
         640x480: 44 % of the frame is smoothed instead of all of it, 2 ms less CPU a
         frame). None also when a vertex lies behind the camera.
         """
-        width, height = self.scene.size
+        width, height = size or self.scene.size
+        faces = self._faces_by_corner if faces_by_corner is None else faces_by_corner
         clip = vertices @ self._mvp[:3, :3].T + self._mvp[:3, 3]
         w = vertices @ self._mvp[3, :3] + self._mvp[3, 3]
         if not (w > 1e-6).all():
@@ -617,7 +622,7 @@ class ModernGLRenderer(BaseRenderer):
         x = ((clip[:, 0] / w + 1.0) * (0.5 * width)).astype(np.float32)
         band = np.clip(((clip[:, 1] / w + 1.0) * (0.5 * height) // FXAA_BAND), -1,
                        height // FXAA_BAND + 1).astype(np.intp) + 1  # 0: below the frame
-        faces_bands = band[self._faces_by_corner]  # (3, F): fast reductions over axis 0
+        faces_bands = band[faces]  # (3, F): fast reductions over axis 0
         if (faces_bands.max(axis=0) - faces_bands.min(axis=0)).max() > 2:
             return None
         n_bands = height // FXAA_BAND + 3
@@ -717,10 +722,10 @@ class GridRenderer(ModernGLRenderer):
     For ``festvis compare``'s video: one framebuffer holds ``n_cells`` cells of
     ``scene.size`` each, ``cols`` to a row and ``gutter`` px apart. Each frame uploads
     every cell's vertices at once, draws each cell's mesh in its own viewport (the
-    scene's camera, lights and texture: one shader program, one vertex array), runs
-    the antialiasing pass once over the whole grid and reads it back once, where a
-    renderer per cell would do all of that once per cell, and the cells would then be
-    copied into the grid.
+    scene's camera, lights and texture: one shader program, one vertex array), smooths
+    each drawn cell's edges with FXAA in the cell's own band boxes (:meth:`_fxaa`) and
+    reads the grid back once, where a renderer per cell would do all of that once per
+    cell, and the cells would then be copied into the grid.
 
     A cell whose vertices and normals are those it was last drawn with is not drawn
     again (its picture is still in the framebuffer), and one with the very vertices and
@@ -763,6 +768,8 @@ class GridRenderer(ModernGLRenderer):
             faces=np.concatenate([scene.faces + j * n for j in range(n_cells)]),
             uv=None if scene.uv is None else np.tile(scene.uv, (n_cells, 1)))
         super().__init__(grid)
+        self._cell_faces_by_corner = np.ascontiguousarray(
+            np.asarray(scene.faces, dtype=np.intp).T)
 
     def _setup_program(self, scene: Scene) -> None:
         super()._setup_program(scene)
@@ -789,18 +796,32 @@ class GridRenderer(ModernGLRenderer):
         ctx.scissor = None
         ctx.viewport = (0, 0, *self.scene.size)
 
-    def _fxaa_boxes(self, vertices: np.ndarray) -> None:
-        """None: one box (cells not drawn this frame keep their smoothed pictures)."""
-        return None
+    def _fxaa(self, vertices: np.ndarray) -> None:
+        """FXAA cell by cell, for the cells drawn this frame, in each cell's band boxes.
 
-    def _pixel_rect(self, vertices: np.ndarray, size: tuple[int, int] | None = None):
+        A drawn cell's region of the read-back framebuffer is cleared to the background,
+        then the two passes run in the cell's :meth:`_fxaa_boxes` (in the cell's own
+        frame, moved by its viewport): every pixel FXAA can change lies in them, every
+        other pixel of the cell is background as drawn. The other cells keep their
+        smoothed pictures of the frame they were drawn in. One box around the whole grid
+        (the mesh's rectangle) smoothed, for four heads at 640x480, 1288x968 px a frame,
+        the bands about half of that (issue 16).
+        """
+        ctx = self._ctx
+        self._read_fbo.use()
+        self._scene_tex.use(1)
         n = self.cell_scene.n_vertices
-        rect = None
-        for j, (x, y, _, _) in enumerate(self.viewports):
-            box = super()._pixel_rect(vertices[j * n:(j + 1) * n], self.cell_scene.size)
-            if box is not None:
-                rect = _union(rect, (box[0] + x, box[1] + y, box[2], box[3]))
-        return rect
+        size = self.cell_scene.size
+        for j in self._to_draw:
+            x, y, _, _ = self.viewports[j]
+            cell = vertices[j * n:(j + 1) * n]
+            boxes = self._fxaa_boxes(cell, size, self._cell_faces_by_corner)
+            if boxes is None:  # a triangle across more than two bands: the mesh's rectangle
+                rect = self._pixel_rect(cell, size)
+                boxes = [] if rect is None else [rect]
+            ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
+            for bx, by, bw, bh in boxes:
+                self._fxaa_passes((bx + x, by + y, bw, bh))
 
     def _read(self) -> np.ndarray:
         # no copy: the cells are copied out of this buffer by the caller
