@@ -44,6 +44,8 @@ def _run(script: str, *args: str, cwd: Path, timeout: int = 600) -> str:
      r"moderngl\s+render\b[^\n]*[\d.]+ frames/s(?s:.*)memory: 2 s of speech"),
     ("bench_batch.py", ["--items", "2", "--size", "64x48", "--jobs", "1"],
      r"jobs=1: 2 stimuli .* [\d.]+ stimuli/min"),
+    ("bench_kinematics.py", ["--items", "2", "--models", "linear", "--repeat", "1"],
+     r"linear\s+[\d.]+\s+[\d.]+\s+[\d.]+\s+[\d.]+x\s+yes"),
     ("report_curves.py", [], r"strumpf\.pho\s+U\s+onset"),
     ("individualize_diagram.py", ["-o", "diagram.png"], r"wrote .*diagram\.png"),
 ])

@@ -18,7 +18,8 @@ weighted L1 sense is found that obeys
 
     |x[k+1] - x[k]| <= v * dt,    |(x[k+1] - x[k]) / dt - (x[k] - x[k-1]) / dt| <= a * dt
 
-(a linear programme, solved by HiGHS through :func:`scipy.optimize.linprog`). The L1
+(a linear programme, solved by the HiGHS that SciPy ships, handed the model
+directly: :mod:`festvis.coarticulation._highs`). The L1
 distance leaves every frame that is already humanly possible exactly as the model
 made it and changes only the frames around a too-fast movement. Frames inside a
 held lip-contact target (the closure of p b m pf, the lip-teeth contact of f v,
@@ -287,36 +288,69 @@ def _solve_window(x0: np.ndarray, t: np.ndarray, velocity: float, acceleration: 
                   w: np.ndarray, keep: tuple[bool, bool]) -> np.ndarray | None:
     """The weighted-L1 nearest sequence within the limits; ``keep`` pins the first
     (last) two frames to their values (``None`` if that is infeasible)."""
-    from scipy.optimize import linprog
-    from scipy.sparse import bmat, diags, identity
+    from ._highs import solve_lp
+
+    n = len(x0)
+    pinned = ([0, 1] if keep[0] else []) + ([n - 2, n - 1] if keep[1] else [])
+    x = solve_lp(window_lp(x0, t, velocity, acceleration, w, pinned))
+    if x is None:
+        if pinned:
+            return None
+        raise RuntimeError(  # pragma: no cover - always feasible without pins
+            "kinematic limits: the solver found no solution")
+    return x[:n]
+
+
+def window_lp(x0: np.ndarray, t: np.ndarray, velocity: float, acceleration: float,
+              w: np.ndarray, pinned: Sequence[int] = ()):
+    """The LP of one window (a :class:`festvis.coarticulation._highs.SparseLP`).
+
+    Variables ``x`` (n) and ``e`` (n), ``|x - x0| <= e``, minimise ``sum w e``; rows, in
+    this order: ``x - e <= x0``, ``-x - e <= -x0``, ``+-D1 x <= v`` (velocity, ``D1 x``
+    the differences over ``dt``), ``+-D2 x <= a span`` (acceleration, ``D2`` the second
+    differences). The frames ``pinned`` keep their values. The matrix is written
+    straight in compressed-column form (each x column holds at most eight entries,
+    each e column two), the form HiGHS takes.
+    """
+    from ._highs import SparseLP
 
     n = len(x0)
     dt = np.diff(t)
     span = 0.5 * (dt[1:] + dt[:-1])
-    # variables: x (n), e (n) with |x - x0| <= e; minimise sum w e
-    eye = identity(n, format="csr")
-    d1 = diags([-1.0 / dt, 1.0 / dt], [0, 1], shape=(n - 1, n), format="csr")  # velocity
-    blocks = [[eye, -eye], [-eye, -eye], [d1, None], [-d1, None]]
+    inv = 1.0 / dt
+    j = np.arange(n)
+    # (row, column, value) triplets, block by block
+    rows = [j, n + j, j, n + j]
+    cols = [j, j, n + j, n + j]
+    vals = [np.ones(n), -np.ones(n), -np.ones(n), -np.ones(n)]
+    i = np.arange(n - 1)
+    d1 = (-1.0 / dt, 1.0 / dt)  # row i: (x[i+1] - x[i]) / dt[i]
+    for sign, first in ((1.0, 2 * n), (-1.0, 3 * n - 1)):
+        for m in range(2):
+            rows.append(first + i)
+            cols.append(i + m)
+            vals.append(d1[m] if sign > 0 else -d1[m])
     rhs = [x0, -x0, np.full(n - 1, velocity), np.full(n - 1, velocity)]
     if n > 2:
-        inv = 1.0 / dt
-        d2 = diags([inv[:-1], -(inv[:-1] + inv[1:]), inv[1:]], [0, 1, 2], shape=(n - 2, n),
-                   format="csr")
-        blocks += [[d2, None], [-d2, None]]
+        k = np.arange(n - 2)
+        d2 = (inv[:-1], -(inv[:-1] + inv[1:]), inv[1:])
+        for sign, first in ((1.0, 4 * n - 2), (-1.0, 5 * n - 4)):
+            for m in range(3):
+                rows.append(first + k)
+                cols.append(k + m)
+                vals.append(d2[m] if sign > 0 else -d2[m])
         rhs += [acceleration * span, acceleration * span]
-    a_ub = bmat(blocks, format="csr")
-    cost = np.concatenate([np.zeros(n), w])
-    bounds: list[tuple[float | None, float | None]] = [(None, None)] * n + [(0, None)] * n
-    pinned = ([0, 1] if keep[0] else []) + ([n - 2, n - 1] if keep[1] else [])
-    for k in pinned:
-        bounds[k] = (float(x0[k]), float(x0[k]))
-    res = linprog(cost, A_ub=a_ub, b_ub=np.concatenate(rhs), bounds=bounds, method="highs")
-    if res.status != 0:
-        if pinned:
-            return None
-        raise RuntimeError(  # pragma: no cover - always feasible without pins
-            f"kinematic limits: the solver failed ({res.message})")
-    return np.asarray(res.x[:n])
+    row = np.concatenate(rows)
+    col = np.concatenate(cols)
+    order = np.lexsort((row, col))
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(col, minlength=2 * n))])
+    lower = np.concatenate([np.full(n, -np.inf), np.zeros(n)])
+    upper = np.full(2 * n, np.inf)
+    for p in pinned:
+        lower[p] = upper[p] = float(x0[p])
+    return SparseLP(cost=np.concatenate([np.zeros(n), w]), indptr=indptr.astype(np.int32),
+                    indices=row[order].astype(np.int32), data=np.concatenate(vals)[order],
+                    upper=np.concatenate(rhs), lower_x=lower, upper_x=upper)
 
 
 # --------------------------------------------------------------------------- alpha
