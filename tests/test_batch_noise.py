@@ -76,6 +76,37 @@ def test_speech_shaped_noise_follows_the_speech_spectrum():
     assert abs(shaped.mean()) < 1e-3 * shaped.std()
 
 
+@pytest.mark.parametrize("n, rate", [(66150, 22050), (32000, 16000), (700, 22050),
+                                     (300, 8000), (5, 16000), (1, 16000)])
+def test_long_term_spectrum_is_scipys_welch(n, rate):
+    """The NumPy Welch estimate equals scipy.signal.welch (Hann, no detrend, half overlap)
+    to 1e-10 of the peak: the speech-shaped noise changed only in rounding when scipy.signal
+    went out of the batch (measured: under 2e-15)."""
+    from scipy.signal import welch
+
+    x = _speech_like(n / RATE + 1.0)[:n]
+    nperseg = min(int(2 ** round(np.log2(max(rate * 0.032, 16)))), n)
+    f_ref, p_ref = welch(x, fs=rate, window="hann", nperseg=nperseg, detrend=False)
+    freqs, psd = long_term_spectrum(x, rate)
+    np.testing.assert_array_equal(freqs, f_ref)
+    np.testing.assert_allclose(psd, p_ref, rtol=0, atol=1e-10 * max(p_ref.max(), 1e-300))
+
+
+def test_speech_shaped_noise_does_not_import_scipy_signal():
+    """A batch worker making speech-shaped noise never pays for importing scipy.signal."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from festvis.batch.noise import make_noise\n"
+            "speech = np.sin(np.arange(22050) / 7.0)\n"
+            "make_noise('speech-shaped', speech, 22050, seed=1)\n"
+            "print('scipy.signal' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120)
+    assert done.stdout.strip() == "False"
+
+
 def test_noise_is_seeded():
     speech = _speech_like()
     for kind in ("white", "speech-shaped"):

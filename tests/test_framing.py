@@ -84,3 +84,41 @@ def test_no_view_cuts_off_the_top_of_the_head(model, view, framing):
         # nose as left of the crown's front
         cols = np.nonzero(skull.any(axis=0))[0]
         assert cols.min() > 0 and size[0] - 1 - nose[0] > 3
+
+
+@pytest.mark.parametrize("kind", ["shoulders", "points"])
+def test_a_fitted_camera_is_fitted_once_per_point_set(monkeypatch, kind):
+    """Batch items and renders of one head reuse its fitted camera (fitting bisects over
+    every vertex in every viseme, ~0.1 s): the same points and settings give the same
+    camera without a new fit; other points, or other settings, are fitted anew."""
+    from festvis.render import camera as cam
+
+    rng = np.random.default_rng(3)
+    pts = rng.normal(0.0, 5.0, (500, 3))
+    fits = []
+    real = {"shoulders": cam._shoulders_camera, "points": cam._fit_points_camera}[kind]
+
+    def counted(*args):
+        fits.append(args[1:])
+        return real(*args)
+
+    monkeypatch.setattr(cam, "_" + ("shoulders_camera" if kind == "shoulders"
+                                    else "fit_points_camera"), counted)
+
+    def fit(points, view="front", size=(640, 480)):
+        if kind == "shoulders":
+            return cam.shoulders_camera(points, 14.0, view, size)
+        return cam.fit_points_camera(points, view, size)
+
+    first = fit(pts)
+    assert fit(pts.copy()) == first and len(fits) == 1  # an equal array: no new fit
+    moved = pts.copy()
+    moved[7, 0] += 1e-9  # one coordinate a nanometre off: a new fit
+    fit(moved)
+    other_view = fit(pts, "profile")
+    assert len(fits) == 3 and other_view != first
+    assert fit(pts, size=(320, 240)) is not None and len(fits) == 4
+    # the remembered camera is the one a fresh fit gives
+    assert real(np.asarray(pts), *(
+        (14.0, "front", (640, 480), 0.45, 20.0, 0.05) if kind == "shoulders"
+        else ("front", (640, 480), 20.0, 0.1))) == first

@@ -41,18 +41,32 @@ def white_noise(n: int, rng: np.random.Generator) -> np.ndarray:
 def long_term_spectrum(speech: np.ndarray, rate: int) -> tuple[np.ndarray, np.ndarray]:
     """Long-term average power spectrum of ``speech`` (Welch, ~32 ms Hann windows).
 
+    Welch's estimate as :func:`scipy.signal.welch` makes it with ``window="hann"``,
+    ``detrend=False`` and half-overlapping segments (a test checks that the two agree
+    to 1e-10), written here with NumPy's FFT: importing :mod:`scipy.signal` costs a
+    batch worker about a second, more than the noise of a whole batch.
+
     Returns
     -------
     freqs : ndarray, shape (K,)
         Frequencies in Hz.
     psd : ndarray, shape (K,)
-        Power spectral density (units of samples squared per Hz).
+        Power spectral density (units of samples squared per Hz), one-sided.
     """
-    from scipy.signal import welch
-
+    x = np.asarray(speech, dtype=np.float64)
     nperseg = int(2 ** round(np.log2(max(rate * 0.032, 16))))
-    nperseg = min(nperseg, len(speech))
-    return welch(speech, fs=rate, window="hann", nperseg=nperseg, detrend=False)
+    nperseg = max(1, min(nperseg, len(x)))
+    step = nperseg - nperseg // 2
+    # the periodic Hann window (DFT-even), as scipy.signal.get_window("hann") gives it
+    window = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)
+    if nperseg == 1:
+        window = np.ones(1)
+    segments = np.lib.stride_tricks.sliding_window_view(x, nperseg)[::step]
+    spectra = np.fft.rfft(segments * window, axis=-1)
+    power = np.mean(spectra.real ** 2 + spectra.imag ** 2, axis=0)
+    power /= rate * float(np.sum(window * window))
+    power[1:-1 if nperseg % 2 == 0 else None] *= 2.0  # one-sided: the negative frequencies
+    return np.fft.rfftfreq(nperseg, d=1.0 / rate), power
 
 
 def speech_shaped_noise(speech: np.ndarray, rate: int, n: int,

@@ -20,7 +20,11 @@ festvis frames any head, generic or individualized, without magic numbers.
 
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -176,6 +180,38 @@ def frame_camera(bounds: np.ndarray, view: str = "front", size: tuple[int, int] 
     return Camera(eye=tuple(eye), target=tuple(center), fov_y=fov_y, near=near, far=far)
 
 
+#: Cameras fitted to point sets, by (kind, points' digest, settings): fitting bisects over
+#: every vertex of the head in all its visemes (a quarter of a million points for the
+#: MakeHuman head, about 0.1 s), which every render and every batch item would
+#: otherwise repeat for the same head. A few entries (heads x views x sizes in use).
+_FITS: OrderedDict[tuple, Camera] = OrderedDict()
+_FITS_SIZE = 16
+_FITS_LOCK = threading.Lock()  # Dask workers render in threads
+
+
+def _remembered(kind: str, points: np.ndarray, settings: tuple,
+                fit: Callable[[np.ndarray], Camera]) -> Camera:
+    """``fit(points)``, or the camera fitted before to the same points and settings.
+
+    The points are keyed by a digest of their bytes (a few ms), so an equal array from
+    anywhere finds the camera; the cameras are immutable.
+    """
+    pts = np.ascontiguousarray(points, dtype=float)
+    digest = hashlib.blake2b(pts.tobytes(), digest_size=20).digest()
+    key = (kind, pts.shape, digest, settings)
+    with _FITS_LOCK:
+        camera = _FITS.get(key)
+        if camera is not None:
+            _FITS.move_to_end(key)
+            return camera
+    camera = fit(pts)
+    with _FITS_LOCK:
+        _FITS[key] = camera
+        while len(_FITS) > _FITS_SIZE:
+            _FITS.popitem(last=False)
+    return camera
+
+
 def _centred_shift(u: np.ndarray, depth: np.ndarray) -> tuple[float, float]:
     """(shift, half-angle) that centres points (coordinate ``u``, depth ``depth``) in view.
 
@@ -213,6 +249,12 @@ def fit_points_camera(points: np.ndarray, view: str = "front",
         As for :func:`frame_camera`: the free border is ``margin`` of the image half-size
         on the limiting side.
     """
+    return _remembered("points", points, (view, tuple(size), fov_y, margin),
+                       lambda pts: _fit_points_camera(pts, view, size, fov_y, margin))
+
+
+def _fit_points_camera(points: np.ndarray, view: str, size: tuple[int, int], fov_y: float,
+                       margin: float) -> Camera:
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(pts) == 0 or not np.all(np.isfinite(pts)):
         raise UsageError("framing points must be a non-empty finite (N, 3) array")
@@ -264,6 +306,14 @@ def shoulders_camera(head: np.ndarray, head_width: float, view: str = "front",
     head_width
         Ear-to-ear width in cm (the x extent of ``head``).
     """
+    return _remembered("shoulders", head, (head_width, view, tuple(size), share, fov_y,
+                                            top_margin),
+                       lambda pts: _shoulders_camera(pts, head_width, view, size, share, fov_y,
+                                                     top_margin))
+
+
+def _shoulders_camera(head: np.ndarray, head_width: float, view: str, size: tuple[int, int],
+                      share: float, fov_y: float, top_margin: float) -> Camera:
     pts = np.asarray(head, dtype=float).reshape(-1, 3)
     if len(pts) == 0 or not np.all(np.isfinite(pts)) or not head_width > 0:
         raise UsageError("head-and-shoulders framing needs head vertices and a positive width")
