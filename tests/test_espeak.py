@@ -111,6 +111,37 @@ def test_synthesis_is_deterministic(guten_tag):
     assert again.phonemes == guten_tag.phonemes
 
 
+def test_the_worker_runs_on_the_standard_library_alone(guten_tag):
+    """The worker is started by path in isolated mode without site packages (a fast
+    start): it imports nothing outside the standard library (not festvis, not NumPy,
+    not espeakng_loader: the caller passes the library's paths) and gives the speech."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from festvis.tts import _espeak_lib
+
+    library, data = _espeak_lib.loader_paths()
+    request = {"text": "Guten Tag, wie geht es Ihnen?", "voice": "de", "rate": 175,
+               "pitch": 50, "library": library, "data": data}
+    script = str(Path(_espeak_lib.__file__).resolve())
+    code = (f"import runpy, sys; sys.argv = [{script!r}]; "
+            f"runpy.run_path({script!r}, run_name='__main__')")
+    # the modules the worker imports, printed to stderr at its exit
+    probe = ("import atexit, sys; atexit.register(lambda: sys.stderr.write("
+             "' '.join(sorted(m.split('.')[0] for m in sys.modules))))\n")
+    done = subprocess.run([sys.executable, "-I", "-S", "-c", probe + code],
+                          input=json.dumps(request).encode(), capture_output=True,
+                          timeout=120, check=True)
+    header, _, audio = done.stdout.partition(b"\n")
+    assert json.loads(header)["ok"]
+    assert np.array_equal(np.frombuffer(audio, "<i2"), guten_tag.samples)
+    modules = set(done.stderr.decode().split())
+    assert "espeakng_loader" not in modules and "festvis" not in modules
+    assert not modules & {"numpy", "site"}
+
+
 def test_synthesize_returns_utterance_and_wav(tmp_path):
     wav = tmp_path / "gt.wav"
     utt, path = synthesize("Guten Tag, wie geht es Ihnen?", wav_out=wav)

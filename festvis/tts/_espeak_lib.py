@@ -1,16 +1,22 @@
 """ctypes binding of the espeak-ng library that the ``espeakng-loader`` wheel ships.
 
 This module talks to the C API (``speak_lib.h``) and nothing else: no NumPy, no festvis
-imports, so that it starts fast when run as a worker process::
+imports, nothing outside the standard library, so that it starts fast when run as a
+worker process, by its path, in isolated mode without ``site`` (about 20 ms of
+interpreter start instead of about 70 ms for ``python -m festvis.tts._espeak_lib``,
+which imports festvis and the site packages)::
 
-    python -m festvis.tts._espeak_lib  < request.json  > header-line + raw samples
+    python -I -S .../festvis/tts/_espeak_lib.py  < request.json  > header-line + raw samples
 
 Why a worker process: espeak-ng keeps synthesis state in static variables that neither
 ``espeak_Terminate`` nor a new ``espeak_Initialize`` resets (the second synthesis of a
 text in one process differs from the first by a few samples). A fresh process for each
 synthesis gives the same audio for the same text every time, which festvis promises.
 
-The request is JSON ``{"text", "voice", "rate", "pitch"}``; the reply is one JSON line
+The request is JSON ``{"text", "voice", "rate", "pitch", "library", "data"}`` (the last
+two: the shared library and data directory of ``espeakng-loader``, which the caller
+looks up, since the worker does not see the site packages; without them the worker
+imports ``espeakng_loader`` itself); the reply is one JSON line
 ``{"ok": true, "rate", "n_samples", "phonemes": [[name, ms, textpos], ...], "words":
 [[textpos, length, ms], ...]}`` followed by the 16-bit little-endian mono samples, or
 ``{"ok": false, "kind": "usage"|"tool", "message"}``.
@@ -64,17 +70,30 @@ class EspeakError(Exception):
         self.kind = kind
 
 
-def load_library():
-    """Load and initialize espeak-ng from espeakng-loader; return (lib, sample rate)."""
+def loader_paths() -> tuple[str, str]:
+    """(shared library, data directory) of espeak-ng as the ``espeakng-loader`` wheel ships
+    them."""
     try:
         import espeakng_loader
     except ImportError:
         raise EspeakError("tool", "the espeak-ng front end needs the Python package "
                                     "espeakng-loader (pip install espeakng-loader)") from None
     try:
-        data_path = espeakng_loader.get_data_path()
-        lib = ctypes.CDLL(espeakng_loader.get_library_path())
-    except (OSError, RuntimeError) as exc:
+        return espeakng_loader.get_library_path(), espeakng_loader.get_data_path()
+    except RuntimeError as exc:
+        raise EspeakError("tool", f"cannot load espeak-ng from espeakng-loader ({exc})") \
+            from None
+
+
+def load_library(library: str | None = None, data: str | None = None):
+    """Load and initialize espeak-ng (by default from espeakng-loader, see
+    :func:`loader_paths`); return (lib, sample rate)."""
+    if library is None or data is None:
+        library, data = loader_paths()
+    data_path = data
+    try:
+        lib = ctypes.CDLL(library)
+    except OSError as exc:
         raise EspeakError("tool", f"cannot load espeak-ng from espeakng-loader ({exc})") \
             from None
     lib.espeak_Initialize.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
@@ -100,9 +119,10 @@ def load_library():
     return lib, rate
 
 
-def speak(text: str, voice: str, rate_wpm: int, pitch: int) -> tuple[dict, bytes]:
+def speak(text: str, voice: str, rate_wpm: int, pitch: int, library: str | None = None,
+          data: str | None = None) -> tuple[dict, bytes]:
     """Synthesize ``text``; return (header dict, raw int16 samples)."""
-    lib, sample_rate = load_library()
+    lib, sample_rate = load_library(library, data)
     try:
         if lib.espeak_SetVoiceByName(voice.encode("utf-8")) != EE_OK:
             raise EspeakError("usage", f"espeak-ng has no voice {voice!r} "
@@ -151,7 +171,7 @@ def main() -> int:
     try:
         request = json.loads(sys.stdin.buffer.read().decode("utf-8"))
         header, audio = speak(request["text"], request["voice"], request["rate"],
-                              request["pitch"])
+                              request["pitch"], request.get("library"), request.get("data"))
     except EspeakError as exc:
         out.write(json.dumps({"ok": False, "kind": exc.kind, "message": str(exc)}).encode()
                   + b"\n")

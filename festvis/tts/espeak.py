@@ -144,14 +144,19 @@ def synthesize_events(text: str, voice: str = "de", *, rate_wpm: int | None = No
 
 
 def _run_worker(request: dict) -> tuple[dict, bytes]:
-    """Run :mod:`festvis.tts._espeak_lib` in a fresh process (see there for why)."""
-    cmd = [sys.executable, "-m", "festvis.tts._espeak_lib"]
-    # the worker must import this same festvis, installed or not
-    root = str(Path(__file__).resolve().parents[2])
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    """Run :mod:`festvis.tts._espeak_lib` in a fresh process (see there for why), by its
+    path in isolated mode: it needs nothing but the standard library and the paths of
+    espeak-ng, which are looked up here."""
+    from . import _espeak_lib
+
     try:
-        proc = subprocess.run(cmd, input=json.dumps(request).encode("utf-8"), env=env,
+        library, data = _espeak_lib.loader_paths()
+    except _espeak_lib.EspeakError as exc:
+        raise ToolError(str(exc)) from None
+    cmd = [sys.executable, "-I", "-S", str(Path(_espeak_lib.__file__).resolve())]
+    request = {**request, "library": library, "data": data}
+    try:
+        proc = subprocess.run(cmd, input=json.dumps(request).encode("utf-8"),
                               capture_output=True, timeout=TIMEOUT_S, check=False)
     except subprocess.TimeoutExpired:
         raise ToolError(f"espeak-ng took longer than {TIMEOUT_S:.0f} s") from None
