@@ -267,3 +267,120 @@ def test_an_error_here_ends_the_job():
     with Beside() as idle:  # started, never given a job: ended on leaving the block
         pass
     assert idle._child.poll() is not None
+
+
+def _echo_twice(prefix):
+    from festvis.compare.beside import receive
+
+    first = receive()
+    second = receive()
+    try:
+        receive()
+    except EOFError:
+        return [prefix, first, second, "end"]
+    return [prefix, first, second, "more?"]
+
+
+def _setup_then_wait():
+    from festvis.compare.beside import receive
+
+    try:
+        receive()
+    except EOFError:  # the parent stopped before sending
+        return "stopped"
+    return "got it"
+
+
+def test_beside_job_gets_more_input_later():
+    with Beside() as job:
+        job.submit(_echo_twice, "p", more=True)
+        job.send({"a": np.arange(3)}, last=False)
+        job.send("two")
+        with pytest.raises(RuntimeError, match="more input"):
+            job.send("three")  # the last was sent
+        prefix, first, second, end = job.wait()
+    assert (prefix, second, end) == ("p", "two", "end")
+    assert np.array_equal(first["a"], np.arange(3))
+    with Beside(enabled=False) as here, pytest.raises(RuntimeError, match="second process"):
+        here.submit(_echo_twice, "p", more=True)
+    with Beside() as plain:
+        plain.submit(_square, 2)
+        with pytest.raises(RuntimeError, match="more input"):
+            plain.send(1)  # submitted without more=True: its input is closed
+        assert plain.wait() == 4
+
+
+def test_an_error_here_ends_a_job_waiting_for_input():
+    with pytest.raises(RuntimeError, match="curves failed"), Beside() as job:
+        job.submit(_setup_then_wait, more=True)
+        raise RuntimeError("curves failed")
+    assert job._child.poll() is not None
+
+
+def _report_files(out):
+    return {p.relative_to(out).as_posix(): p.read_bytes()
+            for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def _decoded(path):
+    import imageio.v2 as imageio
+
+    with imageio.get_reader(path, "ffmpeg") as reader:
+        return np.stack([f for f in reader])
+
+
+def test_video_process_report_is_the_in_process_report(realdata, tmp_path):
+    """``festvis compare`` renders the video in a second process from curves computed
+    first (:class:`festvis.compare.video.VideoProcess`) and draws the plots meanwhile; the
+    report is the one :func:`write_report` writes in one process (plots beside), file for
+    file, and the video the same frames."""
+    import shutil
+
+    from festvis.api import read
+    from festvis.cli import main
+    from festvis.compare.comparison import compare
+    from festvis.compare.models import parse_models
+    from festvis.compare.report import write_report
+
+    pho = tmp_path / "w5.pho"
+    shutil.copy(realdata / "pho" / "mbrolav_de1_w5.pho", pho)
+    models = "spline,linear,pchip"
+    out = tmp_path / "cli"
+    assert main(["-q", "compare", str(pho), "--coarticulation", models, "--size", "96x72",
+                 "--fps", "12.5", "-o", str(out)]) == 0
+    head = load_model()
+    utt = read(str(pho))
+    comp = compare(utt, head, parse_models(models), fps=12.5)
+    lib = write_report(comp, tmp_path / "lib", cell=(96, 72), quiet=True)
+    a, b = _report_files(out), _report_files(lib)
+    assert a.keys() == b.keys() and "compare.mp4" in a
+    for name in a:
+        if name != "compare.mp4":
+            assert a[name].replace(bytes(out), bytes(tmp_path / "lib")) == b[name], name
+    va, vb = _decoded(out / "compare.mp4"), _decoded(lib / "compare.mp4")
+    assert va.shape == vb.shape and len(va) == round(comp.utterance.duration * 12.5)
+    assert np.array_equal(va, vb)
+
+
+def test_video_process_error_is_raised_here_and_a_failure_here_ends_it(tmp_path):
+    from festvis.compare.video import VideoProcess
+    from festvis.errors import UsageError
+    from festvis.segments import Segment
+
+    head = load_model()
+    alphas = [_poses(head, 3), _poses(head, 3, seed=2)]
+    segments = [Segment(label="a", start=0.0, end=0.12, phone="a")]
+    with VideoProcess(None, 2, cell=(64, 48), backend="nosuch") as video:
+        video.start(tmp_path / "v.mp4", ["x", "y"], alphas, segments, fps=25, quiet=True)
+        with pytest.raises(UsageError, match="nosuch"):
+            video.finish()
+    assert not (tmp_path / "v.mp4").exists()
+    with pytest.raises(RuntimeError, match="curves failed"), \
+            VideoProcess(None, 2, cell=(64, 48)) as video:
+        raise RuntimeError("curves failed")
+    assert video._beside._child.poll() is not None
+    with VideoProcess(None, 2, cell=(64, 48)) as video:
+        video.start(tmp_path / "v.mp4", ["x", "y"], alphas, segments, fps=25, quiet=True)
+        assert video.finish() == []
+    frames = _decoded(tmp_path / "v.mp4")
+    assert frames.shape[0] == 3

@@ -98,6 +98,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import contextlib
     from pathlib import Path
 
     from ..compare.models import parse_models
@@ -116,10 +117,21 @@ def run(args: argparse.Namespace) -> int:
     if args.video and video_size_problem(cell):
         raise UsageError(f"--size: {video_size_problem(cell)}")
     specs = parse_models(args.coarticulation)
-    vmap = viseme_map_from_args(args)
-    head = load_model(args.head)
-    reference = read_reference(args.reference) if args.reference else None
-    with private_temporary_directory("compare") as tmp:
+    with contextlib.ExitStack() as stack:
+        # made first, so that an error ends the video's process before the folder goes
+        tmp = stack.enter_context(private_temporary_directory("compare"))
+        video = None
+        if args.video:
+            from ..compare.video import VideoProcess
+
+            # the video's process starts now: it sets up its renderer while this one reads
+            # the input and computes the curves (issue 16: the two cores)
+            video = stack.enter_context(VideoProcess(
+                args.head, len(specs), cell=cell, view=args.view, framing=args.framing,
+                backend=args.backend))
+        vmap = viseme_map_from_args(args)
+        head = load_model(args.head)
+        reference = read_reference(args.reference) if args.reference else None
         audio = args.audio
         if args.mbrola is not None:
             from ..tts import mbrola
@@ -133,26 +145,30 @@ def run(args: argparse.Namespace) -> int:
         else:
             utt = load_input(args)
         return _compare(args, utt, head, specs, reference, audio, vmap, fps=fps,
-                        analysis_fps=analysis_fps, cell=cell)
+                        analysis_fps=analysis_fps, cell=cell, video=video, tmp=Path(tmp))
 
 
 def _compare(args, utt, head, specs, reference, audio, vmap, *, fps: float,
-             analysis_fps: float, cell: tuple[int, int]) -> int:
-    from ..compare.beside import Beside
-    from ..compare.comparison import compare
+             analysis_fps: float, cell: tuple[int, int], video=None, tmp=None) -> int:
+    from ..compare.comparison import compare, model_curves
     from ..compare.metrics import Thresholds
-    from ..compare.report import PLOT_MODULES, write_report
+    from ..compare.report import write_report
 
     thresholds = Thresholds(closure_mm=args.closure_mm, contact_mm=args.contact_mm,
                             target_mm=args.target_mm, rest_mm=args.rest_mm)
-    # with the video, the plots are drawn by a second process, started now so that it
-    # imports matplotlib while this one computes the curves
-    with Beside(enabled=args.video, preload=PLOT_MODULES) as beside:
-        comp = compare(utt, head, specs, viseme_map=vmap, fps=fps,
-                       analysis_fps=analysis_fps, reference=reference, thresholds=thresholds)
-        out = write_report(comp, args.output, video=args.video, cell=cell, audio=audio,
-                           backend=args.backend, view=args.view, framing=args.framing,
-                           quiet=args.quiet, beside=beside)
+    video_curves = None
+    if video is not None:
+        # the video's curves first: the other process renders from them while this one
+        # computes the measures' (at --analysis-fps), draws the plots, writes the report
+        video_curves = model_curves(utt, head, specs, viseme_map=vmap, fps=fps)
+        video.start(tmp / "compare.mp4", [s.label for s in specs],
+                    [c.channels(head) for c in video_curves], utt.segments, fps=fps,
+                    audio=audio if audio is not None else utt.audio, quiet=args.quiet)
+    comp = compare(utt, head, specs, viseme_map=vmap, fps=fps, analysis_fps=analysis_fps,
+                   reference=reference, thresholds=thresholds, video_curves=video_curves)
+    out = write_report(comp, args.output, video=args.video, cell=cell, audio=audio,
+                       backend=args.backend, view=args.view, framing=args.framing,
+                       quiet=args.quiet, video_process=video)
     if not args.quiet:
         from ..compare.table import summary, summary_table, to_markdown
 

@@ -20,6 +20,10 @@ Usage::
         render_the_video()
         job.wait()                   # its result, or its exception raised here
 
+A job can also be handed its input in parts: ``submit(fn, *args, more=True)`` starts it
+(it may set itself up: a renderer, an encoder), ``send(obj)`` later gives it the rest,
+which ``fn`` reads with :func:`receive` (``festvis compare``'s video process).
+
 Leaving the block by an exception ends the job (the child is killed); what it wrote is
 the caller's to remove (the report writes into a temporary directory).
 """
@@ -49,7 +53,7 @@ class Beside:
         self._job: tuple[Callable[..., Any], tuple] | None = None
         self._child: subprocess.Popen | None = None
         self._done = False
-        if enabled and sys.executable:
+        if enabled and available():
             self._child = subprocess.Popen([sys.executable, "-c", _BOOT],
                                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
             self._send((list(sys.path), list(preload)))
@@ -61,15 +65,35 @@ class Beside:
         except BrokenPipeError:  # the child is already gone: wait() says why
             pass
 
-    def submit(self, fn: Callable[..., Any], *args: Any) -> None:
-        """Hand the job to the process (or keep it for :meth:`wait`)."""
+    def submit(self, fn: Callable[..., Any], *args: Any, more: bool = False) -> None:
+        """Hand the job to the process (or keep it for :meth:`wait`).
+
+        With ``more=True`` the job will get more input: objects handed over later with
+        :meth:`send`, which the job reads, in the other process, with :func:`receive`
+        (a job that sets itself up first and then waits for its data). Such a job needs
+        the second process: it cannot run here.
+        """
         if self._job is not None:
             raise RuntimeError("this process already has its job")
+        if more and self._child is None:
+            raise RuntimeError("a job that receives more input needs the second process")
         self._job = (fn, args)
         if self._child is not None:
             self._send(self._job)
-            with contextlib.suppress(BrokenPipeError):
-                self._child.stdin.close()
+            if not more:
+                self._close_input()
+
+    def send(self, obj: Any, *, last: bool = True) -> None:
+        """Hand ``obj`` (pickled) to a job submitted with ``more=True``; ``last``: no more."""
+        if self._job is None or self._child is None or self._child.stdin.closed:
+            raise RuntimeError("no job here that takes more input")
+        self._send(obj)
+        if last:
+            self._close_input()
+
+    def _close_input(self) -> None:
+        with contextlib.suppress(BrokenPipeError):
+            self._child.stdin.close()
 
     def wait(self) -> Any:
         """The job's result; its exception, if it raised one, is raised here."""
@@ -117,6 +141,22 @@ class Beside:
 #: module import as here), then :func:`_child_main`.
 _BOOT = ("import pickle, sys; sys.path[:], preload = pickle.load(sys.stdin.buffer); "
          "from festvis.compare.beside import _child_main; sys.exit(_child_main(preload))")
+
+
+def receive() -> Any:
+    """In the second process: the next object the parent handed over with :meth:`Beside.send`.
+
+    Raises
+    ------
+    EOFError
+        If the parent sends nothing more (it stopped, or sent its last object already).
+    """
+    return pickle.load(sys.stdin.buffer)
+
+
+def available() -> bool:
+    """Whether a second process can be started (a Python executable is known)."""
+    return bool(sys.executable)
 
 
 def _child_main(preload: Sequence[str] = ()) -> int:

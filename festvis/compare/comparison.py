@@ -169,9 +169,24 @@ def model_agreement(spec: ModelSpec, head, utt: Utterance, targets: Sequence,
     return agreement(spec.label, predicted, reference, mask)
 
 
+def model_curves(utt: Utterance, head, specs: Sequence[ModelSpec], *,
+                 viseme_map: str = "default", fps: float = 25.0) -> list:
+    """Every model's :class:`festvis.curves.Curves` at ``fps``, as :func:`compare` makes them.
+
+    ``festvis compare`` computes the video's first, hands them to the video process and
+    passes them to :func:`compare` (``video_curves``), which then does not compute them
+    again.
+    """
+    from ..api import compute_curves
+
+    return [compute_curves(utt, head=head, viseme_map=viseme_map, coarticulation=spec.name,
+                           fps=fps, params=spec.params or None) for spec in specs]
+
+
 def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str = "default",
             fps: float = 25.0, analysis_fps: float = 100.0, reference: Reference | None = None,
-            thresholds: Thresholds | None = None) -> Comparison:
+            thresholds: Thresholds | None = None,
+            video_curves: Sequence | None = None) -> Comparison:
     """Run and measure every model on ``utt``.
 
     Parameters
@@ -195,6 +210,9 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
         Reference trajectories for the agreement figures, or None.
     thresholds
         Criteria of the event measures.
+    video_curves
+        The models' curves at ``fps``, already computed (:func:`model_curves`, same
+        utterance, head and viseme map), or None to compute them here.
     """
     from ..api import compute_curves
     from ..frames import check_fps
@@ -218,35 +236,42 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
                          f"{reference.times[-1]:.3f} s of the {utt.duration:.3f} s utterance")
     ref_targets = (reference_targets(utt, head, viseme_map, reference, fps)
                    if reference is not None else [])
+    if video_curves is not None and len(video_curves) != len(specs):
+        raise ValueError(f"{len(video_curves)} video curves for {len(specs)} models")
+    same_rate = float(fps) == float(analysis_fps)
     runs: list[ModelRun] = []
     vowel_targets: list[tuple[int, dict[str, float]]] | None = None
-    for spec in specs:
-        curves = compute_curves(utt, head=head, viseme_map=viseme_map, coarticulation=spec.name,
-                                fps=analysis_fps, params=spec.params or None)
+    for j, spec in enumerate(specs):
+        given = None if video_curves is None else video_curves[j]
+        if same_rate and given is not None:
+            curves = given
+        else:
+            curves = compute_curves(utt, head=head, viseme_map=viseme_map,
+                                    coarticulation=spec.name, fps=analysis_fps,
+                                    params=spec.params or None)
         measures = {k: np.asarray(v, dtype=float)
                     for k, v in measure_alpha(head, curves.alpha).items()}
-        if float(fps) == float(analysis_fps):
-            video_curves, video = curves, None
+        if same_rate:
+            at_fps, video = curves, None
         else:
-            video_curves = compute_curves(utt, head=head, viseme_map=viseme_map,
-                                          coarticulation=spec.name, fps=fps,
-                                          params=spec.params or None)
-            video = (video_curves.times, video_curves.alpha,
-                     measure_alpha(head, video_curves.alpha))
+            at_fps = given if given is not None else compute_curves(
+                utt, head=head, viseme_map=viseme_map, coarticulation=spec.name, fps=fps,
+                params=spec.params or None)
+            video = (at_fps.times, at_fps.alpha, measure_alpha(head, at_fps.alpha))
         if vowel_targets is None:
             vowel_targets = [(t.segment, _scalar_measures(head, t.alpha))
                              for t in curves.targets if t.role in VOWEL_ROLES]
         agree = (model_agreement(spec, head, utt, ref_targets, reference, viseme_map,
                                  _reference_rate(reference, fps))
                  if reference is not None else [])
-        t_events, t_smooth = _tongue_results(head, curves, video_curves, utt)
+        t_events, t_smooth = _tongue_results(head, curves, at_fps, utt)
         result = analyse(spec.label, curves.times, curves.alpha, measures, events,
                          fps=analysis_fps, corpus_alpha=corpus_alpha,
                          corpus_measures=corpus_measures, rest_measures=rest,
                          vowel_targets=vowel_targets, thresholds=thresholds, agreement=agree,
                          video=video, video_fps=fps, tongue_events=t_events,
                          tongue_smoothness=t_smooth)
-        runs.append(ModelRun(spec, curves, measures, result, video_curves))
+        runs.append(ModelRun(spec, curves, measures, result, at_fps))
     return Comparison(utt, head, runs, events, float(fps), float(analysis_fps),
                       str(getattr(viseme_map, "name", viseme_map)), thresholds, reference, notes)
 

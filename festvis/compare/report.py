@@ -23,9 +23,10 @@ import json
 import math
 import os
 import re
+import shutil
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -46,6 +47,9 @@ from .table import (
     summary_table,
     to_markdown,
 )
+
+if TYPE_CHECKING:
+    from .video import VideoProcess
 
 MARKER = "report.json"
 VIDEO_NAME = "compare.mp4"
@@ -166,7 +170,8 @@ def draw_plots(specs: list) -> None:
 def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bool = True,
                  cell: tuple[int, int] = (640, 480), audio: str | os.PathLike[str] | None = None,
                  backend: str = "moderngl", view: str = "front", framing: str = "head",
-                 quiet: bool = False, beside: Beside | None = None) -> Path:
+                 quiet: bool = False, beside: Beside | None = None,
+                 video_process: VideoProcess | None = None) -> Path:
     """Write the report directory (see the module docstring); return its path.
 
     Parameters
@@ -182,6 +187,12 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         caller earlier (``Beside(preload=PLOT_MODULES)``: ``festvis compare`` starts it
         before computing the curves, so that matplotlib imports meanwhile); default: one
         started here with the video, none without (the plots are then drawn here).
+    video_process
+        The video, rendered by a second process
+        (:class:`festvis.compare.video.VideoProcess`, already started with the video
+        curves): the plots and the files are drawn and written here meanwhile, then the
+        video is waited for and moved into the report. ``festvis compare`` does this;
+        ``beside`` is then not used.
     """
     out_dir = Path(out_dir)
     results = [r.result for r in comp.runs]
@@ -213,9 +224,14 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         specs, figures = _plot_specs(comp, tmp / "plots", sound)
         files += ["plots/parameters.png", "plots/parameters.svg", "plots/measures.png",
                   "plots/measures.svg"]
-        notes = list(comp.notes) + _plots_and_video(
-            comp, tmp, specs, sound, video=video, beside=beside, cell=cell, view=view,
-            framing=framing, backend=backend, quiet=quiet)
+        if video and video_process is not None:
+            draw_plots(specs)  # here, while the other process renders
+            notes = list(comp.notes) + video_process.finish()
+            shutil.move(video_process.target, tmp / VIDEO_NAME)
+        else:
+            notes = list(comp.notes) + _plots_and_video(
+                comp, tmp, specs, sound, video=video, beside=beside, cell=cell, view=view,
+                framing=framing, backend=backend, quiet=quiet)
         video_src = VIDEO_NAME if video else None
         if video:
             files.append(VIDEO_NAME)

@@ -88,7 +88,8 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
                        fps: float, cell: tuple[int, int] = (640, 480),
                        audio: str | os.PathLike[str] | None = None, view: str = "front",
                        framing: str = "head", backend: str = "moderngl",
-                       quiet: bool = False) -> tuple[Path, list[str]]:
+                       quiet: bool = False, drawer: GridDrawer | None = None
+                       ) -> tuple[Path, list[str]]:
     """Render every model's trajectory and write them as one labelled grid video.
 
     Parameters
@@ -111,6 +112,10 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     view, framing
         Camera direction (``front``, ``profile``, ``three-quarter``) and what it frames
         (``head`` or ``mouth``).
+    drawer
+        A :class:`GridDrawer` of ``model`` for ``len(labels)`` heads of ``cell``, made
+        beforehand (the video process sets it up while the curves are computed); it
+        stays open. Default: one made (and closed) here.
 
     Returns
     -------
@@ -127,11 +132,18 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     if msg:
         notes.append(msg)
     grid = layout(len(labels), cell)
-    scene = head_scene(model, (int(cell[0]), int(cell[1])), view, framing)
     n = timeline.n_frames
-    with FrameWriter(target, fps=fps, size=grid.size, audio=sound, n_frames=n) as writer, \
-            contextlib.closing(grid_cells(model, scene, alphas, n, backend,
-                                          cols=grid.cols)) as cells:
+    with contextlib.ExitStack() as stack:
+        if drawer is None:
+            scene = head_scene(model, (int(cell[0]), int(cell[1])), view, framing)
+            drawer = stack.enter_context(GridDrawer(model, scene, len(labels), backend,
+                                                    cols=grid.cols))
+        elif drawer.n_cells != len(labels) or drawer.scene.size != grid.cell:
+            raise ValueError(f"the drawer draws {drawer.n_cells} heads of "
+                             f"{drawer.scene.size}, not {len(labels)} of {grid.cell}")
+        writer = stack.enter_context(FrameWriter(target, fps=fps, size=grid.size, audio=sound,
+                                                 n_frames=n))
+        cells = stack.enter_context(contextlib.closing(drawer.cells(alphas, n)))
         frames = (compose(c, labels, grid, phone_at(segments, k / fps))
                   for k, c in enumerate(cells))
         for frame in progress(frames, total=n, desc="side-by-side", quiet=quiet, unit="frame"):
@@ -140,40 +152,192 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     return Path(target), notes
 
 
-def grid_cells(model, scene, alphas: Sequence[np.ndarray], n_frames: int,
-               backend: str = "moderngl", *, cols: int = 2) -> Iterator[list[np.ndarray]]:
-    """Each video frame's heads, one (H, W, 3) image per trajectory in ``alphas``.
+class GridDrawer:
+    """The renderer of a grid video's heads, set up once: draws each frame's heads.
 
     With the moderngl backend all heads of a frame are drawn in one pass into one
     framebuffer (:class:`festvis.render.moderngl_backend.GridRenderer`, ``cols``
-    cells to a row: one upload, one antialiasing pass and one read-back per frame);
-    the images are then views into its read-back buffer, valid until the next frame
-    is asked for. Other backends render each head on its own. Vertices come in one
-    matrix product per model per :data:`~festvis.render.animate.CHUNK_FRAMES` frames,
-    normals as a quadratic form in alpha; a trajectory shorter than ``n_frames``
-    holds its last pose.
+    cells to a row: one upload and one read-back per frame, FXAA cell by cell); other
+    backends render each head on its own. Making one costs a few tenths of a second
+    (the GL context, shaders, the texture's mipmaps, the normals' quadratic form):
+    ``festvis compare``'s video process makes it while the curves are computed.
     """
-    from ..render.animate import CHUNK_FRAMES, mesh_normals, model_channels
-    from ..render.base import create_renderer
 
-    normals = mesh_normals(model)  # per frame a quadratic form in alpha, not from the mesh
-    alphas = [model_channels(model, a) for a in alphas]  # with a tongue rig: its channels too
-    if backend == "moderngl":
-        from ..render.moderngl_backend import GridRenderer
+    def __init__(self, model, scene, n_cells: int, backend: str = "moderngl", *,
+                 cols: int = 2) -> None:
+        from ..render.animate import mesh_normals
+        from ..render.base import create_renderer
 
-        renderer = GridRenderer(scene, len(alphas), cols)
+        self.model, self.scene, self.n_cells = model, scene, int(n_cells)
+        self._normals = mesh_normals(model)  # per frame a quadratic form in alpha
+        if backend == "moderngl":
+            from ..render.moderngl_backend import GridRenderer
 
-        def draw(vs, ns):
-            return renderer.render_cells(vs, ns)
-    else:
-        renderer = create_renderer(scene, backend)
+            grid = GridRenderer(scene, self.n_cells, cols)
+            self._renderer = grid
+            self._draw = grid.render_cells
+        else:
+            single = create_renderer(scene, backend)
+            self._renderer = single
 
-        def draw(vs, ns):
-            return [renderer.render(v, nr) for v, nr in zip(vs, ns, strict=True)]
-    with renderer:
+            def draw(vs, ns):
+                return [single.render(v, nr) for v, nr in zip(vs, ns, strict=True)]
+
+            self._draw = draw
+
+    def cells(self, alphas: Sequence[np.ndarray], n_frames: int) -> Iterator[list[np.ndarray]]:
+        """Each video frame's heads, one (H, W, 3) image per trajectory in ``alphas``.
+
+        With the moderngl backend the images are views into the renderer's read-back
+        buffer, valid until the next frame is asked for. Vertices come in one matrix
+        product per model per :data:`~festvis.render.animate.CHUNK_FRAMES` frames,
+        normals as a quadratic form in alpha; a trajectory shorter than ``n_frames``
+        holds its last pose.
+        """
+        from ..render.animate import CHUNK_FRAMES, model_channels
+
+        if len(alphas) != self.n_cells:
+            raise ValueError(f"{len(alphas)} trajectories for {self.n_cells} heads")
+        model = self.model
+        alphas = [model_channels(model, a) for a in alphas]  # with a tongue rig: its channels
         for start in range(0, n_frames, CHUNK_FRAMES):
             ks = np.arange(start, min(n_frames, start + CHUNK_FRAMES))
             rows = [a[np.minimum(ks, len(a) - 1)] for a in alphas]
             verts = [model.render_vertices(r) for r in rows]
             for j in range(len(ks)):
-                yield draw([v[j] for v in verts], [normals(r[j]) for r in rows])
+                yield self._draw([v[j] for v in verts], [self._normals(r[j]) for r in rows])
+
+    def close(self) -> None:
+        """Release the renderer (idempotent)."""
+        self._renderer.close()
+
+    def __enter__(self) -> GridDrawer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def grid_cells(model, scene, alphas: Sequence[np.ndarray], n_frames: int,
+               backend: str = "moderngl", *, cols: int = 2) -> Iterator[list[np.ndarray]]:
+    """Each video frame's heads, one (H, W, 3) image per trajectory in ``alphas``
+    (:meth:`GridDrawer.cells` of a drawer made for them, closed at the end)."""
+    with GridDrawer(model, scene, len(alphas), backend, cols=cols) as drawer:
+        yield from drawer.cells(alphas, n_frames)
+
+
+#: What the video process imports before it gets its job (while this one starts).
+VIDEO_MODULES = ("festvis.model", "festvis.render.moderngl_backend", "festvis.render.animate",
+                 "festvis.render.video", "imageio.v2", "festvis.compare.video")
+
+
+class VideoProcess:
+    """The side-by-side video written by a second process, set up before the curves exist.
+
+    ``festvis compare``'s two cores (issue 16): made with what the renderer needs (the
+    head, the number of heads, their size, the camera), the process starts at once,
+    loads the head and makes its :class:`GridDrawer` (GL context, shaders, texture,
+    normals) while this process computes the curves at the video's frame rate;
+    :meth:`start` hands it those curves, and it renders and encodes the video (ffmpeg,
+    a third process) while this one computes the measures, draws the plots and writes
+    the report; :meth:`finish` waits for the video and returns its notes. The process
+    is a fresh interpreter (:class:`festvis.compare.beside.Beside`), not a fork, so no
+    GL state is inherited. Without a Python executable to start, :meth:`finish` renders
+    the video here. Leaving the ``with`` block by an exception ends the process; the
+    video it was writing is never completed (:class:`festvis.render.video.FrameWriter`
+    writes atomically).
+
+    Parameters
+    ----------
+    head
+        What :func:`festvis.model.load_model` loads the head from (a path, or None for
+        the bundled head; the other process loads it too), or the model itself.
+    n_models
+        The number of heads in the grid.
+    cell, view, framing, backend
+        As :func:`write_side_by_side`'s.
+    """
+
+    def __init__(self, head, n_models: int, *, cell: tuple[int, int] = (640, 480),
+                 view: str = "front", framing: str = "head",
+                 backend: str = "moderngl") -> None:
+        from .beside import Beside, available
+
+        self._setup = (head, int(n_models), (int(cell[0]), int(cell[1])), view, framing,
+                       backend)
+        self._job: dict | None = None
+        self.target: Path | None = None
+        self._beside = Beside(preload=VIDEO_MODULES) if available() else None
+        if self._beside is not None:
+            self._beside.submit(_video_job, *self._setup, more=True)
+
+    def start(self, target: str | os.PathLike[str], labels: Sequence[str],
+              alphas: Sequence[np.ndarray], segments: Sequence[Segment], *, fps: float,
+              audio: str | os.PathLike[str] | None = None, quiet: bool = False) -> None:
+        """Hand over the video's curves: the other process renders ``target`` from now on.
+
+        The arguments are :func:`write_side_by_side`'s; ``alphas`` at ``fps``.
+        """
+        if self._job is not None:
+            raise RuntimeError("the video was already started")
+        self.target = Path(target)
+        self._job = {"target": str(target), "labels": list(labels),
+                     "alphas": [np.asarray(a, dtype=float) for a in alphas],
+                     "segments": list(segments), "fps": float(fps),
+                     "audio": None if audio is None else str(audio), "quiet": bool(quiet)}
+        if self._beside is not None:
+            self._beside.send(self._job)
+
+    def finish(self) -> list[str]:
+        """Wait for the video (or, without a second process, render it here); its notes.
+
+        The other process's error (a :class:`~festvis.errors.FestvisError` too) is
+        raised here.
+        """
+        if self._job is None:
+            raise RuntimeError("the video was never started")
+        if self._beside is not None:
+            return self._beside.wait()
+        head, _, cell, view, framing, backend = self._setup
+        _, notes = write_side_by_side(model=_load_head(head), cell=cell, view=view,
+                                      framing=framing, backend=backend, **self._job)
+        return notes
+
+    def stop(self) -> None:
+        """End the other process if it still runs."""
+        if self._beside is not None:
+            self._beside.stop()
+
+    def __enter__(self) -> VideoProcess:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self._beside is not None:
+            self._beside.__exit__(exc_type, exc, tb)
+
+
+def _load_head(head):
+    """The model ``head`` is, or the one :func:`festvis.model.load_model` loads from it."""
+    if head is None or isinstance(head, (str, os.PathLike)):
+        from ..model import load_model
+
+        return load_model(head)
+    return head
+
+
+def _video_job(head, n_models: int, cell: tuple[int, int], view: str, framing: str,
+               backend: str) -> list[str]:
+    """The video process's job: set up the drawer, receive the curves, write; the notes."""
+    from .beside import receive
+
+    model = _load_head(head)
+    grid = layout(n_models, cell)
+    scene = head_scene(model, cell, view, framing)
+    with GridDrawer(model, scene, n_models, backend, cols=grid.cols) as drawer:
+        try:
+            job = receive()
+        except EOFError:  # this process was told to stop before the curves came
+            return []
+        _, notes = write_side_by_side(model=model, cell=cell, view=view, framing=framing,
+                                      backend=backend, drawer=drawer, **job)
+    return notes
