@@ -110,3 +110,13 @@ def test_individualize_example_prints_the_readme_figures(tmp_path):
     base = re.search(r"baseline .*: neutral ([\d.]+) mm, all visemes ([\d.]+) mm", out)
     assert base and base.group(1, 2) == readme.group(3, 4)
     assert (tmp_path / "example" / "front.png").is_file()
+
+
+def test_profile_compare_prints_every_part(realdata, tmp_path):
+    out = _run("profile_compare.py", "--size", "64x48", "--pho",
+               str(realdata / "pho" / "mbrolav_de1_w9.pho"), cwd=tmp_path)
+    for part in ("start-up", "SciPy's interpolators", "matplotlib", "MBROLA",
+                 "curves: 4 models at 25 frames/s", "kinematic limiter", "plots", "report:",
+                 "renderer set-up", "grid: frames", "encoding: 98 frames of 128x"):
+        assert part in out, out[-2000:]
+    assert re.search(r"on two cores at least [\d.]+ s; the video's chain .* [\d.]+ s", out)

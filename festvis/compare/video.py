@@ -8,22 +8,23 @@ frames go through :class:`festvis.render.video.FrameWriter`, which muxes the aud
 and writes atomically. The timeline follows :func:`festvis.render.video.plan_timeline`:
 the video lasts as long as the longer of the segmentation and the audio.
 
-Where the time of ``festvis compare`` goes (issue 16; ``scripts/bench_compare_video.py``'s
-case: four models, 3.9 s of speech, 98 frames, heads at 640x480, a 1280x1040 grid; CPU
-seconds measured on the 2-core machine at a load of about 7, the figures that depend
-least on the other work there): start-up and imports 0.3; curves at 100 and 25
-frames/s, measures and events of the four models 1.3 (compute_curves eight times,
-the first with the coarticulation models' imports); the video 7.5, of which 5.7 in
-this process (llvmpipe drawing 348 of the 392 heads, about 14 ms each with the FXAA
-passes; the other 44 are unchanged since the last frame or the same pose as another
-model's) and 1.8 in ffmpeg (x264 ``veryfast`` on the 1280x1040 grid); the two plots
-2.8 (matplotlib's import and drawing, PNG and SVG each), in a second process
-(:mod:`festvis.compare.beside`) started before the curves, so that they take the core
-the video leaves; tables, JSON and the page 0.1. The same case at 9f534e4 (a renderer's frame per
-model, composited; the plots drawn before the video) took 16.9 s CPU against 14.3 s
-(``--baseline 9f534e4``, medians of three runs alternating, load 7 to 11). So at
-640x480 the two cores have about 13 s of CPU work: over 6 s of wall-clock time even
-were every second of it shared perfectly; at 320x240 heads about 9 s (at load 11).
+Where the time of ``festvis compare`` goes (issue 16; ``scripts/profile_compare.py``
+takes the command apart, ``scripts/bench_compare_video.py`` times it whole; four models,
+3.9 s of speech, 98 frames, heads at 640x480, a 1280x1080 grid; CPU seconds on the
+2-core machine at a load of about 4.5, 2026-12-17): start-up 0.13; imports 0.27 (the
+readers, the model, compare), SciPy's interpolators 0.42 (the spline and pchip
+models), matplotlib 0.35, moderngl and the renderer 0.05; the input and MBROLA 0.08;
+the curves at 25 frames/s 0.19, at 100 with the measures and the analysis 0.40 (the
+kinematic limiter 0.34 of the two); the plots 1.7; the other report files 0.18; the
+renderer's set-up 0.32; the frames 5.3 (llvmpipe drawing 348 of the 392 heads, about
+12 ms each: 6.6 the mesh, 4.6 FXAA, a frame's clear and read-back 4.5; the other 44
+are unchanged since the last frame or the same pose as another model's) and their
+encoding 2.0 (ffmpeg, x264 ``veryfast``). Of these 11.6 s, the video's chain is 6.4:
+start-up, imports, input, the video's curves, then the frames. So the command runs
+the video in a second process (:class:`VideoProcess`), started first: it sets up its
+renderer while this one computes the curves at the video's frame rate, renders from
+them while this one computes the measures, draws the plots and writes the report,
+and llvmpipe's raster threads take what the other core leaves.
 """
 
 from __future__ import annotations
