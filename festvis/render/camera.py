@@ -193,11 +193,13 @@ def _remembered(kind: str, points: np.ndarray, settings: tuple,
                 fit: Callable[[np.ndarray], Camera]) -> Camera:
     """``fit(points)``, or the camera fitted before to the same points and settings.
 
-    The points are keyed by a digest of their bytes (a few ms), so an equal array from
-    anywhere finds the camera; the cameras are immutable.
+    The points are keyed by the SHA-256 of their bytes (about 4 ms for the MakeHuman
+    head's framing points; SHA-256 is the fastest of hashlib's digests where the CPU has
+    SHA instructions), so an equal array from anywhere finds the camera; the cameras are
+    immutable.
     """
     pts = np.ascontiguousarray(points, dtype=float)
-    digest = hashlib.blake2b(pts.tobytes(), digest_size=20).digest()
+    digest = hashlib.sha256(pts.reshape(-1).view(np.uint8)).digest()
     key = (kind, pts.shape, digest, settings)
     with _FITS_LOCK:
         camera = _FITS.get(key)
