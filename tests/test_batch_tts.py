@@ -25,3 +25,28 @@ def test_same_text_same_bytes_whatever_came_before(tmp_path):
 def test_errors_come_back_with_their_class(tmp_path):
     with pytest.raises(UsageError, match="empty"):
         tts_cache.synthesize_cached("   ", tmp_path / "x.wav")
+
+
+def test_a_batch_in_this_process_ends_its_espeak_server(tmp_path, monkeypatch):
+    """Items made here start the espeak-ng server (a synthesis costs a fork, not an
+    interpreter); the batch ends it when done, so no helper process outlives it and its
+    CPU time is counted as the batch's."""
+    from festvis.batch import run_batch
+    from festvis.tts import _espeak_server
+
+    manifest = tmp_path / "m.csv"
+    manifest.write_text("id,input,condition,size\nx,Mama ruft,av,64x48\n", encoding="utf-8")
+    seen = []
+    real = _espeak_server.ask
+
+    def spy(body, timeout):
+        answer = real(body, timeout)
+        seen.append(_espeak_server._SERVER.proc)
+        return answer
+
+    tts_cache._cache.clear()
+    monkeypatch.setattr(_espeak_server, "ask", spy)
+    report = run_batch(manifest, tmp_path / "out", jobs=1, quiet=True)
+    assert report.count("made") == 1
+    assert seen and seen[0] is not None  # the item's synthesis went to the server
+    assert seen[0].poll() is not None and _espeak_server._SERVER.proc is None

@@ -204,3 +204,105 @@ def test_out_of_range_settings():
         synthesize_events("Hallo", rate_wpm=10)
     with pytest.raises(UsageError, match="pitch"):
         synthesize_events("Hallo", pitch=200)
+
+
+# ---- the espeak-ng server --------------------------------------------------------------
+
+
+def _one_shot(text: str, voice: str = "de", rate: int = 175, pitch: int = 50) -> bytes:
+    """The reply of a one-shot worker process (a new interpreter) to a request."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from festvis.tts import _espeak_lib
+
+    library, data = _espeak_lib.loader_paths()
+    request = {"text": text, "voice": voice, "rate": rate, "pitch": pitch,
+               "library": library, "data": data}
+    done = subprocess.run([sys.executable, "-I", "-S",
+                           str(Path(_espeak_lib.__file__).resolve())],
+                          input=json.dumps(request).encode(), capture_output=True,
+                          timeout=120, check=True)
+    return done.stdout
+
+
+def _samples(reply: bytes) -> np.ndarray:
+    return np.frombuffer(reply.partition(b"\n")[2], "<i2")
+
+
+SERVED = [("Der Lehrer kauft heute früh einen roten Ball am Montag.", "de", 175, 50),
+          ("Mama baut eine Mauer", "de+f3", 175, 50),
+          ("Vier Affen fahren Wagen", "de", 240, 70)]
+
+
+def test_the_server_gives_a_new_processs_audio_every_time():
+    """Each synthesis of the server (a child forked from it) equals a one-shot worker's,
+    event for event and sample for sample, the same text said again included (espeak-ng
+    in one process would differ the second time)."""
+    from festvis.tts import _espeak_server
+
+    _espeak_server.stop()
+    for _ in range(2):
+        for text, voice, rate, pitch in SERVED:
+            got = synthesize_events(text, voice, rate_wpm=rate, pitch=pitch)
+            ref = _one_shot(text, voice, rate, pitch)
+            assert np.array_equal(got.samples, _samples(ref)), (text, voice)
+            header = __import__("json").loads(ref.partition(b"\n")[0])
+            assert [[p.name, round(p.time * 1000), p.text_position] for p in got.phonemes] \
+                == header["phonemes"]
+    assert _espeak_server._SERVER.proc is not None  # it was the server that answered
+
+
+def test_a_dead_server_is_replaced():
+    import os
+    import signal
+
+    from festvis.tts import _espeak_server
+
+    first = synthesize_events("Guten Tag")
+    proc = _espeak_server._SERVER.proc
+    assert proc is not None
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    again = synthesize_events("Guten Tag")  # answered by a new server (or a one-shot)
+    assert np.array_equal(again.samples, first.samples)
+    assert _espeak_server._SERVER.proc is not proc
+
+
+def test_the_server_answers_a_bad_request_with_an_error():
+    import json
+
+    from festvis.tts import _espeak_server
+
+    answer = _espeak_server.ask(b"[1, 2]", 60.0)
+    assert answer is not None and json.loads(answer)["ok"] is False
+    answer = _espeak_server.ask(json.dumps({"voice": "de"}).encode(), 60.0)  # no text
+    assert json.loads(answer)["ok"] is False and "worker failed" in json.loads(answer)["message"]
+    assert len(synthesize_events("Ja").samples) > 0  # and it goes on serving
+
+
+def test_a_forked_process_starts_its_own_server():
+    """A process forked after the server started does not write into its parent's pipes."""
+    import multiprocessing
+
+    from festvis.tts import _espeak_server
+
+    ref = synthesize_events("Guten Abend")
+    parent_server = _espeak_server._SERVER.proc
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        child = pool.apply(_samples_in_child, ("Guten Abend",))
+    assert np.array_equal(child, ref.samples)
+    assert _espeak_server._SERVER.proc is parent_server
+    assert np.array_equal(synthesize_events("Guten Abend").samples, ref.samples)
+
+
+def _samples_in_child(text: str) -> np.ndarray:
+    from festvis.tts import _espeak_server
+
+    server = _espeak_server._SERVER
+    inherited = server.proc
+    out = synthesize_events(text).samples
+    assert server.proc is not inherited and server.owner == __import__("os").getpid()
+    return out

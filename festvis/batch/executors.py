@@ -160,10 +160,18 @@ def run_serial(configs: list[ItemConfig], outdir: Path, on_result: Callback, *,
                quiet: bool = False, debug: bool = False) -> None:
     """Make the items one after the other in this process.
 
-    This process's BLAS stays limited to one thread afterwards (see :func:`work`).
+    This process's BLAS stays limited to one thread afterwards (see :func:`work`). The
+    espeak-ng server the items started (:mod:`festvis.tts._espeak_server`) is ended at
+    the end, as a pool's workers end theirs when they exit.
     """
-    for config in progress(configs, total=len(configs), desc="batch", quiet=quiet, unit="item"):
-        on_result(config, *work(config, str(outdir), debug))
+    from ..tts import _espeak_server
+
+    try:
+        for config in progress(configs, total=len(configs), desc="batch", quiet=quiet,
+                               unit="item"):
+            on_result(config, *work(config, str(outdir), debug))
+    finally:
+        _espeak_server.stop()
 
 
 def _pool(jobs: int, outdir: Path | None = None) -> ProcessPoolExecutor:

@@ -13,7 +13,9 @@ Why a worker process: espeak-ng keeps synthesis state in static variables that n
 text in one process differs from the first by a few samples). A fresh process for each
 synthesis gives the same audio for the same text every time, which festvis promises.
 
-The request is JSON ``{"text", "voice", "rate", "pitch", "library", "data"}`` (the last
+With ``--serve`` it is a server that answers many requests, each in a fresh forked
+process (:func:`serve`). The request is JSON ``{"text", "voice", "rate", "pitch",
+"library", "data"}`` (the last
 two: the shared library and data directory of ``espeakng-loader``, which the caller
 looks up, since the worker does not see the site packages; without them the worker
 imports ``espeakng_loader`` itself); the reply is one JSON line
@@ -24,6 +26,7 @@ imports ``espeakng_loader`` itself); the reply is one JSON line
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import json
 import os
@@ -165,21 +168,106 @@ def speak(text: str, voice: str, rate_wpm: int, pitch: int, library: str | None 
     return header, audio
 
 
-def main() -> int:
-    """Worker entry point: a JSON request on stdin, the reply on stdout."""
-    out = sys.stdout.buffer
+def reply(request: dict) -> tuple[bytes, int]:
+    """The reply to one request (see the module text) and the exit status it stands for."""
     try:
-        request = json.loads(sys.stdin.buffer.read().decode("utf-8"))
         header, audio = speak(request["text"], request["voice"], request["rate"],
                               request["pitch"], request.get("library"), request.get("data"))
     except EspeakError as exc:
-        out.write(json.dumps({"ok": False, "kind": exc.kind, "message": str(exc)}).encode()
-                  + b"\n")
-        return 3
-    out.write(json.dumps(header).encode("utf-8") + b"\n")
-    out.write(audio)
+        return _error(exc.kind, str(exc)), 3
+    return json.dumps(header).encode("utf-8") + b"\n" + audio, 0
+
+
+def _error(kind: str, message: str) -> bytes:
+    return json.dumps({"ok": False, "kind": kind, "message": message}).encode("utf-8") + b"\n"
+
+
+def main() -> int:
+    """Worker entry point: a JSON request on stdin, the reply on stdout."""
+    if sys.argv[1:] == ["--serve"]:
+        return serve(sys.stdin.buffer, sys.stdout.buffer)
+    data, status = reply(json.loads(sys.stdin.buffer.read().decode("utf-8")))
+    out = sys.stdout.buffer
+    out.write(data)
     out.flush()
-    return 0
+    return status
+
+
+# --------------------------------------------------------------------------- server
+
+
+def serve(stdin, stdout) -> int:
+    """Answer requests until ``stdin`` ends, each synthesis in a fresh forked process.
+
+    A request is a 4-byte big-endian length and the JSON request; the answer an 8-byte
+    big-endian length and the reply of :func:`reply`. This process never initializes
+    espeak-ng or synthesizes: each request is answered by a child forked from it, whose
+    espeak-ng state is therefore that of a new process (the same audio as ``main``'s,
+    which a test checks), while the interpreter start and the library load are paid once
+    (a synthesis costs about 12 ms of CPU instead of about 40 ms). POSIX only (fork). A
+    request that is not a JSON object gets an error reply.
+    """
+    while True:
+        size = _read_exact(stdin, 4)
+        body = None if size is None else _read_exact(stdin, int.from_bytes(size, "big"))
+        if body is None:
+            return 0
+        try:
+            request = json.loads(body.decode("utf-8"))
+            _preload(request.get("library"))
+        except (UnicodeDecodeError, ValueError, AttributeError) as exc:
+            answer = _error("tool", f"espeak-ng worker: a bad request ({exc})")
+        else:
+            answer = _in_fresh_process(request)
+        stdout.write(len(answer).to_bytes(8, "big") + answer)
+        stdout.flush()
+
+
+def _read_exact(stream, n: int) -> bytes | None:
+    """``n`` bytes from ``stream``, or ``None`` at its end."""
+    data = b""
+    while len(data) < n:
+        chunk = stream.read(n - len(data))
+        if not chunk:
+            return None
+        data += chunk
+    return data
+
+
+_LOADED: dict[str, object] = {}
+
+
+def _preload(library: str | None) -> None:
+    """Map the shared library into the server once, so that each child finds it loaded
+    (loading is not initializing: the library's state is untouched until a child calls
+    ``espeak_Initialize``). A library that fails to load is left to the child to report."""
+    if library and library not in _LOADED:
+        with contextlib.suppress(OSError):
+            _LOADED[library] = ctypes.CDLL(library)
+
+
+def _in_fresh_process(request: dict) -> bytes:
+    """The reply to ``request``, made in a child process forked for it."""
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: answer, never return into the server's loop
+        try:
+            os.close(read_end)
+            try:
+                data, _ = reply(request)
+            except BaseException as exc:  # anything: reported to the caller
+                data = _error("tool", f"espeak-ng worker failed: {type(exc).__name__}: {exc}")
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(data)
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as pipe:
+        data = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    if status != 0 or b"\n" not in data:
+        return _error("tool", f"espeak-ng crashed while synthesizing (wait status {status})")
+    return data
 
 
 if __name__ == "__main__":

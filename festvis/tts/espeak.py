@@ -144,31 +144,41 @@ def synthesize_events(text: str, voice: str = "de", *, rate_wpm: int | None = No
 
 
 def _run_worker(request: dict) -> tuple[dict, bytes]:
-    """Run :mod:`festvis.tts._espeak_lib` in a fresh process (see there for why), by its
-    path in isolated mode: it needs nothing but the standard library and the paths of
-    espeak-ng, which are looked up here."""
-    from . import _espeak_lib
+    """Synthesize in a fresh process (see :mod:`festvis.tts._espeak_lib` for why): a
+    child of this process's espeak-ng server (:mod:`festvis.tts._espeak_server`), or,
+    where there is none, a one-shot worker started by path in isolated mode. Either
+    needs nothing but the standard library and the paths of espeak-ng, looked up here."""
+    from . import _espeak_lib, _espeak_server
 
     try:
         library, data = _espeak_lib.loader_paths()
     except _espeak_lib.EspeakError as exc:
         raise ToolError(str(exc)) from None
+    body = json.dumps({**request, "library": library, "data": data}).encode("utf-8")
+    answer = _espeak_server.ask(body, TIMEOUT_S)
+    if answer is not None:
+        return _parse_reply(answer, "")
     cmd = [sys.executable, "-I", "-S", str(Path(_espeak_lib.__file__).resolve())]
-    request = {**request, "library": library, "data": data}
     try:
-        proc = subprocess.run(cmd, input=json.dumps(request).encode("utf-8"),
-                              capture_output=True, timeout=TIMEOUT_S, check=False)
+        proc = subprocess.run(cmd, input=body, capture_output=True, timeout=TIMEOUT_S,
+                              check=False)
     except subprocess.TimeoutExpired:
         raise ToolError(f"espeak-ng took longer than {TIMEOUT_S:.0f} s") from None
     except OSError as exc:
         raise ToolError(f"cannot start the espeak-ng worker ({exc})") from None
-    line, _, audio = proc.stdout.partition(b"\n")
+    detail = proc.stderr.decode(errors="replace").strip().splitlines()
+    return _parse_reply(proc.stdout, detail[-1] if detail else
+                        f"exit status {proc.returncode}")
+
+
+def _parse_reply(answer: bytes, detail: str) -> tuple[dict, bytes]:
+    """(header, raw samples) of a worker's reply; ``detail`` says why a garbled one is."""
+    line, _, audio = answer.partition(b"\n")
     try:
         header = json.loads(line.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):
-        detail = proc.stderr.decode(errors="replace").strip().splitlines()
-        raise ToolError("espeak-ng worker failed" + (f": {detail[-1]}" if detail else
-                        f" (exit status {proc.returncode})")) from None
+        raise ToolError("espeak-ng worker failed" + (f": {detail}" if detail else "")) \
+            from None
     if not header.get("ok"):
         cls = UsageError if header.get("kind") == "usage" else ToolError
         raise cls(header.get("message", "espeak-ng failed"))
