@@ -2,10 +2,11 @@
 :mod:`festvis.render.parallel`.
 
 Arguments: the shared memory's descriptor, this helper's index, the number of helpers,
-the frame width and height. It draws one frame first (context, shaders), then claims
-chunks of frames until none is left, writing each frame into one of its slots and a
-line ``frame K SLOT`` to standard output; standard input brings back the slots the main
-process has copied out. Any failure is one line ``error TEXT``.
+the shape of a frame's array (``480,640,3``: RGB; ``720,640``: yuv420p). It draws one
+frame first (context, shaders), then claims chunks of frames until none is left, writing
+each frame into one of its slots and a line ``frame K SLOT`` to standard output;
+standard input brings back the slots the main process has copied out. Any failure is one
+line ``error TEXT``.
 """
 
 from __future__ import annotations
@@ -14,11 +15,12 @@ import sys
 
 
 def main(argv: list[str]) -> int:
-    fd, index, helpers, width, height = (int(a) for a in argv)
+    fd, index, helpers = (int(a) for a in argv[:3])
+    shape = tuple(int(n) for n in argv[3].split(","))
     from festvis.render.parallel import SLOTS, SharedFrames, render_frames
 
     out = sys.stdout
-    shared = SharedFrames(None, helpers, fd=fd, size=(width, height))
+    shared = SharedFrames(None, helpers, fd=fd, shape=shape)
     try:
         from festvis.render.base import create_renderer
 

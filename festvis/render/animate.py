@@ -54,7 +54,7 @@ import numpy as np
 from ..errors import UsageError
 from ..options import check_limits
 from ..progress import progress
-from .base import DEFAULT_BACKEND, create_renderer
+from .base import DEFAULT_BACKEND, backend_class, create_renderer
 from .blinks import blink_basis, frame_weights
 from .camera import frame_camera
 from .parallel import FrameJob, helper_count, one_raster_thread, parallel_frames, render_frames
@@ -328,8 +328,10 @@ def _cached_bounds(model, what: str, compute) -> np.ndarray:
     return bounds.copy()
 
 
-def model_scene(model, options: RenderOptions | None = None) -> Scene:
-    """Build the :class:`Scene` for a model: its mesh, texture and a framed camera."""
+def model_scene(model, options: RenderOptions | None = None,
+                pixel_format: str = "rgb24") -> Scene:
+    """Build the :class:`Scene` for a model: its mesh, texture and a framed camera; its
+    frames in ``pixel_format`` (:attr:`Scene.pixel_format`)."""
     options = options or RenderOptions()
     if options.antialias not in ANTIALIAS:
         raise UsageError(f"antialias must be one of {', '.join(ANTIALIAS)}, "
@@ -342,15 +344,20 @@ def model_scene(model, options: RenderOptions | None = None) -> Scene:
     return Scene(faces=model.faces, n_vertices=int(model.render_mean.shape[0]), camera=camera,
                  size=options.size, uv=model.uv, texture=model.texture,
                  background=options.background, samples=samples,
-                 fxaa=options.antialias == "fxaa", shading=options.shading)
+                 fxaa=options.antialias == "fxaa", shading=options.shading,
+                 pixel_format=pixel_format)
 
 
 def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, *,
                 quiet: bool = True, desc: str = "rendering",
                 processes: int | None = 1,
-                blink: np.ndarray | None = None) -> Iterator[np.ndarray]:
+                blink: np.ndarray | None = None,
+                pixel_format: str = "rgb24") -> Iterator[np.ndarray]:
     """Yield one (H, W, 3) uint8 frame per row of ``alpha`` (T, 6), or (T, n_channels)
     with the tongue channels of a model with a tongue rig (six: a neutral tongue).
+
+    ``pixel_format="yuv420p"``: the frames as the video encoder takes them instead
+    ((H * 3 // 2, W), :mod:`festvis.render.yuv`).
 
     ``processes``: rendering processes, this one included (see
     :mod:`festvis.render.parallel`); ``None`` chooses from the number of frames and
@@ -366,7 +373,7 @@ def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, 
         basis = np.concatenate([basis, lids[None]])
         alpha = np.hstack([alpha, np.asarray(blink, dtype=float).reshape(-1, 1)])
         normals = _blinking_normals(model, basis)
-    job = FrameJob(scene=model_scene(model, options),
+    job = FrameJob(scene=model_scene(model, options, pixel_format),
                    backend=(options or RenderOptions()).backend,
                    mean=np.asarray(model.render_mean), basis=basis, normals=normals,
                    alpha=alpha)
@@ -587,29 +594,41 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         warnings.warn(message, TimelineWarning, stacklevel=2)
     frames_alpha, blink, decoded, timeline = _frame_rows(alpha, options, timeline, decoded,
                                                          start, end, notes)
-    frames = _video_frames(model, frames_alpha, options, quiet, processes, blink)
+    pixel_format = encoder_pixel_format(options, kind)
+    frames = _video_frames(model, frames_alpha, options, quiet, processes, blink, pixel_format)
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
                      n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
-                     alpha=options.transparent) as writer:
+                     alpha=options.transparent, pixel_format=pixel_format) as writer:
         for frame in frames:
             writer.append(frame, copy=False)  # a fresh array of the renderer's
     notes.extend(n for n in writer.notes if n not in notes)
     return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)
 
 
+def encoder_pixel_format(options: RenderOptions, kind: str) -> str:
+    """The pixel format the frames of a ``kind`` output are rendered in: ``"yuv420p"``
+    for a video without alpha where the backend converts on the GPU (ffmpeg then only
+    encodes: 1.3 ms less CPU a frame at 640x480, see :mod:`festvis.render.yuv`), else
+    ``"rgb24"``."""
+    if kind != "video" or options.transparent:
+        return "rgb24"
+    native = backend_class(options.backend).native_formats(options.size)
+    return "yuv420p" if "yuv420p" in native else "rgb24"
+
+
 def _video_frames(model, alpha: np.ndarray, options: RenderOptions, quiet: bool,
-                  processes: int | None, blink: np.ndarray | None = None
-                  ) -> Iterator[np.ndarray]:
+                  processes: int | None, blink: np.ndarray | None = None,
+                  pixel_format: str = "rgb24") -> Iterator[np.ndarray]:
     """The frames of :func:`render_animation`: RGBA ones drawn twice for a transparent
-    background, else RGB ones, by helper processes too for a long video (then on one
-    raster thread each)."""
+    background, else in ``pixel_format``, by helper processes too for a long video (then
+    on one raster thread each)."""
     if options.transparent:
         return iter_rgba_frames(model, alpha, options, quiet=quiet, blink=blink)
     helpers = helper_count(len(alpha), processes)  # decided once (it samples the load)
     if helpers:
         one_raster_thread()
     return iter_frames(model, alpha, options, quiet=quiet, processes=helpers + 1,
-                       blink=blink)
+                       blink=blink, pixel_format=pixel_format)
 
 
 def render_curves(curves, model, out: str | os.PathLike[str], *,

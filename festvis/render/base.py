@@ -6,6 +6,10 @@ camera, lights, size) and then turns vertex positions into frames::
     with create_renderer(scene, backend="moderngl") as renderer:
         frame = renderer.render(vertices)      # (H, W, 3) uint8, row 0 at the top
 
+A scene whose ``pixel_format`` is ``"yuv420p"`` gets frames as the H.264 encoder takes
+them (:mod:`festvis.render.yuv`): a backend that cannot convert on the GPU
+(:meth:`BaseRenderer.native_formats`) converts its RGB frames in NumPy.
+
 Backends: ``moderngl`` (the default: its own shaders on an EGL context, the fastest)
 and ``pyrender`` (the optional extra ``festvis[pyrender]``). Both draw the same
 shading model, so their frames match up to rasterization details.
@@ -22,6 +26,7 @@ import numpy as np
 
 from ..errors import UsageError
 from .scene import Scene, VertexNormals
+from .yuv import rgb_to_yuv420p
 
 #: backend name -> "module:class"
 BACKENDS: dict[str, str] = {
@@ -52,9 +57,15 @@ class Renderer(Protocol):
 
 
 class BaseRenderer(ABC):
-    """Shared behaviour: vertex checking and use as a context manager."""
+    """Shared behaviour: vertex checking, the pixel format, use as a context manager."""
 
     name = "base"
+
+    @classmethod
+    def native_formats(cls, size: tuple[int, int]) -> tuple[str, ...]:
+        """The pixel formats this backend draws itself at ``size`` (others are converted
+        from RGB on the CPU, which costs more than it saves the encoder)."""
+        return ("rgb24",)
 
     def __init__(self, scene: Scene) -> None:
         self.scene = scene
@@ -74,7 +85,10 @@ class BaseRenderer(ABC):
             normals = self._vertex_normals(vertices)
         else:
             normals = self.scene.check_vertices(normals)
-        return self._render(vertices, normals)
+        frame = self._render(vertices, normals)
+        if self.scene.pixel_format == "yuv420p" and frame.ndim == 3:
+            return rgb_to_yuv420p(frame)
+        return frame
 
     def _vertex_normals(self, vertices: np.ndarray) -> np.ndarray:
         if getattr(self, "_normals", None) is None:
@@ -82,7 +96,8 @@ class BaseRenderer(ABC):
         return self._normals(vertices)
 
     @abstractmethod
-    def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray: ...
+    def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """The frame: (H, W, 3) RGB, or already in the scene's pixel format."""
 
     def close(self) -> None:
         """Release the GL context and buffers (idempotent)."""
@@ -119,11 +134,21 @@ def create_renderer(scene: Scene, backend: str = DEFAULT_BACKEND) -> Renderer:
     ToolError
         When the backend's libraries or an OpenGL (EGL) context are not available.
     """
+    return backend_class(backend)(scene)
+
+
+def backend_class(backend: str = DEFAULT_BACKEND) -> type[BaseRenderer]:
+    """The renderer class of the named backend (imports its module, not its libraries).
+
+    Raises
+    ------
+    UsageError
+        For an unknown backend name.
+    """
     try:
         target = BACKENDS[backend]
     except KeyError:
         raise UsageError(f"unknown renderer backend {backend!r}; expected one of: "
                          + ", ".join(BACKENDS)) from None
     module_name, class_name = target.split(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
-    return cls(scene)
+    return getattr(importlib.import_module(module_name), class_name)

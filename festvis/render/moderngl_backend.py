@@ -121,6 +121,13 @@ vec3 encode_gamma(vec3 x) {
 """
 
 SURFACE_GLSL = """
+layout(location = 0) out vec4 f_color;
+#ifdef COPY_OUT
+layout(location = 1) out vec4 f_copy;  // the frame FXAA writes its edges into
+#define COPY f_copy = f_color;
+#else
+#define COPY
+#endif
 uniform sampler2D base_texture;  // sRGB, filtered as stored (like pyrender), decoded below
 uniform bool use_texture;
 uniform vec3 base_color;         // linear
@@ -157,11 +164,11 @@ void main() {
 in vec3 v_position;
 in vec3 v_normal;
 in vec2 v_uv;
-out vec4 f_color;
 void main() {
     vec3 diffuse, specular;
     light_terms(normalize(v_normal), v_position, diffuse, specular);
     f_color = shade(v_uv, diffuse, specular);
+    COPY
 }
 """)
 
@@ -183,9 +190,9 @@ void main() {
 in vec3 v_diffuse;
 in vec3 v_specular;
 in vec2 v_uv;
-out vec4 f_color;
 void main() {
     f_color = shade(v_uv, v_diffuse, v_specular);
+    COPY
 }
 """)
 
@@ -242,6 +249,15 @@ void main() {
 }
 """
 
+#: FXAA, pass 1 where the draw wrote the frame into the output already (``COPY_OUT``):
+#: the edge marks alone, into a framebuffer with no colour.
+FXAA_MARK_DEPTH = FXAA_VERTEX, "#version 330\n" + FXAA_LUMA_GLSL + """
+void main() {
+    fxaa_luma();
+    gl_FragDepth = (l_max - l_min < 1.0 / 32.0) ? 1.0 : 0.0;
+}
+"""
+
 #: FXAA, pass 2: the blend along the edge, drawn at depth 0.5 with the depth test
 #: "greater", so only at the edge pixels of pass 1. The depth test comes before the
 #: shader (early z), so llvmpipe skips the flat blocks of pixels altogether; in one
@@ -265,6 +281,47 @@ void main() {
                                + texture(scene, v_uv + dir * 0.5).rgb);
     float l_b = dot(b, LUMA);
     f_color = vec4((l_b < l_min || l_b > l_max) ? a : b, 1.0);
+}
+"""
+
+
+#: RGB to yuv420p (:mod:`festvis.render.yuv`) for the encoder: one pass over the finished
+#: frame (a texture, GL rows: row 0 at the bottom) in which each fragment converts a block
+#: of 4 x 2 pixels, read once each (a texel fetch costs more than the arithmetic on
+#: llvmpipe): their eight lumas into two RGBA8 targets (the block's upper and lower image
+#: row) and the Cb and Cr of its two 2x2 blocks into two RG8 targets, all (W/4, H/2). Read
+#: back in order, the chroma targets are the Cb and Cr planes as ffmpeg takes them, top row
+#: first; the two luma targets are the even and odd rows of the Y plane.
+YUV_SHADERS = FXAA_VERTEX, """
+#version 330
+uniform sampler2D image;
+uniform int height;
+uniform vec3 y_rgb;
+uniform vec3 cb_rgb;
+uniform vec3 cr_rgb;
+uniform float y_offset;
+uniform float c_offset;
+layout(location = 0) out vec4 f_y0;
+layout(location = 1) out vec4 f_y1;
+layout(location = 2) out vec2 f_cb;
+layout(location = 3) out vec2 f_cr;
+vec3 at(ivec2 p) {
+    return texelFetch(image, p, 0).rgb;
+}
+vec4 luma(vec3 c0, vec3 c1, vec3 c2, vec3 c3) {
+    return y_offset + vec4(dot(c0, y_rgb), dot(c1, y_rgb), dot(c2, y_rgb), dot(c3, y_rgb));
+}
+void main() {
+    ivec2 q = ivec2(gl_FragCoord.xy);
+    ivec2 p = ivec2(4 * q.x, height - 1 - 2 * q.y);  // image row 2 q.y; row 2 q.y + 1 below
+    ivec2 dx = ivec2(1, 0), dy = ivec2(0, 1);
+    vec3 a0 = at(p), a1 = at(p + dx), a2 = at(p + 2 * dx), a3 = at(p + 3 * dx);
+    vec3 b0 = at(p - dy), b1 = at(p + dx - dy), b2 = at(p + 2 * dx - dy), b3 = at(p + 3 * dx - dy);
+    f_y0 = luma(a0, a1, a2, a3);
+    f_y1 = luma(b0, b1, b2, b3);
+    vec3 c0 = 0.25 * (a0 + a1 + b0 + b1), c1 = 0.25 * (a2 + a3 + b2 + b3);
+    f_cb = c_offset + vec2(dot(c0, cb_rgb), dot(c1, cb_rgb));
+    f_cr = c_offset + vec2(dot(c0, cr_rgb), dot(c1, cr_rgb));
 }
 """
 
@@ -399,6 +456,12 @@ class ModernGLRenderer(BaseRenderer):
 
     name = "moderngl"
 
+    @classmethod
+    def native_formats(cls, size: tuple[int, int]) -> tuple[str, ...]:
+        """RGB, and yuv420p on the GPU where the width is a multiple of 4 (the conversion
+        takes 4 x 2 pixels a fragment) and the height even."""
+        return ("rgb24", "yuv420p") if size[0] % 4 == 0 and size[1] % 2 == 0 else ("rgb24",)
+
     def __init__(self, scene: Scene) -> None:
         super().__init__(scene)
 
@@ -420,6 +483,8 @@ class ModernGLRenderer(BaseRenderer):
         self._setup_targets(scene, samples)
         self._setup_program(scene)
         self._setup_mesh(scene)
+        # yuv420p on the GPU (at other sizes BaseRenderer converts the RGB frames)
+        self._yuv = self._setup_yuv(scene) if self._final_tex is not None else None
 
     def _renderbuffer(self, size: tuple[int, int], depth: bool = False, **kw):
         """A colour (RGBA) or depth renderbuffer of ``size``, kept for release."""
@@ -437,6 +502,12 @@ class ModernGLRenderer(BaseRenderer):
         width, height = scene.size
         size = (width, height)
         renderbuffer = partial(self._renderbuffer, size)
+        #: the finished frame as a texture, for the yuv420p pass to read (else None)
+        self._final_tex = None
+        if scene.pixel_format == "yuv420p" and "yuv420p" in self.native_formats(size):
+            self._final_tex = ctx.texture(size, 4)
+            self._buffers.append(self._final_tex)
+        final = self._final_tex or renderbuffer()
         if scene.fxaa:
             self._scene_tex = ctx.texture(size, 4)
             self._scene_tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
@@ -444,28 +515,57 @@ class ModernGLRenderer(BaseRenderer):
             single = [self._scene_tex]
         else:
             self._scene_tex = None
-            single = [renderbuffer()]
+            single = [final]
+        #: the draw writes every pixel into FXAA's output as well (a second colour
+        #: target), so that FXAA need only mark and blend the edges: no copy of the frame
+        self._copy_out = scene.fxaa and samples == 1
+        self._mark_fbo = None
         if samples > 1:
             self._draw_fbo = ctx.framebuffer(
                 color_attachments=[renderbuffer(samples=samples)],
                 depth_attachment=renderbuffer(depth=True, samples=samples))
             self._single_fbo = ctx.framebuffer(color_attachments=single)
         else:
-            self._draw_fbo = ctx.framebuffer(color_attachments=single,
-                                             depth_attachment=renderbuffer(depth=True))
+            self._draw_fbo = ctx.framebuffer(
+                color_attachments=single + ([final] if self._copy_out else []),
+                depth_attachment=renderbuffer(depth=True))
             self._single_fbo = self._draw_fbo
         if scene.fxaa:
             self._fxaa_mark, self._fxaa_smooth = (
                 self._fxaa_pass(shaders, depth, width, height)
-                for shaders, depth in ((FXAA_MARK, 0.0), (FXAA_SMOOTH, 0.0)))
-            self._read_fbo = ctx.framebuffer(color_attachments=[renderbuffer()],
-                                             depth_attachment=renderbuffer(depth=True))
+                for shaders, depth in ((FXAA_MARK_DEPTH if self._copy_out else FXAA_MARK, 0.0),
+                                       (FXAA_SMOOTH, 0.0)))
+            marks = renderbuffer(depth=True)
+            self._read_fbo = ctx.framebuffer(color_attachments=[final], depth_attachment=marks)
             self._read_fbo.use()
             ctx.clear(*(float(c) for c in scene.background), 1.0, depth=1.0)
+            if self._copy_out:
+                self._mark_fbo = ctx.framebuffer(depth_attachment=marks)
             self._fxaa_rect = None
         else:
             self._fxaa_mark = self._fxaa_smooth = None
             self._read_fbo = self._single_fbo
+
+    def _setup_yuv(self, scene: Scene) -> tuple:
+        """The yuv420p pass (:data:`YUV_SHADERS`): its vertex array and framebuffer, and
+        the buffer the even and odd rows of the Y plane are read into."""
+        from .yuv import C_OFFSET, CB_RGB, CR_RGB, Y_OFFSET, Y_RGB
+
+        ctx = self._ctx
+        width, height = scene.size
+        prog = ctx.program(vertex_shader=YUV_SHADERS[0], fragment_shader=YUV_SHADERS[1])
+        values = {"image": 2, "height": height, "depth": 0.0, "y_rgb": tuple(Y_RGB),
+                  "cb_rgb": tuple(CB_RGB), "cr_rgb": tuple(CR_RGB),
+                  "y_offset": Y_OFFSET / 255.0, "c_offset": C_OFFSET / 255.0}
+        for name, value in values.items():
+            self._set(prog, name, value)
+        size = (width // 4, height // 2)
+        targets = [ctx.texture(size, 4), ctx.texture(size, 4), ctx.texture(size, 2),
+                   ctx.texture(size, 2)]
+        fbo = ctx.framebuffer(color_attachments=targets)
+        self._buffers.extend([prog, *targets, fbo])
+        rows = np.empty((2, height // 2, width), dtype=np.uint8)
+        return ctx.vertex_array(prog, []), fbo, rows
 
     def _fxaa_pass(self, shaders: tuple[str, str], depth: float, width: int, height: int):
         """(program, vertex array) of one FXAA pass: a full-screen triangle at NDC ``depth``."""
@@ -478,6 +578,9 @@ class ModernGLRenderer(BaseRenderer):
     def _setup_program(self, scene: Scene) -> None:
         """The shading program and its per-scene uniforms: camera, material, lights."""
         vertex_shader, fragment_shader = SHADERS[scene.shading]
+        if self._copy_out:  # a second output: the frame into FXAA's target too
+            fragment_shader = fragment_shader.replace("#version 330\n",
+                                                      "#version 330\n#define COPY_OUT\n", 1)
         prog = self._prog = self._ctx.program(vertex_shader=vertex_shader,
                                                fragment_shader=fragment_shader)
         cam = scene.camera
@@ -561,11 +664,32 @@ class ModernGLRenderer(BaseRenderer):
         self._vao.render()
 
     def _read(self) -> np.ndarray:
-        """Read the finished frame back: the caller's own (H, W, 3) array, row 0 at the top."""
+        """Read the finished frame back: the caller's own (H, W, 3) array, row 0 at the top
+        (or its yuv420p form, :meth:`_read_yuv`)."""
+        if self._yuv is not None:
+            return self._read_yuv()
         # read into the renderer's own buffer (allocated once), then one copy, flipped
         # (GL rows start at the bottom), which is the caller's to keep
         self._read_fbo.read_into(self._readback, components=3, alignment=1)
         return np.ascontiguousarray(self._readback[::-1])
+
+    def _read_yuv(self) -> np.ndarray:
+        """Convert the finished frame to yuv420p on the GPU and read it back: the
+        caller's own (H * 3 // 2, W) array (:mod:`festvis.render.yuv`)."""
+        ctx = self._ctx
+        convert, fbo, rows = self._yuv
+        width, height = self.scene.size
+        frame = np.empty(self.scene.frame_shape, dtype=np.uint8)
+        self._final_tex.use(2)
+        ctx.disable(ctx.DEPTH_TEST)
+        fbo.use()
+        convert.render(vertices=3)
+        for k in (0, 1):  # the even and the odd rows of Y
+            fbo.read_into(rows[k], components=4, attachment=k, alignment=1)
+            frame[k:height:2] = rows[k]
+        for k, offset in ((2, width * height), (3, width * height * 5 // 4)):  # Cb, Cr
+            fbo.read_into(frame, components=2, attachment=k, alignment=1, write_offset=offset)
+        return frame
 
     def _fxaa(self, vertices: np.ndarray) -> None:
         """The two FXAA passes from the drawn frame into the read-back framebuffer."""
@@ -574,27 +698,41 @@ class ModernGLRenderer(BaseRenderer):
         self._scene_tex.use(1)
         boxes = self._fxaa_boxes(vertices)
         if boxes is not None:  # the frame as drawn, then FXAA in the boxes only
-            ctx.copy_framebuffer(self._read_fbo, self._single_fbo)
-            for box in boxes:
-                self._fxaa_passes(box)
+            if not self._copy_out:
+                ctx.copy_framebuffer(self._read_fbo, self._single_fbo)
+            self._fxaa_passes(boxes)
             return
         # smooth only where the mesh is (or has been: the rectangle only grows, so
         # nothing outside it was ever written and it all shows the background)
         self._fxaa_rect = _union(self._fxaa_rect, self._pixel_rect(vertices))
         if self._fxaa_rect is None:
             return
-        self._fxaa_passes(self._fxaa_rect)
+        self._fxaa_passes([self._fxaa_rect])
 
-    def _fxaa_passes(self, box: tuple[int, int, int, int]) -> None:
-        """Mark and smooth the pixels of scissor ``box`` (x, y from the bottom, w, h)."""
+    def _fxaa_passes(self, boxes: list[tuple[int, int, int, int]]) -> None:
+        """Mark and smooth the pixels of the scissor ``boxes`` (x, y from the bottom, w, h).
+
+        Each pass goes over all the boxes before the next begins: llvmpipe draws what was
+        queued for a framebuffer whenever another is bound, and two binds per box cost more
+        than the passes themselves (0.9 ms a frame on 15 bands).
+        """
         ctx = self._ctx
-        ctx.scissor = box
-        ctx.depth_func = "1"  # pass 1 writes every pixel's colour and edge mark
-        self._fxaa_mark[1].render(vertices=3)
-        ctx.depth_func = ">"  # pass 2: at depth 0.5, where the mark is 0 (an edge)
-        self._fxaa_smooth[1].render(vertices=3)
-        ctx.depth_func = "<"
+        mark_fbo = self._mark_fbo or self._read_fbo
+        # pass 1 writes every pixel's edge mark (and its colour, without copy_out)
+        mark_fbo.use()
+        ctx.depth_func = "1"
+        for box in boxes:
+            ctx.scissor = box
+            self._fxaa_mark[1].render(vertices=3)
         ctx.scissor = None
+        # pass 2: at depth 0.5, where the mark is 0 (an edge)
+        self._read_fbo.use()
+        ctx.depth_func = ">"
+        for box in boxes:
+            ctx.scissor = box
+            self._fxaa_smooth[1].render(vertices=3)
+        ctx.scissor = None
+        ctx.depth_func = "<"
 
     def _fxaa_boxes(self, vertices: np.ndarray, size: tuple[int, int] | None = None,
                     faces_by_corner: np.ndarray | None = None
@@ -689,7 +827,7 @@ class ModernGLRenderer(BaseRenderer):
     def _release(self) -> None:
         # the shared context stays (and the texture, in its cache, for the next renderer)
         names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_prog",
-                 "_read_fbo", "_single_fbo", "_draw_fbo", "_scene_tex")
+                 "_read_fbo", "_mark_fbo", "_single_fbo", "_draw_fbo", "_scene_tex")
         ctx = getattr(self, "_ctx", None)
         if ctx is None:
             return

@@ -174,10 +174,10 @@ class SharedFrames:
     """
 
     def __init__(self, job: FrameJob | None, helpers: int, fd: int | None = None,
-                 size: tuple[int, int] | None = None) -> None:
-        width, height = job.scene.size if job is not None else size
-        self.frame_bytes = width * height * 3
-        self.shape = (height, width, 3)
+                 shape: tuple[int, ...] | None = None) -> None:
+        #: one frame's array shape (the scene's pixel format: RGB or yuv420p)
+        self.shape = tuple(job.scene.frame_shape if job is not None else shape)
+        self.frame_bytes = int(np.prod(self.shape))
         self.owner = fd is None
         blob = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL) if self.owner else b""
         self.job_offset = HEADER + helpers * SLOTS * self.frame_bytes
@@ -195,7 +195,7 @@ class SharedFrames:
         return pickle.loads(self.map[self.job_offset:])
 
     def slot(self, helper: int, slot: int) -> np.ndarray:
-        """The (H, W, 3) frame buffer of ``slot`` of ``helper``."""
+        """The frame buffer of ``slot`` of ``helper`` (shape :attr:`shape`)."""
         offset = HEADER + (helper * SLOTS + slot) * self.frame_bytes
         return np.frombuffer(self.map, dtype=np.uint8, count=self.frame_bytes,
                              offset=offset).reshape(self.shape)
@@ -258,7 +258,7 @@ class _Helper:
         self.index = index
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "festvis.render._helper", str(shared.fd), str(index),
-             str(helpers), str(shared.shape[1]), str(shared.shape[0])],
+             str(helpers), ",".join(str(n) for n in shared.shape)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
             pass_fds=(shared.fd,), env=env)
         self._buffer = b""

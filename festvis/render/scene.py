@@ -21,6 +21,7 @@ import numpy as np
 from ..errors import UsageError
 from ..options import parse_size
 from .camera import Camera
+from .yuv import PIXEL_FORMATS, frame_shape
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,10 @@ class Scene:
         each triangle; the texture is still sampled per pixel) or ``"pixel"`` (per
         pixel, as pyrender always does). On a software renderer per-vertex lighting
         is about twice as fast and on a dense face mesh looks the same.
+    pixel_format
+        What a frame is: ``"rgb24"`` ((H, W, 3) uint8 RGB, row 0 at the top) or
+        ``"yuv420p"`` ((H * 3 // 2, W) uint8, what the H.264 encoder takes; W and H
+        even; see :mod:`festvis.render.yuv`).
     """
 
     faces: np.ndarray
@@ -112,6 +117,7 @@ class Scene:
     shading: str = "vertex"
     double_sided: bool = False
     fxaa: bool = False
+    pixel_format: str = "rgb24"
 
     def __post_init__(self) -> None:
         faces = np.ascontiguousarray(self.faces, dtype=np.int32)
@@ -136,8 +142,19 @@ class Scene:
             object.__setattr__(self, "texture", np.ascontiguousarray(texture[:, :, :3]))
         if self.shading not in SHADING:
             raise UsageError(f"shading must be one of {', '.join(SHADING)}, got {self.shading!r}")
+        if self.pixel_format not in PIXEL_FORMATS:
+            raise UsageError(f"pixel_format must be one of {', '.join(PIXEL_FORMATS)}, "
+                             f"got {self.pixel_format!r}")
+        if self.pixel_format == "yuv420p" and (self.size[0] % 2 or self.size[1] % 2):
+            raise UsageError(f"a yuv420p frame needs an even width and height, got "
+                             f"{self.size[0]}x{self.size[1]}")
         if not 1 <= self.samples <= 16:
             raise UsageError(f"samples must be between 1 and 16, got {self.samples}")
+
+    @property
+    def frame_shape(self) -> tuple[int, ...]:
+        """The array shape of one rendered frame (see :attr:`pixel_format`)."""
+        return frame_shape(self.size, self.pixel_format)
 
     @property
     def aspect(self) -> float:

@@ -52,6 +52,7 @@ from ..frames import check_fps, fps_fraction
 from ..frames import n_frames as frame_count
 from ..options import video_size_problem
 from ..wav import read_pcm16, write_wav
+from .yuv import frame_shape
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".webm")
 #: Suffixes written as VP9 + Opus instead of H.264 + AAC.
@@ -332,13 +333,19 @@ class FrameWriter:
         caller renders the next frame meanwhile; ``False`` writes each frame in
         :meth:`append` (the pipeline before the thread, kept for the benchmark). The
         bytes written are the same either way.
+    alpha
+        RGBA frames (a transparent background): PNG frames or a .webm only.
+    pixel_format
+        What :meth:`append` takes: ``"rgb24"`` frames (the default), or ``"yuv420p"``
+        frames ((H * 3 // 2, W), :mod:`festvis.render.yuv`) for a video, which ffmpeg
+        encodes without converting them (the renderer converted them on the GPU).
     """
 
     def __init__(self, target: str | os.PathLike[str], *, fps: float, size: tuple[int, int],
                  audio: str | os.PathLike[str] | Audio | None = None,
                  n_frames: int | None = None, kind: str | None = None,
                  encoder: EncoderSettings | None = None, overlap: bool = True,
-                 alpha: bool = False) -> None:
+                 alpha: bool = False, pixel_format: str = "rgb24") -> None:
         self.target = Path(target)
         #: RGBA frames (a transparent background): PNG frames or VP9 with alpha only.
         self.alpha = bool(alpha)
@@ -348,6 +355,11 @@ class FrameWriter:
             raise UsageError(f"unknown output kind {self.kind!r}; expected one of {KINDS}")
         self.fps = check_fps(fps)
         self.size = (int(size[0]), int(size[1]))
+        if pixel_format not in ("rgb24", "yuv420p") or (
+                pixel_format == "yuv420p" and (self.kind != "video" or self.alpha)):
+            raise ValueError(f"pixel format {pixel_format!r}: yuv420p frames go to a video "
+                             "without alpha only; else rgb24")
+        self.pixel_format = pixel_format
         self.encoder = encoder or EncoderSettings()
         if self.alpha and not (self.kind == "png" or self.target.suffix.lower() in VP9_SUFFIXES):
             raise UsageError(f"{self.target}: transparent frames go to PNG frames or a .webm")
@@ -398,8 +410,8 @@ class FrameWriter:
         write_wav(path, fitted.samples, fitted.rate)
         return str(path)
 
-    def _open_ffmpeg(self, path: Path, audio_path: str | None):
-        import imageio.v2 as imageio
+    def _open_ffmpeg(self, path: Path, audio_path: str | None) -> _FfmpegPipe:
+        import imageio_ffmpeg
 
         ffmpeg_exe()  # a clear ToolError if the binary is missing
         vp9 = path.suffix in VP9_SUFFIXES
@@ -420,14 +432,15 @@ class FrameWriter:
             output_params += ["-b:a", self.encoder.audio_bitrate]
             if vp9:
                 output_params += ["-ar", "48000"]  # Opus takes 8, 12, 16, 24 or 48 kHz
+        pix_fmt_in = "rgba" if self.alpha else self.pixel_format
         try:
-            return imageio.get_writer(
-                str(path), format="FFMPEG", mode="I", fps=fps_fraction(self.fps),
-                codec="libvpx-vp9" if vp9 else "libx264",
-                pixelformat="yuva420p" if self.alpha else "yuv420p",
+            return _FfmpegPipe(imageio_ffmpeg.write_frames(
+                str(path), self.size, pix_fmt_in=pix_fmt_in,
+                pix_fmt_out="yuva420p" if self.alpha else "yuv420p",
+                fps=fps_fraction(self.fps), codec="libvpx-vp9" if vp9 else "libx264",
                 quality=None, macro_block_size=1, ffmpeg_log_level="error",
                 output_params=output_params, audio_path=audio_path,
-                audio_codec=("libopus" if vp9 else "aac") if audio_path else None)
+                audio_codec=("libopus" if vp9 else "aac") if audio_path else None))
         except Exception as exc:
             raise ToolError(f"cannot start ffmpeg: {exc}") from None
 
@@ -445,10 +458,9 @@ class FrameWriter:
             raise RuntimeError("writer is closed")
         frame = np.asarray(frame)
         width, height = self.size
-        depth = 4 if self.alpha else 3
-        if frame.shape != (height, width, depth) or frame.dtype != np.uint8:
-            raise ValueError(f"frame must be ({height}, {width}, {depth}) uint8, "
-                             f"got {frame.shape} {frame.dtype}")
+        shape = (height, width, 4) if self.alpha else frame_shape(self.size, self.pixel_format)
+        if frame.shape != shape or frame.dtype != np.uint8:
+            raise ValueError(f"frame must be {shape} uint8, got {frame.shape} {frame.dtype}")
         if self.kind == "video":
             try:
                 self._feeder.put(np.array(frame) if copy else frame)
@@ -579,6 +591,23 @@ class FrameWriter:
             os.replace(frames, target)
         else:
             commit_file(frames, target)
+
+
+class _FfmpegPipe:
+    """ffmpeg encoding the raw frames written to its standard input (imageio-ffmpeg's
+    :func:`~imageio_ffmpeg.write_frames`, which starts it here, not at the first frame)."""
+
+    def __init__(self, frames) -> None:
+        self._frames = frames
+        self._frames.send(None)  # starts ffmpeg
+
+    def append_data(self, frame: np.ndarray) -> None:
+        """Write one uint8 frame into the pipe (releases the GIL)."""
+        self._frames.send(np.ascontiguousarray(frame))
+
+    def close(self) -> None:
+        """End the input and wait for ffmpeg to finish the file."""
+        self._frames.close()
 
 
 class _Feeder:
