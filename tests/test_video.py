@@ -243,3 +243,28 @@ def test_encoder_threads_setting_is_reproducible(tmp_path):
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
     assert probe(tmp_path / "t0.mp4").n_frames == 12
+
+
+def test_subpixel_refinement_setting_is_applied_and_keeps_fidelity(tmp_path):
+    """EncoderSettings.subme (default 1, veryfast's own 2) reaches x264: other bytes,
+    the same fidelity to the frames; None is the preset's own; the command line keeps it
+    only with the default preset."""
+    import argparse
+
+    from festvis.commands._render import add_video_arguments, encoder_from_args
+    from festvis.render.video import EncoderSettings
+
+    src = np.array(frames(12)).astype(int)
+    errors, data = [], []
+    for subme in (1, None):
+        out = tmp_path / f"s{subme}.mp4"
+        write_frames(out, frames(12), fps=FPS, size=(W, H),
+                     encoder=EncoderSettings(threads=1, subme=subme))
+        data.append(out.read_bytes())
+        errors.append(np.abs(read_frames(out).astype(int) - src).mean())
+    assert data[0] != data[1]
+    assert abs(errors[0] - errors[1]) < 0.5 and max(errors) < 3
+    parser = argparse.ArgumentParser()
+    add_video_arguments(parser)
+    assert encoder_from_args(parser.parse_args([])).subme == 1
+    assert encoder_from_args(parser.parse_args(["--preset", "medium"])).subme is None

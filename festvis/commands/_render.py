@@ -143,7 +143,11 @@ def encoder_from_args(args: argparse.Namespace):
     from ..render import EncoderSettings
 
     video = VideoOptions.from_args(args)
-    return EncoderSettings(crf=video.crf, preset=video.preset, threads=video.threads)
+    # festvis's sub-pixel refinement goes with its default preset; another preset is
+    # taken whole, as x264 defines it
+    subme = EncoderSettings.subme if video.preset == EncoderSettings.preset else None
+    return EncoderSettings(crf=video.crf, preset=video.preset, threads=video.threads,
+                           subme=subme)
 
 
 def curves_from_args(utt, model, args: argparse.Namespace):

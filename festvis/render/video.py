@@ -292,12 +292,19 @@ class EncoderSettings:
         x264 encoder threads; ``None`` lets x264 choose from the number of cores. The
         encoded bytes depend on the thread count, so reproducible files across
         machines need a fixed number (the batch runner uses 1).
+    subme
+        x264's sub-pixel motion refinement, 1 .. 11, or ``None`` for the preset's own.
+        The default 1 (``veryfast``'s own is 2) takes 30 % less of x264's CPU time on
+        the bundled head at 640x480 (1.7 against 2.4 ms a frame) for files 10 % larger at
+        the same ``crf``, at the same fidelity (PSNR 52.1 against 52.0 dB; issue 16). The
+        command line keeps it only with the default preset.
     """
 
     crf: int = 18
     preset: str = "veryfast"
     audio_bitrate: str = "128k"
     threads: int | None = None
+    subme: int | None = 1
 
 
 class FrameWriter:
@@ -424,6 +431,8 @@ class FrameWriter:
         else:
             output_params = ["-crf", str(self.encoder.crf), "-preset", self.encoder.preset,
                              "-map_metadata", "-1"]
+            if self.encoder.subme is not None:
+                output_params += ["-x264-params", f"subme={int(self.encoder.subme)}"]
         if self.encoder.threads is not None:
             output_params += ["-threads", str(int(self.encoder.threads))]
         if path.suffix in (".mp4", ".m4v", ".mov"):
