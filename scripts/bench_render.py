@@ -4,8 +4,8 @@ A German utterance (espeak-ng, the built-in front end, its text said as often as
 takes; the curves of the bundled generic head with the default coarticulation model),
 cut to 60 s of speech, is rendered at 640x480, 25 fps:
 
-* render   -- alpha -> vertices -> RGB frame, nothing written, in this process (llvmpipe
-  with its raster threads, as Mesa chooses them);
+* render   -- alpha -> vertices -> frame (yuv420p, as a video is rendered), nothing
+  written, in this process (llvmpipe with its raster threads, as Mesa chooses them);
 * encode   -- rendered frames (the first 10 s, forwards and backwards again, so that a
   long run does not hold every frame in memory) -> H.264/AAC MP4 with the audio;
 * end2end  -- ``render_animation`` as ``festvis render`` runs it: each run in a fresh
@@ -14,8 +14,10 @@ cut to 60 s of speech, is rendered at 640x480, 25 fps:
   (median and every run printed, with the load average before each):
 
   - ``old``: one process, llvmpipe's raster threads, the renderer's thread writing each
-    frame into ffmpeg's pipe itself (the pipeline before issue 16, with today's shaders);
-  - ``overlap``: one process, a writer thread feeding ffmpeg while the next frames render;
+    RGB frame into ffmpeg's pipe itself, ffmpeg converting to yuv420p, x264's
+    ``veryfast`` as it is (the pipeline before issue 16, with today's shaders);
+  - ``overlap``: one process, a writer thread feeding ffmpeg while the next frames render
+    (yuv420p frames from the GPU, festvis's x264 settings, as below);
   - ``new``: the default: this process and a render helper per further idle core, each
     on one raster thread (``LP_NUM_THREADS=0``), and the writer thread
     (:mod:`festvis.render.parallel`); on a busy machine no helper (then as ``overlap``);
@@ -88,27 +90,40 @@ def make_curves(seconds: float, fps: float):
     return model, alpha, wav, utt.end
 
 
-#: end-to-end pipelines: render_animation's arguments
-PIPELINES = {"old": {"overlap": False, "processes": 1},
+#: end-to-end pipelines: render_animation's arguments (``subme``: the encoder's, see
+#: :func:`pipeline_arguments`)
+PIPELINES = {"old": {"overlap": False, "processes": 1, "pixel_format": "rgb24", "subme": None},
              "overlap": {"overlap": True, "processes": 1},
              "new": {},
              "helpers": {"processes": os.cpu_count() or 1}}
 
 
+def pipeline_arguments(name: str) -> dict:
+    """render_animation's keyword arguments for pipeline ``name`` (its encoder included)."""
+    from festvis.render.video import EncoderSettings
+
+    kwargs = dict(PIPELINES[name])
+    kwargs["encoder"] = EncoderSettings(subme=kwargs.pop("subme", EncoderSettings.subme))
+    return kwargs
+
+
 def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: str,
           samples: int, repeat: int, pipelines: list[str]) -> dict:
     from festvis.render import RenderOptions, iter_frames
+    from festvis.render.animate import encoder_pixel_format
     from festvis.render.video import EncoderSettings, FrameWriter, fit_audio, read_audio
 
     options = RenderOptions(size=size, backend=backend, shading=shading, antialias=antialias,
                             samples=samples)
     n = len(alpha)
     # warm-up: context creation, shader compilation (not part of the per-frame cost)
-    next(iter_frames(model, alpha[:1], options))
+    yuv = encoder_pixel_format(options, "video")  # as the video pipeline renders them
+    next(iter_frames(model, alpha[:1], options, pixel_format=yuv))
 
     # the first KEEP frames are kept for the encoder (all of 60 s would be 1.4 GB)
     t0, c0 = time.perf_counter(), cpu()
-    frames = [f for k, f in enumerate(iter_frames(model, alpha, options)) if k < KEEP]
+    frames = [f for k, f in enumerate(iter_frames(model, alpha, options, pixel_format=yuv))
+              if k < KEEP]
     t_render, c_render = time.perf_counter() - t0, cpu() - c0
 
     audio = fit_audio(read_audio(wav), n / fps)  # exactly as long as the video
@@ -116,7 +131,7 @@ def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: s
     out = tmp / "out.mp4"
     t0, c0 = time.perf_counter(), cpu()
     with FrameWriter(out, fps=fps, size=size, audio=audio, n_frames=n,
-                     encoder=EncoderSettings(), overlap=False) as writer:
+                     encoder=EncoderSettings(), overlap=False, pixel_format=yuv) as writer:
         for k in range(n):  # the kept frames forwards and backwards, as often as needed
             cycle, j = divmod(k, len(frames))
             writer.append(frames[j if cycle % 2 == 0 else len(frames) - 1 - j], copy=False)
@@ -163,7 +178,7 @@ def run_child(name: str, alpha_path: str, wav: str, out: str, backend: str, shad
     animate.helper_count = lambda *a: used.append(count(*a)) or used[-1]  # type: ignore
     t0, c0 = time.perf_counter(), cpu()
     render_animation(model, alpha, fps_value, out, segments_end=len(alpha) / fps_value,
-                     audio=audio, options=options, quiet=True, **PIPELINES[name])
+                     audio=audio, options=options, quiet=True, **pipeline_arguments(name))
     print(f"{max(used, default=0)} {time.perf_counter() - t0:.6f} {cpu() - c0:.6f} "
           f"{Path(out).stat().st_size}")
 
@@ -182,7 +197,8 @@ def short_video(model, alpha, wav, size, fps, backend: str) -> dict[str, float]:
         for name in times:
             t0 = time.perf_counter()
             render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps,
-                             audio=audio, options=options, quiet=True, **PIPELINES[name])
+                             audio=audio, options=options, quiet=True,
+                             **pipeline_arguments(name))
             times[name].append(time.perf_counter() - t0)
     return {k: statistics.median(v) for k, v in times.items()}
 

@@ -532,7 +532,8 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
                      encoder: EncoderSettings | None = None,
                      quiet: bool = False, start: float = 0.0,
                      end: float | None = None, overlap: bool = True,
-                     processes: int | None = None) -> RenderResult:
+                     processes: int | None = None,
+                     pixel_format: str | None = None) -> RenderResult:
     """Render parameter frames ``alpha`` (T, 6) at ``fps`` to ``out``, with ``audio``.
 
     Parameters
@@ -568,6 +569,11 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         process alone for a shorter one; 1 never starts another. This process then
         draws on its own thread (``LP_NUM_THREADS=0``, unless the environment sets it),
         as the helpers do: the processes use the cores. The same bytes for any number.
+    pixel_format
+        The frames handed to the writer: ``None`` (the default) chooses
+        (:func:`encoder_pixel_format`: yuv420p converted on the GPU for a video where the
+        backend can), ``"rgb24"`` has ffmpeg convert them (the pipeline before issue 16,
+        kept for the benchmark).
 
     Returns
     -------
@@ -594,7 +600,7 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         warnings.warn(message, TimelineWarning, stacklevel=2)
     frames_alpha, blink, decoded, timeline = _frame_rows(alpha, options, timeline, decoded,
                                                          start, end, notes)
-    pixel_format = encoder_pixel_format(options, kind)
+    pixel_format = pixel_format or encoder_pixel_format(options, kind)
     frames = _video_frames(model, frames_alpha, options, quiet, processes, blink, pixel_format)
     with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
                      n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
