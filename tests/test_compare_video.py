@@ -163,15 +163,19 @@ def test_cells_redrawn_in_place_are_the_single_renderers_frames(head):
                 assert np.abs(cell.astype(int) - single.astype(int)).max() <= 2
 
 
-def test_grid_fxaa_in_band_boxes_equals_fxaa_over_each_whole_cell(head, monkeypatch):
-    """FXAA only in each drawn cell's band boxes (the rest of the cell cleared to the
-    background) gives the very pixels of FXAA over the cell's whole rectangle, also for
-    cells kept from an earlier frame, at the head's own 640x480."""
+@pytest.mark.parametrize("samples", [1, 4])
+def test_grid_fxaa_in_band_boxes_equals_fxaa_over_each_whole_cell(head, monkeypatch, samples):
+    """FXAA only in each drawn cell's band boxes gives the very pixels of FXAA over the
+    cell's whole rectangle, also for cells kept from an earlier frame, at the head's own
+    640x480: with the draw writing FXAA's output too (no multisampling), and without
+    (multisampling: the cell's output region is cleared to the background first)."""
+    import dataclasses
+
     from festvis.compare.video import head_scene
     from festvis.render import moderngl_backend
     from festvis.render.animate import mesh_normals
 
-    scene = head_scene(head, (640, 480))
+    scene = dataclasses.replace(head_scene(head, (640, 480)), samples=samples)
     normals = mesh_normals(head)
     p = _poses(head, 4, seed=5)
     frames = [[p[0], p[1], p[2], p[3]], [p[0], p[3], p[2], p[1]], [p[1], p[3], p[1], p[1]]]
@@ -182,6 +186,7 @@ def test_grid_fxaa_in_band_boxes_equals_fxaa_over_each_whole_cell(head, monkeypa
     def run():
         out = []
         with moderngl_backend.GridRenderer(scene, 4, 2) as g:
+            assert g._copy_out == (samples == 1)
             for poses, shifts in zip(frames, moved, strict=True):
                 cells = g.render_cells([head.render_vertices(a[None])[0] + np.asarray(d)
                                         for a, d in zip(poses, shifts, strict=True)],

@@ -935,31 +935,36 @@ class GridRenderer(ModernGLRenderer):
         ctx.viewport = (0, 0, *self.scene.size)
 
     def _fxaa(self, vertices: np.ndarray) -> None:
-        """FXAA cell by cell, for the cells drawn this frame, in each cell's band boxes.
+        """FXAA for the cells drawn this frame, in each cell's band boxes.
 
-        A drawn cell's region of the read-back framebuffer is cleared to the background,
-        then the two passes run in the cell's :meth:`_fxaa_boxes` (in the cell's own
-        frame, moved by its viewport): every pixel FXAA can change lies in them, every
-        other pixel of the cell is background as drawn. The other cells keep their
-        smoothed pictures of the frame they were drawn in. One box around the whole grid
-        (the mesh's rectangle) smoothed, for four heads at 640x480, 1288x968 px a frame,
-        the bands about half of that (issue 16).
+        Each drawn cell's :meth:`_fxaa_boxes` (in the cell's own frame, moved by its
+        viewport) hold every pixel FXAA can change; every other pixel of the cell is
+        background as drawn. The draw wrote the cells into FXAA's output as well (the
+        renderer's ``_copy_out``; the cells' clear cleared it there too); without that
+        second target, the mark pass writes the colour in the boxes only, so a drawn
+        cell's region of the output is cleared to the background first. The other cells
+        keep their smoothed pictures of the frame they were drawn in. One box around the
+        whole grid (the meshes' rectangle) smoothed, for four heads at 640x480, 1288x968 px
+        a frame, the bands about half of that (issue 16).
         """
         ctx = self._ctx
         self._read_fbo.use()
         self._scene_tex.use(1)
         n = self.cell_scene.n_vertices
         size = self.cell_scene.size
+        boxes: list[tuple[int, int, int, int]] = []
         for j in self._to_draw:
             x, y, _, _ = self.viewports[j]
             cell = vertices[j * n:(j + 1) * n]
-            boxes = self._fxaa_boxes(cell, size, self._cell_faces_by_corner)
-            if boxes is None:  # a triangle across more than two bands: the mesh's rectangle
+            cell_boxes = self._fxaa_boxes(cell, size, self._cell_faces_by_corner)
+            if cell_boxes is None:  # a triangle across more than two bands: the rectangle
                 rect = self._pixel_rect(cell, size)
-                boxes = [] if rect is None else [rect]
-            ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
-            for bx, by, bw, bh in boxes:
-                self._fxaa_passes((bx + x, by + y, bw, bh))
+                cell_boxes = [] if rect is None else [rect]
+            if not self._copy_out:
+                ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
+            boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in cell_boxes]
+        if boxes:
+            self._fxaa_passes(boxes)
 
     def _read(self) -> np.ndarray:
         # no copy: the cells are copied out of this buffer by the caller
