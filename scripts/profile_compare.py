@@ -17,8 +17,9 @@ wall-clock seconds:
 - the plots (matplotlib: two figures, PNG and SVG each);
 - the report's other files (CSV, Markdown, JSON, the page);
 - the video grid: the renderer's set-up (GL context, shaders, texture, normals), the
-  frames (vertices, the one-pass grid render, labels), and the encoding (ffmpeg's
-  CPU, from the frames kept in memory).
+  frames (vertices, the one-pass grid render, FXAA, yuv420p on the GPU, labels; ``--rgb``:
+  RGB frames, as before), and the encoding (ffmpeg's CPU, from the frames kept in
+  memory).
 
 The command runs these on two cores at once (:class:`festvis.compare.video.VideoProcess`):
 its wall-clock time is about the longer of the video's chain (start-up, curves at
@@ -80,6 +81,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="640x480", help="head size in the grid (WxH)")
     parser.add_argument("--pho", type=Path, default=PHO)
+    parser.add_argument("--rgb", action="store_true",
+                        help="RGB frames converted by ffmpeg (the grid before yuv420p)")
     args = parser.parse_args()
     if not args.pho.is_file():
         raise SystemExit(f"no such .pho: {args.pho}")
@@ -155,7 +158,7 @@ def main() -> int:
         grid = layout(len(specs), cell)
         with part("grid: renderer set-up (context, shaders, texture, normals)"):
             scene = head_scene(head, cell)
-            drawer = GridDrawer(head, scene, len(specs), cols=grid.cols)
+            drawer = GridDrawer(head, scene, len(specs), cols=grid.cols, yuv=not args.rgb)
         alphas = [c.channels(head) for c in video_curves]
         frames: list = []
 
@@ -185,8 +188,10 @@ def main() -> int:
             video_mod.FrameWriter = writer
             drawer.close()
         n = len(frames)
-        with part(f"encoding: {n} frames of {grid.size[0]}x{grid.size[1]}, H.264 + AAC"), \
-                writer(tmp / "v.mp4", fps=25.0, size=grid.size, audio=wav, n_frames=n) as w:
+        with part(f"encoding: {n} frames of {grid.size[0]}x{grid.size[1]} "
+                  f"({drawer.pixel_format}), H.264 + AAC"), \
+                writer(tmp / "v.mp4", fps=25.0, size=grid.size, audio=wav, n_frames=n,
+                       pixel_format=drawer.pixel_format) as w:
             for f in frames:
                 w.append(f, copy=False)
     width = max(len(r[0]) for r in ROWS)

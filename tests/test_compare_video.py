@@ -389,3 +389,35 @@ def test_video_process_error_is_raised_here_and_a_failure_here_ends_it(tmp_path)
         assert video.finish() == []
     frames = _decoded(tmp_path / "v.mp4")
     assert frames.shape[0] == 3
+
+
+def test_yuv_grid_is_the_rgb_grid_converted(head):
+    """The grid in yuv420p (converted on the GPU, put together from the cells' planes)
+    against the RGB grid converted in NumPy: the same within a level, almost everywhere
+    exactly (the GPU pass's rounding); the composition alone is exact."""
+    from festvis.compare.grid import compose, compose_yuv420p, layout, yuv_layout_ok
+    from festvis.compare.video import GridDrawer, head_scene
+    from festvis.render.yuv import rgb_to_yuv420p, yuv420p_planes
+
+    labels = ["a", "b", "c"]
+    grid = layout(3, (96, 72))
+    assert yuv_layout_ok(grid) and not yuv_layout_ok(layout(3, (96, 300)))  # label 25 px
+    scene = head_scene(head, (96, 72))
+    alphas = [_poses(head, 4, seed=s) for s in range(3)]
+    with GridDrawer(head, scene, 3, cols=grid.cols) as rgb, \
+            GridDrawer(head, scene, 3, cols=grid.cols, yuv=True) as yuv:
+        assert (rgb.pixel_format, yuv.pixel_format) == ("rgb24", "yuv420p")
+        for k, (a, b) in enumerate(zip(rgb.cells(alphas, 4), yuv.cells(alphas, 4),
+                                       strict=True)):
+            frame = compose(a, labels, grid, f"p{k}")
+            expected = rgb_to_yuv420p(frame)
+            planes = [yuv420p_planes(rgb_to_yuv420p(c), (96, 72)) for c in a]
+            assert np.array_equal(compose_yuv420p(planes, labels, grid, f"p{k}"), expected)
+            got = compose_yuv420p(b, labels, grid, f"p{k}")
+            diff = np.abs(got.astype(int) - expected.astype(int))
+            assert got.shape == expected.shape and diff.max() <= 1 and (diff > 0).mean() < 1e-3
+    with pytest.raises(ValueError, match="even"):
+        compose_yuv420p(planes, labels, layout(3, (96, 300)))
+    odd = head_scene(head, (98, 72))  # 3 x 98 + 16 = 310 px: not a multiple of 4
+    with GridDrawer(head, odd, 3, cols=3, yuv=True) as drawer:
+        assert drawer.pixel_format == "rgb24"

@@ -117,6 +117,6 @@ def test_profile_compare_prints_every_part(realdata, tmp_path):
                str(realdata / "pho" / "mbrolav_de1_w9.pho"), cwd=tmp_path)
     for part in ("start-up", "SciPy's interpolators", "matplotlib", "MBROLA",
                  "curves: 4 models at 25 frames/s", "kinematic limiter", "plots", "report:",
-                 "renderer set-up", "grid: frames", "encoding: 98 frames of 128x"):
+                 "renderer set-up", "grid: frames", "encoding: 98 frames of 128x", "(yuv420p)"):
         assert part in out, out[-2000:]
     assert re.search(r"on two cores at least [\d.]+ s; the video's chain .* [\d.]+ s", out)

@@ -1,9 +1,11 @@
 """Side-by-side frames: one rendered head per model in a labelled grid.
 
-Pure image composition over uint8 RGB arrays; the rendering and the video
-writing happen elsewhere (:mod:`festvis.compare.video`). Each cell carries the
-model's name in a band at its top; a band under the grid shows the phone being
-spoken, so the heads can be compared at the same sound.
+Pure image composition over uint8 RGB arrays (:func:`compose`) or yuv420p frames
+as the encoder takes them (:func:`compose_yuv420p`, from cells the renderer converted
+on the GPU); the rendering and the video writing happen elsewhere
+(:mod:`festvis.compare.video`). Each cell carries the model's name in a band at its
+top; a band under the grid shows the phone being spoken, so the heads can be
+compared at the same sound.
 """
 
 from __future__ import annotations
@@ -137,3 +139,71 @@ def _band(width: int, height: int, text: str) -> np.ndarray:
     band = _text_band(width, height, text)
     band.setflags(write=False)
     return band
+
+
+def yuv_layout_ok(grid: GridLayout) -> bool:
+    """Whether every cell and band of ``grid`` starts and ends on even rows and columns,
+    so that a yuv420p frame can be put together from the cells' own planes (each 2x2
+    chroma block inside one cell or band)."""
+    return all(v % 2 == 0 for v in (*grid.cell, grid.label_h, grid.footer_h))
+
+
+def compose_yuv420p(cells: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]],
+                    labels: Sequence[str], grid: GridLayout, footer: str = "") -> np.ndarray:
+    """:func:`compose` in yuv420p: the frame as :func:`festvis.render.yuv.rgb_to_yuv420p`
+    of the composed RGB frame gives it, from each cell's (Y, Cb, Cr) planes.
+
+    The bands are converted once (:func:`_background_yuv`, :func:`_band_yuv`); a grid
+    whose sizes are not all even (:func:`yuv_layout_ok`) raises ValueError.
+
+    Returns
+    -------
+    numpy.ndarray
+        (H * 3 // 2, W) uint8 for the grid's (W, H) = ``grid.size``, a fresh array.
+    """
+    from ..render.yuv import yuv420p_planes
+
+    if not yuv_layout_ok(grid):
+        raise ValueError(f"a yuv420p grid needs even cell and band sizes, got {grid}")
+    cw, ch = grid.cell
+    if len(cells) != len(labels):
+        raise ValueError(f"{len(cells)} frames for {len(labels)} labels")
+    for k, planes in enumerate(cells):
+        if tuple(p.shape for p in planes) != ((ch, cw), (ch // 2, cw // 2), (ch // 2, cw // 2)):
+            raise ValueError(f"cell {k}'s planes are {[p.shape for p in planes]}, the grid's "
+                             f"cells are {cw}x{ch}")
+    out = _background_yuv(grid, tuple(labels)).copy()
+    y_plane, cb, cr = yuv420p_planes(out, grid.size)
+    for k, (py, pcb, pcr) in enumerate(cells):
+        r, c = divmod(k, grid.cols)
+        y0 = r * (ch + grid.label_h) + grid.label_h
+        y_plane[y0:y0 + ch, c * cw:(c + 1) * cw] = py
+        cb[y0 // 2:(y0 + ch) // 2, c * cw // 2:(c + 1) * cw // 2] = pcb
+        cr[y0 // 2:(y0 + ch) // 2, c * cw // 2:(c + 1) * cw // 2] = pcr
+    if grid.footer_h:
+        y0 = grid.rows * (ch + grid.label_h)
+        fy, fcb, fcr = _band_yuv(grid.cols * cw, grid.footer_h, footer)
+        w = grid.cols * cw
+        y_plane[y0:y0 + grid.footer_h, :w] = fy
+        cb[y0 // 2:(y0 + grid.footer_h) // 2, :w // 2] = fcb
+        cr[y0 // 2:(y0 + grid.footer_h) // 2, :w // 2] = fcr
+    return out
+
+
+@lru_cache(maxsize=4)
+def _background_yuv(grid: GridLayout, labels: tuple[str, ...]) -> np.ndarray:
+    from ..render.yuv import rgb_to_yuv420p
+
+    out = rgb_to_yuv420p(_background(grid, labels))
+    out.setflags(write=False)
+    return out
+
+
+@cache
+def _band_yuv(width: int, height: int, text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    from ..render.yuv import rgb_to_yuv420p, yuv420p_planes
+
+    planes = yuv420p_planes(rgb_to_yuv420p(_band(width, height, text)), (width, height))
+    for p in planes:
+        p.setflags(write=False)
+    return planes

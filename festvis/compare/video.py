@@ -38,7 +38,7 @@ import numpy as np
 
 from ..progress import progress
 from ..segments import Segment
-from .grid import compose, layout
+from .grid import compose, compose_yuv420p, layout, yuv_layout_ok
 
 #: What the camera frames: the whole head, or the mouth (lips and the skin around them).
 FRAMINGS = ("head", "mouth")
@@ -123,7 +123,7 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     (Path, list of str)
         The written file and notes (audio/segment mismatch, ...).
     """
-    from ..render.video import FrameWriter, plan_timeline, read_audio
+    from ..render.video import FrameWriter, output_kind, plan_timeline, read_audio
 
     notes: list[str] = []
     sound = read_audio(audio) if audio is not None else None
@@ -137,15 +137,19 @@ def write_side_by_side(target: str | os.PathLike[str], model, labels: Sequence[s
     with contextlib.ExitStack() as stack:
         if drawer is None:
             scene = head_scene(model, (int(cell[0]), int(cell[1])), view, framing)
-            drawer = stack.enter_context(GridDrawer(model, scene, len(labels), backend,
-                                                    cols=grid.cols))
+            drawer = stack.enter_context(GridDrawer(
+                model, scene, len(labels), backend, cols=grid.cols,
+                yuv=output_kind(target) == "video"))
         elif drawer.n_cells != len(labels) or drawer.scene.size != grid.cell:
             raise ValueError(f"the drawer draws {drawer.n_cells} heads of "
                              f"{drawer.scene.size}, not {len(labels)} of {grid.cell}")
+        elif drawer.pixel_format == "yuv420p" and output_kind(target) != "video":
+            raise ValueError("a drawer of yuv420p frames draws for a video file only")
         writer = stack.enter_context(FrameWriter(target, fps=fps, size=grid.size, audio=sound,
-                                                 n_frames=n))
+                                                 n_frames=n, pixel_format=drawer.pixel_format))
         cells = stack.enter_context(contextlib.closing(drawer.cells(alphas, n)))
-        frames = (compose(c, labels, grid, phone_at(segments, k / fps))
+        put = compose_yuv420p if drawer.pixel_format == "yuv420p" else compose
+        frames = (put(c, labels, grid, phone_at(segments, k / fps))
                   for k, c in enumerate(cells))
         for frame in progress(frames, total=n, desc="side-by-side", quiet=quiet, unit="frame"):
             writer.append(frame, copy=False)  # compose makes a fresh array
@@ -159,21 +163,34 @@ class GridDrawer:
     With the moderngl backend all heads of a frame are drawn in one pass into one
     framebuffer (:class:`festvis.render.moderngl_backend.GridRenderer`, ``cols``
     cells to a row: one upload and one read-back per frame, FXAA cell by cell); other
-    backends render each head on its own. Making one costs a few tenths of a second
+    backends render each head on its own. With ``yuv`` (for a video) the grid is
+    converted to yuv420p on the GPU where its sizes allow
+    (:func:`festvis.compare.grid.yuv_layout_ok`,
+    :meth:`~festvis.render.moderngl_backend.GridRenderer.grid_formats`):
+    :attr:`pixel_format` says which. Making one costs a few tenths of a second
     (the GL context, shaders, the texture's mipmaps, the normals' quadratic form):
     ``festvis compare``'s video process makes it while the curves are computed.
     """
 
     def __init__(self, model, scene, n_cells: int, backend: str = "moderngl", *,
-                 cols: int = 2) -> None:
+                 cols: int = 2, yuv: bool = False) -> None:
+        import dataclasses
+
         from ..render.animate import mesh_normals
         from ..render.base import create_renderer
 
         self.model, self.scene, self.n_cells = model, scene, int(n_cells)
+        #: what :meth:`cells` yields: "rgb24" images, or "yuv420p" (Y, Cb, Cr) planes
+        self.pixel_format = "rgb24"
         self._normals = mesh_normals(model)  # per frame a quadratic form in alpha
         if backend == "moderngl":
             from ..render.moderngl_backend import GridRenderer
 
+            if yuv and yuv_layout_ok(layout(self.n_cells, scene.size)) and "yuv420p" in \
+                    GridRenderer.grid_formats(scene.size, self.n_cells, cols):
+                # converted on the GPU: ffmpeg takes the frames as they come
+                self.pixel_format = "yuv420p"
+                scene = dataclasses.replace(scene, pixel_format="yuv420p")
             grid = GridRenderer(scene, self.n_cells, cols)
             self._renderer = grid
             self._draw = grid.render_cells
@@ -187,7 +204,8 @@ class GridDrawer:
             self._draw = draw
 
     def cells(self, alphas: Sequence[np.ndarray], n_frames: int) -> Iterator[list[np.ndarray]]:
-        """Each video frame's heads, one (H, W, 3) image per trajectory in ``alphas``.
+        """Each video frame's heads, one (H, W, 3) image per trajectory in ``alphas``
+        (with :attr:`pixel_format` yuv420p: its (Y, Cb, Cr) planes).
 
         With the moderngl backend the images are views into the renderer's read-back
         buffer, valid until the next frame is asked for. Vertices come in one matrix
@@ -241,7 +259,8 @@ class VideoProcess:
     normals) while this process computes the curves at the video's frame rate;
     :meth:`start` hands it those curves, and it renders and encodes the video (ffmpeg,
     a third process) while this one computes the measures, draws the plots and writes
-    the report; :meth:`finish` waits for the video and returns its notes. The process
+    the report; :meth:`finish` waits for the video (a video file: its frames are
+    converted to yuv420p on the GPU where the sizes allow) and returns its notes. The process
     is a fresh interpreter (:class:`festvis.compare.beside.Beside`), not a fork, so no
     GL state is inherited. Without a Python executable to start, :meth:`finish` renders
     the video here. Leaving the ``with`` block by an exception ends the process; the
@@ -334,7 +353,7 @@ def _video_job(head, n_models: int, cell: tuple[int, int], view: str, framing: s
     model = _load_head(head)
     grid = layout(n_models, cell)
     scene = head_scene(model, cell, view, framing)
-    with GridDrawer(model, scene, n_models, backend, cols=grid.cols) as drawer:
+    with GridDrawer(model, scene, n_models, backend, cols=grid.cols, yuv=True) as drawer:
         try:
             job = receive()
         except EOFError:  # this process was told to stop before the curves came

@@ -886,6 +886,10 @@ class GridRenderer(ModernGLRenderer):
 
         if n_cells < 1 or cols < 1 or gutter < 0:
             raise ValueError("a grid needs at least one cell and one column, gutter >= 0")
+        if scene.pixel_format == "yuv420p" and \
+                "yuv420p" not in self.grid_formats(scene.size, n_cells, cols, gutter):
+            raise ValueError(f"no yuv420p grid of {scene.size[0]}x{scene.size[1]} cells "
+                             f"(see GridRenderer.grid_formats)")
         cols = min(cols, n_cells)
         rows = -(-n_cells // cols)
         cw, ch = scene.size
@@ -966,7 +970,21 @@ class GridRenderer(ModernGLRenderer):
         if boxes:
             self._fxaa_passes(boxes)
 
+    @classmethod
+    def grid_formats(cls, cell: tuple[int, int], n_cells: int, cols: int,
+                     gutter: int = 8) -> tuple[str, ...]:
+        """The pixel formats a grid of ``n_cells`` cells of ``cell`` draws itself: yuv420p
+        where the whole frame can be converted on the GPU and every cell's planes are
+        whole 2x2 blocks of it (even cell sizes and gutter)."""
+        cols = min(cols, n_cells)
+        rows = -(-n_cells // cols)
+        size = (cols * cell[0] + (cols - 1) * gutter, rows * cell[1] + (rows - 1) * gutter)
+        even = cell[0] % 2 == 0 and cell[1] % 2 == 0 and gutter % 2 == 0
+        return cls.native_formats(size) if even else ("rgb24",)
+
     def _read(self) -> np.ndarray:
+        if self._yuv is not None:
+            return self._read_yuv()  # the whole grid in yuv420p, the caller's own
         # no copy: the cells are copied out of this buffer by the caller
         self._read_fbo.read_into(self._readback, components=3, alignment=1)
         return self._readback[::-1]
@@ -983,7 +1001,9 @@ class GridRenderer(ModernGLRenderer):
         ``vertices`` and ``normals``: one (V, 3) array per cell, in cm. The views look
         into the renderer's read-back buffer, which the next call overwrites: copy
         what is to be kept. (:meth:`render` of all cells' vertices concatenated gives
-        the whole grid, also as such a view, every cell drawn.)
+        the whole grid, also as such a view, every cell drawn.) With a scene whose
+        ``pixel_format`` is yuv420p (sizes of :meth:`grid_formats`), each cell is its
+        (Y, Cb, Cr) planes instead: views of (H, W), (H/2, W/2) and (H/2, W/2) uint8.
         """
         if len(vertices) != self.n_cells or len(normals) != self.n_cells:
             raise ValueError(f"expected {self.n_cells} vertex and normal arrays, got "
@@ -1006,8 +1026,18 @@ class GridRenderer(ModernGLRenderer):
                                 np.concatenate([nr for _, nr in cells]))
         finally:
             self._selected = None
-        height = self.scene.size[1]
-        views = [frame[height - y - h:height - y, x:x + w] for x, y, w, h in self.viewports]
+        width, height = self.scene.size
+        if frame.ndim == 2:  # yuv420p: every cell's planes (even offsets and sizes)
+            from .yuv import yuv420p_planes
+
+            luma, cb, cr = yuv420p_planes(frame, (width, height))
+            views = [(luma[height - y - h:height - y, x:x + w],
+                      cb[(height - y - h) // 2:(height - y) // 2, x // 2:(x + w) // 2],
+                      cr[(height - y - h) // 2:(height - y) // 2, x // 2:(x + w) // 2])
+                     for x, y, w, h in self.viewports]
+        else:
+            views = [frame[height - y - h:height - y, x:x + w]
+                     for x, y, w, h in self.viewports]
         return [views[i] for i in source]
 
 
