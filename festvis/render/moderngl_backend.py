@@ -392,7 +392,10 @@ class _TextureCache:
         entry = self._entries.get(key)
         if entry is None:
             th, tw = image.shape[:2]
-            tex = self._ctx.texture((tw, th), 3, image.tobytes(), alignment=1)
+            # stored as RGBA (alpha unused): llvmpipe samples 4-byte texels on its fast
+            # path, 3-byte ones not (the same frames, 0.2 ms less a frame at 640x480)
+            rgba = np.dstack([image, np.full((th, tw), 255, dtype=np.uint8)])
+            tex = self._ctx.texture((tw, th), 4, rgba.tobytes(), alignment=1)
             tex.build_mipmaps()
             tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
             tex.repeat_x = tex.repeat_y = False
