@@ -6,37 +6,40 @@ plan the timeline (frames against segments and audio, see
 turn each frame's six parameters into render vertices (one matrix product), render
 them, and stream the frames to the writer, which muxes in the audio.
 
-Where a frame's time goes (bundled MakeHuman head, 5,020 vertices / 9,888 triangles,
-head and shoulders, 640x480, FXAA, Mesa llvmpipe 22.3 on 2 cores; CPU time of each GL
-step timed alone with ``glFinish`` on a shared machine (load 2-8), so +-1 ms; issue 16):
+Where a frame's time goes (bundled MakeHuman head, 5,138 vertices / 10,112 triangles,
+head and shoulders, 640x480, FXAA, Mesa llvmpipe 22.3 on 2 cores, one raster thread;
+CPU time of each GL step alone with ``glFinish``, the minimum of 5 x 100 repetitions on
+a shared machine, so +-0.5 ms; issue 16):
 
 * vertices (``einsum``, no BLAS threads) and normals (a quadratic form in alpha) on the
-  CPU: 0.4-0.6 ms (a vertex shader would save part of that; it was left);
-* llvmpipe's vertex processing, triangle set-up, rasterization and clear: 3.8 ms
-  (overdraw is small: 106,000 fragments shaded for 97,000 mesh pixels, so drawing front
-  to back would save under 10 % of the fragments);
-* fragments: 5.9 ms with ``pow`` for the texture's sRGB decode (1.3 ms) and the output
-  gamma (1.4 ms), about 3.5 ms with the polynomials used now; trilinear filtering costs
-  1 ms over bilinear but was kept (bilinear changes 2.5 % of the pixels, by up to 84
-  levels, where the texture is minified);
+  CPU: 0.06 + 0.22 ms, FXAA's bands 0.32 ms (a vertex shader would save little);
+* the draw, 8.9 ms: clear 0.3 ms, triangle set-up 1 ms (of 10,112 triangles 6,869 face
+  the camera, median 10 px), rasterization and depth 2.6 ms (front-facing area 215,000
+  px for 97,000 visible: the mouth's inside, the teeth and the eyeballs; shading
+  overdraw is under 10 %), the texture's trilinear filtering 2.5 ms, the shading 2.4 ms
+  (the sRGB decode and gamma as polynomials; with ``pow`` 1.6 ms more); the torso below
+  the neck is 1.8 ms of it. Trilinear was kept: filtering from the nearest mipmap
+  changes 0.8 % of the pixels by up to 44 levels. The texture is stored as RGBA, which
+  llvmpipe samples on its fast path (0.2 ms less than RGB);
 * FXAA: 8 ms as one pass (its branch runs both sides on llvmpipe), 3.5 ms as the two
-  passes of :mod:`~festvis.render.moderngl_backend` over the whole frame, about 2 ms in
-  the bands around the mesh (44 % of the frame); 4x multisampling instead: about 15 ms
-  more;
-* read-back as RGB and the row flip: 0.55 ms (RGBA would read in 0.06 ms, but dropping
-  the alpha in NumPy costs 5 ms);
+  passes of :mod:`~festvis.render.moderngl_backend` over the whole frame, 2-2.5 ms in
+  the bands around the mesh (46 % of the frame): the edge marks 1.3 ms, the blend 0.4 ms;
+  4x multisampling instead: about 15 ms more;
+* read-back: RGB 0.51 ms (llvmpipe converts from RGBA on the CPU), or the yuv420p
+  conversion pass with its read-back 0.81 ms (:mod:`festvis.render.yuv`);
 * llvmpipe's own raster threads: 0.5-2.7 ms a frame of hand-over (19.8 ms a frame with
   two, 17.1 ms with none, before the shader work), which is why helper processes draw on
   one thread each (:mod:`~festvis.render.parallel`);
-* ffmpeg: 3.3-4.4 ms (x264 ``veryfast`` with one thread or x264's own choice alike; the
-  RGB to yuv420p conversion about 1 ms: yuv420p input took 2.4 ms; ``superfast`` saves
-  0.4 ms but writes 3 times larger files, ``ultrafast`` 5.5 times).
+* ffmpeg: 5.3 ms with RGB frames and x264 ``veryfast`` (1.3 ms of it swscale's RGB to
+  yuv420p), 3.1 ms now: yuv420p frames from the GPU and x264's sub-pixel refinement 1
+  instead of 2 (:class:`~festvis.render.video.EncoderSettings`; files 10 % larger at the
+  same fidelity). ``superfast`` would save 0.4 ms more but writes 3 times larger files,
+  ``ultrafast`` 5.5 times.
 
 Rendering and encoding overlap: the writer hands frames to ffmpeg on its own thread
 (:class:`~festvis.render.video.FrameWriter`); a long video on idle cores is also drawn
 by helper processes, so that the cores are busy for the whole video; the end-to-end
-rate is then bound by the sum of the CPU times, about 14-16 ms a frame, on the cores
-together.
+rate is then bound by the sum of the CPU times on the cores together.
 """
 
 from __future__ import annotations
