@@ -6,7 +6,8 @@ process, set up as a pool worker is (one BLAS thread, llvmpipe drawing on this
 thread), and charges the CPU time of this process and of the children it waited for
 (espeak-ng, ffmpeg) to the stage running at the time:
 
-- ``tts``: the built-in TTS (espeak-ng worker process) and reading the utterance;
+- ``tts``: the built-in TTS and reading the utterance (the espeak-ng server's CPU,
+  counted when it ends after the last item, is spread evenly over the items);
 - ``soundtrack``: the WAV, with speech-shaped noise on every fourth item;
 - ``curves``: the coarticulation model and its post-steps, ``of which limiter``: the
   kinematic limiter (:func:`festvis.coarticulation.kinematics.limit_kinematics`);
@@ -93,6 +94,7 @@ def main() -> int:
     from festvis.batch.manifest import read_manifest
     from festvis.coarticulation import kinematics
     from festvis.render import animate
+    from festvis.tts import _espeak_server
 
     executors._init_worker()
     executors.pin_blas_threads()
@@ -123,6 +125,14 @@ def main() -> int:
             spent = dict(meter.spent)
             spent["other"] = total - sum(v for k, v in spent.items() if k != "of which limiter")
             runs.append((total, rec["frames"], time.perf_counter() - t0, spent))
+    # the espeak-ng server's CPU (its forked syntheses) counts when it ends: spread it
+    # over the items, whose syntheses it made
+    c0 = cpu()
+    _espeak_server.stop()
+    server = (cpu() - c0) / len(runs)
+    for run in runs:
+        run[3]["tts"] = run[3].get("tts", 0.0) + server
+    runs = [(total + server, frames, wall, spent) for total, frames, wall, spent in runs]
     load = "{:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
     print(f"per-item CPU of {args.items} batch items ({args.size}, 25 frames/s, built-in TTS, "
           f"1 in 4 with speech-shaped noise), as a pool worker makes them; load average {load}; "
