@@ -143,3 +143,35 @@ def test_limit_sequence_still_limits():
     y = limit_sequence(x, t, 250.0, 10_000.0, np.where(t < 0.2, 1e4, 1.0))
     assert np.allclose(y[t < 0.2], 0.0, atol=1e-6)
     assert np.abs(np.diff(y)).max() <= 2.5 + 1e-6
+
+
+def test_the_binding_loads_without_scipy_optimize_and_shares_with_it():
+    """In a fresh interpreter the limiter solves without importing scipy.optimize (0.3 s
+    of every render); importing SciPy's optimizers afterwards uses the same binding
+    module, and linprog then gives the limiter's solutions."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import numpy as np
+from festvis.coarticulation import _highs
+from festvis.coarticulation.kinematics import limit_sequence, window_lp
+t = np.arange(60) / 100.0
+x = np.where(t < 0.3, 0.0, 12.0)
+y = limit_sequence(x, t, 250.0, 10_000.0)
+assert np.abs(np.diff(y)).max() <= 2.5 + 1e-6
+print("optimize imported:", "scipy.optimize" in sys.modules)
+core = sys.modules[_highs.BINDING]
+import scipy.optimize
+import scipy.optimize._highspy._core as again
+from scipy.interpolate import CubicSpline  # imports scipy.optimize's solvers too
+print("same module:", again is core)
+lp = window_lp(x, t, 250.0, 10_000.0, np.ones(60), [0, 1])
+print("same solution:", np.array_equal(_highs.solve_lp(lp), _highs.solve_lp(lp, use_binding=False)))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split("\n")[:3] == ["optimize imported: False", "same module: True",
+                                           "same solution: True"]

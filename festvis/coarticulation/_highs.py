@@ -10,7 +10,8 @@ same model (the CSC matrix, bounds and options that ``linprog(method="highs")`` 
 it), so the solution is the same to the bit, at about half the cost.
 
 SciPy does not export its HiGHS binding (``scipy.optimize._highspy._core``, present
-since SciPy 1.15). Where it is missing or differs, :func:`solve_lp` falls back to
+since SciPy 1.15; see :func:`_binding` for how it is loaded without the 0.3 s of
+``scipy.optimize``). Where it is missing or differs, :func:`solve_lp` falls back to
 ``linprog`` on the same LP; ``tests/test_kinematics_solver.py`` checks that both give
 identical solutions, so a SciPy that changes the binding is caught by the tests, not
 by the users.
@@ -18,8 +19,10 @@ by the users.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -55,15 +58,59 @@ class SparseLP:
         return len(self.upper), len(self.cost)
 
 
+#: The binding's module name inside SciPy.
+BINDING = "scipy.optimize._highspy._core"
+_NEEDED = ("HighsLp", "_Highs", "HighsOptions", "MatrixFormat", "HighsModelStatus")
+
+
 @lru_cache(maxsize=1)
 def _binding():
-    """SciPy's HiGHS binding, or ``None`` where this SciPy has none (then: linprog)."""
+    """SciPy's HiGHS binding, or ``None`` where this SciPy has none (then: linprog).
+
+    Importing it the ordinary way runs ``scipy.optimize``'s ``__init__`` first, which
+    imports most of SciPy's optimizers and ``scipy.special``: about 0.3 s of every
+    ``festvis render``, ``say`` and batch worker, where the extension itself loads in
+    10 ms. So it is loaded from its file under its own name (:func:`_load_alone`) and
+    entered in ``sys.modules``, where a later ``import scipy.optimize`` finds and uses
+    the same module (a test imports SciPy's optimizers after it and runs linprog).
+    Where that fails, the ordinary import.
+    """
+    core = sys.modules.get(BINDING) or _load_alone()
+    if core is None:
+        try:
+            from scipy.optimize._highspy import _core as core
+        except ImportError:  # pragma: no cover - SciPy < 1.15
+            return None
+    return core if all(hasattr(core, name) for name in _NEEDED) else None
+
+
+def _load_alone():
+    """The binding's extension module, loaded from its file without its parent packages
+    (``None`` if it is not there or does not load)."""
+    import importlib.machinery
+    import importlib.util
+
     try:
-        from scipy.optimize._highspy import _core
-    except ImportError:  # pragma: no cover - SciPy < 1.15
+        import scipy
+    except ImportError:  # pragma: no cover - scipy is a dependency
         return None
-    needed = ("HighsLp", "_Highs", "HighsOptions", "MatrixFormat", "HighsModelStatus")
-    return _core if all(hasattr(_core, name) for name in needed) else None
+    folder = Path(scipy.__file__).parent / "optimize" / "_highspy"
+    files = [folder / f"_core{suffix}" for suffix in importlib.machinery.EXTENSION_SUFFIXES]
+    path = next((f for f in files if f.is_file()), None)
+    if path is None:
+        return None
+    loader = importlib.machinery.ExtensionFileLoader(BINDING, str(path))
+    spec = importlib.util.spec_from_file_location(BINDING, str(path), loader=loader)
+    if spec is None:  # pragma: no cover - a file the machinery does not take
+        return None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[BINDING] = module
+    try:
+        loader.exec_module(module)
+    except Exception:  # pragma: no cover - then the ordinary import
+        sys.modules.pop(BINDING, None)
+        return None
+    return module
 
 
 def solve_lp(lp: SparseLP, *, use_binding: bool = True) -> np.ndarray | None:
