@@ -11,20 +11,22 @@ the video lasts as long as the longer of the segmentation and the audio.
 Where the time of ``festvis compare`` goes (issue 16; ``scripts/profile_compare.py``
 takes the command apart, ``scripts/bench_compare_video.py`` times it whole; four models,
 3.9 s of speech, 98 frames, heads at 640x480, a 1280x1080 grid; CPU seconds on the
-2-core machine at a load of about 4.5, 2026-12-17): start-up 0.13; imports 0.27 (the
-readers, the model, compare), SciPy's interpolators 0.42 (the spline and pchip
-models), matplotlib 0.35, moderngl and the renderer 0.05; the input and MBROLA 0.08;
-the curves at 25 frames/s 0.19, at 100 with the measures and the analysis 0.40 (the
-kinematic limiter 0.34 of the two); the plots 1.7; the other report files 0.18; the
-renderer's set-up 0.32; the frames 5.3 (llvmpipe drawing 348 of the 392 heads, about
-12 ms each: 6.6 the mesh, 4.6 FXAA, a frame's clear and read-back 4.5; the other 44
-are unchanged since the last frame or the same pose as another model's) and their
-encoding 2.0 (ffmpeg, x264 ``veryfast``). Of these 11.6 s, the video's chain is 6.4:
-start-up, imports, input, the video's curves, then the frames. So the command runs
-the video in a second process (:class:`VideoProcess`), started first: it sets up its
-renderer while this one computes the curves at the video's frame rate, renders from
-them while this one computes the measures, draws the plots and writes the report,
-and llvmpipe's raster threads take what the other core leaves.
+2-core machine at a load of 3 to 4.5, 2026-12-17, so within some 20 %): start-up 0.13-0.22;
+imports 0.27-0.39 (the readers, the model, compare), SciPy's interpolators 0.42-0.59
+(the spline and pchip models), matplotlib 0.35-0.38, moderngl and the renderer 0.05;
+the input and MBROLA 0.08-0.11; the curves at 25 frames/s 0.19, at 100 with the
+measures and the analysis 0.40-0.48 (the kinematic limiter 0.34-0.38 of the two); the
+plots 1.7-2.3; the other report files 0.17; the renderer's set-up 0.32-0.36; the frames
+5.3-5.7 (llvmpipe drawing 348 of the 392 heads, about 15 ms each: 7.9 the mesh into
+two targets, 4.0 FXAA, a frame's clear 1.1 and its conversion to yuv420p and read-back
+1.7; the other 44 heads are unchanged since the last frame or the same pose as another
+model's) and their encoding 1.1-1.2 (ffmpeg, x264 ``veryfast``, subme 1, taking the
+yuv420p frames as they come; 1.8-2.1 given RGB). Of these 11 s, the video's chain is
+about 6.5: start-up, imports, input, the video's curves, then the frames. So the
+command runs the video in a second process (:class:`VideoProcess`), started first: it
+sets up its renderer while this one computes the curves at the video's frame rate,
+renders from them while this one computes the measures, draws the plots and writes the
+report, and llvmpipe's raster threads take what the other core leaves.
 """
 
 from __future__ import annotations
