@@ -183,6 +183,35 @@ def model_curves(utt: Utterance, head, specs: Sequence[ModelSpec], *,
                            fps=fps, params=spec.params or None) for spec in specs]
 
 
+def _reference_notes(reference: Reference | None, utt: Utterance, fps: float) -> list[str]:
+    """What the report says about a reference that misses (part of) the utterance."""
+    if reference is None:
+        return []
+    if not reference_mask(reference, utt.duration).any():
+        return [f"the reference {reference.source} has no frame within the utterance "
+                f"(0 .. {utt.duration:.3f} s); no agreement figures"]
+    if reference.times[-1] < utt.duration - 1.0 / fps or reference.times[0] > 1.0 / fps:
+        return [f"the reference covers {reference.times[0]:.3f} .. "
+                f"{reference.times[-1]:.3f} s of the {utt.duration:.3f} s utterance"]
+    return []
+
+
+def _curves_pair(utt: Utterance, head, spec: ModelSpec, viseme_map, fps: float,
+                 analysis_fps: float, given=None) -> tuple[Any, Any]:
+    """A model's curves at ``analysis_fps`` and at ``fps`` (the same object when the rates
+    agree); ``given``: its curves at ``fps``, already computed."""
+    from ..api import compute_curves
+
+    def at(rate):
+        return compute_curves(utt, head=head, viseme_map=viseme_map, coarticulation=spec.name,
+                              fps=rate, params=spec.params or None)
+
+    if float(fps) == float(analysis_fps):
+        curves = given if given is not None else at(analysis_fps)
+        return curves, curves
+    return at(analysis_fps), (given if given is not None else at(fps))
+
+
 def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str = "default",
             fps: float = 25.0, analysis_fps: float = 100.0, reference: Reference | None = None,
             thresholds: Thresholds | None = None,
@@ -214,7 +243,6 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
         The models' curves at ``fps``, already computed (:func:`model_curves`, same
         utterance, head and viseme map), or None to compute them here.
     """
-    from ..api import compute_curves
     from ..frames import check_fps
     from ..model.measures import measure_alpha
     from ..phonesets import features
@@ -225,39 +253,20 @@ def compare(utt: Utterance, head, specs: Sequence[ModelSpec], *, viseme_map: str
     corpus_alpha = np.asarray(head.viseme_alpha, dtype=float)
     corpus_measures = measure_alpha(head, corpus_alpha)
     rest = _scalar_measures(head, head.alpha_of("_"))
-    notes: list[str] = list(utt.notes)
-    if reference is not None:
-        if not reference_mask(reference, utt.duration).any():
-            notes.append(f"the reference {reference.source} has no frame within the utterance "
-                         f"(0 .. {utt.duration:.3f} s); no agreement figures")
-        elif (reference.times[-1] < utt.duration - 1.0 / fps
-              or reference.times[0] > 1.0 / fps):
-            notes.append(f"the reference covers {reference.times[0]:.3f} .. "
-                         f"{reference.times[-1]:.3f} s of the {utt.duration:.3f} s utterance")
+    notes = list(utt.notes) + _reference_notes(reference, utt, fps)
     ref_targets = (reference_targets(utt, head, viseme_map, reference, fps)
                    if reference is not None else [])
     if video_curves is not None and len(video_curves) != len(specs):
         raise ValueError(f"{len(video_curves)} video curves for {len(specs)} models")
-    same_rate = float(fps) == float(analysis_fps)
     runs: list[ModelRun] = []
     vowel_targets: list[tuple[int, dict[str, float]]] | None = None
     for j, spec in enumerate(specs):
-        given = None if video_curves is None else video_curves[j]
-        if same_rate and given is not None:
-            curves = given
-        else:
-            curves = compute_curves(utt, head=head, viseme_map=viseme_map,
-                                    coarticulation=spec.name, fps=analysis_fps,
-                                    params=spec.params or None)
+        curves, at_fps = _curves_pair(utt, head, spec, viseme_map, fps, analysis_fps,
+                                      None if video_curves is None else video_curves[j])
         measures = {k: np.asarray(v, dtype=float)
                     for k, v in measure_alpha(head, curves.alpha).items()}
-        if same_rate:
-            at_fps, video = curves, None
-        else:
-            at_fps = given if given is not None else compute_curves(
-                utt, head=head, viseme_map=viseme_map, coarticulation=spec.name, fps=fps,
-                params=spec.params or None)
-            video = (at_fps.times, at_fps.alpha, measure_alpha(head, at_fps.alpha))
+        video = (None if at_fps is curves
+                 else (at_fps.times, at_fps.alpha, measure_alpha(head, at_fps.alpha)))
         if vowel_targets is None:
             vowel_targets = [(t.segment, _scalar_measures(head, t.alpha))
                              for t in curves.targets if t.role in VOWEL_ROLES]

@@ -224,14 +224,9 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
         specs, figures = _plot_specs(comp, tmp / "plots", sound)
         files += ["plots/parameters.png", "plots/parameters.svg", "plots/measures.png",
                   "plots/measures.svg"]
-        if video and video_process is not None:
-            draw_plots(specs)  # here, while the other process renders
-            notes = list(comp.notes) + video_process.finish()
-            shutil.move(video_process.target, tmp / VIDEO_NAME)
-        else:
-            notes = list(comp.notes) + _plots_and_video(
-                comp, tmp, specs, sound, video=video, beside=beside, cell=cell, view=view,
-                framing=framing, backend=backend, quiet=quiet)
+        notes = list(comp.notes) + _plots_and_video(
+            comp, tmp, specs, sound, video=video, beside=beside, cell=cell, view=view,
+            framing=framing, backend=backend, quiet=quiet, video_process=video_process)
         video_src = VIDEO_NAME if video else None
         if video:
             files.append(VIDEO_NAME)
@@ -256,12 +251,20 @@ def write_report(comp: Comparison, out_dir: str | os.PathLike[str], *, video: bo
 
 def _plots_and_video(comp: Comparison, tmp: Path, specs: list, sound, *, video: bool,
                      beside: Beside | None, cell: tuple[int, int], view: str, framing: str,
-                     backend: str, quiet: bool) -> list[str]:
+                     backend: str, quiet: bool,
+                     video_process: VideoProcess | None = None) -> list[str]:
     """Draw the plots and, with ``video``, render the video into ``tmp``; the video's notes.
 
     The plots are drawn in a second process while this one renders the video (on two
     cores the two take about as long as the video alone): ``beside``, or one started here.
+    With ``video_process`` (rendering already) the plots are drawn here meanwhile, and
+    its video is moved into ``tmp``.
     """
+    if video and video_process is not None:
+        draw_plots(specs)  # here, while the other process renders
+        notes = video_process.finish()
+        shutil.move(video_process.target, tmp / VIDEO_NAME)
+        return list(notes)
     notes: list[str] = []
     with contextlib.ExitStack() as stack:
         if beside is None:
