@@ -589,18 +589,8 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
     kind = output_kind(out)
     notes: list[str] = []
     _check_transparent(options, kind, out)
-    decoded = None
-    if audio is not None:
-        if kind == "video":
-            decoded = audio if isinstance(audio, Audio) else read_audio(audio)
-        else:
-            notes.append(f"{kind.upper()} output has no sound; the audio is not written")
     seg_end = len(alpha) / fps if segments_end is None else float(segments_end)
-    timeline = plan_timeline(seg_end, fps, None if decoded is None else decoded.duration)
-    message = timeline.describe_mismatch()
-    if message:
-        notes.append(message)
-        warnings.warn(message, TimelineWarning, stacklevel=2)
+    decoded, timeline = _sound_and_timeline(audio, kind, seg_end, fps, notes)
     frames_alpha, blink, decoded, timeline = _frame_rows(alpha, options, timeline, decoded,
                                                          start, end, notes)
     pixel_format = pixel_format or encoder_pixel_format(options, kind)
@@ -612,6 +602,24 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
             writer.append(frame, copy=False)  # a fresh array of the renderer's
     notes.extend(n for n in writer.notes if n not in notes)
     return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)
+
+
+def _sound_and_timeline(audio, kind: str, segments_end: float, fps: float,
+                        notes: list[str]) -> tuple[Audio | None, Timeline]:
+    """The decoded soundtrack of a video (None for other outputs, with a note) and the
+    timeline of segments against it; a mismatch is noted and warned about."""
+    decoded = None
+    if audio is not None:
+        if kind == "video":
+            decoded = audio if isinstance(audio, Audio) else read_audio(audio)
+        else:
+            notes.append(f"{kind.upper()} output has no sound; the audio is not written")
+    timeline = plan_timeline(segments_end, fps, None if decoded is None else decoded.duration)
+    message = timeline.describe_mismatch()
+    if message:
+        notes.append(message)
+        warnings.warn(message, TimelineWarning, stacklevel=3)
+    return decoded, timeline
 
 
 def encoder_pixel_format(options: RenderOptions, kind: str) -> str:
