@@ -306,3 +306,16 @@ def _samples_in_child(text: str) -> np.ndarray:
     out = synthesize_events(text).samples
     assert server.proc is not inherited and server.owner == __import__("os").getpid()
     return out
+
+
+def test_a_voice_variant_sounds_the_same_in_another_second():
+    """espeak-ng seeds the noise of its voice variants (de+f3: breath) with the clock at
+    initialization; festvis fixes the seed, so the same text gives the same samples
+    whenever it is said (before, two one-shot workers 1.2 s apart differed from the first
+    sample on)."""
+    import time
+
+    first = _samples(_one_shot("Mama baut eine Mauer", "de+f3", 175, 50))
+    time.sleep(1.1)
+    again = _samples(_one_shot("Mama baut eine Mauer", "de+f3", 175, 50))
+    assert len(first) > 10_000 and np.array_equal(first, again)

@@ -38,6 +38,8 @@ POS_CHARACTER = 1
 ESPEAK_CHARS_UTF8 = 1  # espeakCHARS_UTF8
 ESPEAK_ENDPAUSE = 0x1000  # espeakENDPAUSE
 ESPEAK_INITIALIZE_PHONEME_EVENTS = 0x0001  # espeakINITIALIZE_PHONEME_EVENTS
+#: espeak-ng's random seed (espeak_ng_SetRandSeed), fixed for reproducible audio
+RAND_SEED = 1
 ESPEAK_INITIALIZE_DONT_EXIT = 0x8000  # espeakINITIALIZE_DONT_EXIT
 EVENT_LIST_TERMINATED = 0
 EVENT_WORD = 1
@@ -119,6 +121,14 @@ def load_library(library: str | None = None, data: str | None = None):
     if rate <= 0:
         raise EspeakError("tool", f"espeak-ng failed to initialize with its data at "
                                     f"{data_path}")
+    # espeak_Initialize seeds espeak-ng's noise generator (the breath and jitter of the
+    # voice variants such as de+f3) with the clock: a fixed seed makes the same text give
+    # the same audio whatever second it is said in
+    seed = getattr(lib, "espeak_ng_SetRandSeed", None)
+    if seed is not None:
+        seed.argtypes = [ctypes.c_long]
+        seed.restype = None
+        seed(RAND_SEED)
     return lib, rate
 
 
