@@ -249,15 +249,6 @@ void main() {
 }
 """
 
-#: FXAA, pass 1 where the draw wrote the frame into the output already (``COPY_OUT``):
-#: the edge marks alone, into a framebuffer with no colour.
-FXAA_MARK_DEPTH = FXAA_VERTEX, "#version 330\n" + FXAA_LUMA_GLSL + """
-void main() {
-    fxaa_luma();
-    gl_FragDepth = (l_max - l_min < 1.0 / 32.0) ? 1.0 : 0.0;
-}
-"""
-
 #: FXAA, pass 2: the blend along the edge, drawn at depth 0.5 with the depth test
 #: "greater", so only at the edge pixels of pass 1. The depth test comes before the
 #: shader (early z), so llvmpipe skips the flat blocks of pixels altogether; in one
@@ -536,13 +527,12 @@ class ModernGLRenderer(BaseRenderer):
         if scene.fxaa:
             self._fxaa_mark, self._fxaa_smooth = (
                 self._fxaa_pass(shaders, depth, width, height)
-                for shaders, depth in ((FXAA_MARK_DEPTH if self._copy_out else FXAA_MARK, 0.0),
-                                       (FXAA_SMOOTH, 0.0)))
+                for shaders, depth in ((FXAA_MARK, 0.0), (FXAA_SMOOTH, 0.0)))
             marks = renderbuffer(depth=True)
             self._read_fbo = ctx.framebuffer(color_attachments=[final], depth_attachment=marks)
             self._read_fbo.use()
             ctx.clear(*(float(c) for c in scene.background), 1.0, depth=1.0)
-            if self._copy_out:
+            if self._copy_out:  # pass 1's marks alone: its colour has nowhere to go
                 self._mark_fbo = ctx.framebuffer(depth_attachment=marks)
             self._fxaa_rect = None
         else:
@@ -679,19 +669,21 @@ class ModernGLRenderer(BaseRenderer):
     def _read_yuv(self) -> np.ndarray:
         """Convert the finished frame to yuv420p on the GPU and read it back: the
         caller's own (H * 3 // 2, W) array (:mod:`festvis.render.yuv`)."""
+        from .yuv import yuv420p_planes
+
         ctx = self._ctx
         convert, fbo, rows = self._yuv
-        width, height = self.scene.size
         frame = np.empty(self.scene.frame_shape, dtype=np.uint8)
+        luma, cb, cr = yuv420p_planes(frame, self.scene.size)  # contiguous views
         self._final_tex.use(2)
         ctx.disable(ctx.DEPTH_TEST)
         fbo.use()
         convert.render(vertices=3)
         for k in (0, 1):  # the even and the odd rows of Y
             fbo.read_into(rows[k], components=4, attachment=k, alignment=1)
-            frame[k:height:2] = rows[k]
-        for k, offset in ((2, width * height), (3, width * height * 5 // 4)):  # Cb, Cr
-            fbo.read_into(frame, components=2, attachment=k, alignment=1, write_offset=offset)
+            luma[k::2] = rows[k]
+        fbo.read_into(cb, components=2, attachment=2, alignment=1)
+        fbo.read_into(cr, components=2, attachment=3, alignment=1)
         return frame
 
     def _fxaa(self, vertices: np.ndarray) -> None:

@@ -52,7 +52,7 @@ from ..frames import check_fps, fps_fraction
 from ..frames import n_frames as frame_count
 from ..options import video_size_problem
 from ..wav import read_pcm16, write_wav
-from .yuv import frame_shape
+from .yuv import PIXEL_FORMATS, frame_shape
 
 VIDEO_SUFFIXES = (".mp4", ".m4v", ".mov", ".mkv", ".webm")
 #: Suffixes written as VP9 + Opus instead of H.264 + AAC.
@@ -362,7 +362,7 @@ class FrameWriter:
             raise UsageError(f"unknown output kind {self.kind!r}; expected one of {KINDS}")
         self.fps = check_fps(fps)
         self.size = (int(size[0]), int(size[1]))
-        if pixel_format not in ("rgb24", "yuv420p") or (
+        if pixel_format not in PIXEL_FORMATS or (
                 pixel_format == "yuv420p" and (self.kind != "video" or self.alpha)):
             raise ValueError(f"pixel format {pixel_format!r}: yuv420p frames go to a video "
                              "without alpha only; else rgb24")

@@ -75,14 +75,11 @@ def rgb_to_yuv420p(frame: np.ndarray) -> np.ndarray:
         raise ValueError(f"expected an (H, W, 3) uint8 frame with even H and W, got "
                          f"{rgb.shape} {rgb.dtype}")
     out = np.empty(yuv420p_shape((width, height)), dtype=np.uint8)
-    y = Y_OFFSET + rgb @ Y_RGB
-    out[:height] = np.clip(np.rint(y), 0, 255)
+    luma, cb, cr = yuv420p_planes(out, (width, height))
+    luma[:] = np.clip(np.rint(Y_OFFSET + rgb @ Y_RGB), 0, 255)
     block = rgb.reshape(height // 2, 2, width // 2, 2, 3).mean(axis=(1, 3))
-    quarter = height * width // 4
-    for k, weights in enumerate((CB_RGB, CR_RGB)):
-        plane = np.clip(np.rint(C_OFFSET + block @ weights), 0, 255).astype(np.uint8)
-        out.reshape(-1)[height * width + k * quarter:height * width + (k + 1) * quarter] = \
-            plane.reshape(-1)
+    for plane, weights in ((cb, CB_RGB), (cr, CR_RGB)):
+        plane[:] = np.clip(np.rint(C_OFFSET + block @ weights), 0, 255)
     return out
 
 
