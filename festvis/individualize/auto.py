@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ModelError
+from ..model.generic.ramps import smoothstep
 from .facemesh import FaceMesh, find_face_mesh
 from .landmarks import KnownDistance, Landmarks, ViewLandmarks
 from .projections import neutral_points, project, rest_alpha
@@ -950,8 +951,7 @@ def face_area_photo(photo: np.ndarray, mesh: FaceMesh) -> tuple[np.ndarray, np.n
     # distance inside the outline, px -> weight rising from 0 at the outline to 1
     depth = ndimage.distance_transform_edt(inside)
     band = max(2.0, 0.06 * width)
-    weight = np.clip(depth / band, 0.0, 1.0)
-    weight = weight * weight * (3.0 - 2.0 * weight)  # smoothstep
+    weight = smoothstep(depth / band)
     skin = skin_colour(img, mesh)
     out = weight[:, :, None] * img + (1.0 - weight[:, :, None]) * skin
     return np.clip(np.rint(out), 0, 255).astype(np.uint8), weight

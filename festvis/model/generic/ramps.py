@@ -1,4 +1,5 @@
-"""The smooth ramp that the generic head's fades share (texture, tongue rig, lids).
+"""The smooth ramp that the generic head's fades share (texture, tongue rig, lids), and the
+automatic individualization's blend of the photo into the skin colour.
 
 Where a displacement or a colour fades out over a band (the tongue tip's reach, the lids'
 pull below the brows, a tooth's enamel into its gum), festvis uses the cubic Hermite
