@@ -125,12 +125,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         group = getattr(args, "_group_parser", parser)
         group.print_help()
         return 2
-    from .fileio import command_scope
+    from .fileio import check_stop, command_scope
 
     previous = _terminate_as_interrupt()
     try:
         with command_scope():
-            return int(run(args) or 0)
+            status = int(run(args) or 0)
+            check_stop()  # a signal whose interrupt was lost: the command still stops
+            return status
     except FestvisError as exc:
         if args.debug:
             raise
@@ -160,7 +162,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         remove_my_temporaries()
         if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGTERM, previous[0])
+            signal.signal(signal.SIGINT, previous[1])
+            sys.unraisablehook = previous[2]
 
 
 #: OS errors that are the machine's state, reported as one line like a FestvisError.
@@ -172,17 +176,38 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: unwinds like Ctrl-C, so every temporary is removed on the way out."""
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated()
+def _on_signal(signum: int, frame: object) -> None:
+    """SIGTERM and SIGINT: stop the command (:class:`Terminated`, ``KeyboardInterrupt``),
+    also where Python drops the exception (:func:`festvis.fileio.request_stop`)."""
+    from .fileio import request_stop
+
+    kind = Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+    request_stop(kind)
+    raise kind()
+
+
+def _quiet_lost_interrupt(previous):
+    """``sys.unraisablehook`` while a command runs: an interrupt that a signal handler
+    raised where Python had to drop it is not a traceback for the user (the command
+    stops all the same, :func:`festvis.fileio.check_stop`); anything else goes to
+    ``previous``."""
+    def hook(hook_args) -> None:
+        if not isinstance(hook_args.exc_value, KeyboardInterrupt):
+            previous(hook_args)
+    return hook
 
 
 def _terminate_as_interrupt():
-    """Make SIGTERM clean up as SIGINT does (main thread only); return the old handler."""
+    """Make SIGTERM clean up as SIGINT does, and neither be lost (main thread only);
+    return the old handlers and unraisable hook."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         return None
-    return signal.signal(signal.SIGTERM, _on_sigterm)
+    previous = (signal.signal(signal.SIGTERM, _on_signal),
+                signal.signal(signal.SIGINT, _on_signal), sys.unraisablehook)
+    sys.unraisablehook = _quiet_lost_interrupt(previous[2])
+    return previous
 
 
 if __name__ == "__main__":  # pragma: no cover

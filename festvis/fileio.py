@@ -59,6 +59,8 @@ IMAGE_MAX_PIXELS = 64_000_000
 
 #: (st_dev, st_ino) -> name of every input read while a command runs (None: no command).
 _inputs: dict[tuple[int, int], str] | None = None
+#: The interrupt a signal asked the running command for (see :func:`request_stop`).
+_stop: type[BaseException] | None = None
 
 
 @contextlib.contextmanager
@@ -68,15 +70,37 @@ def command_scope() -> Iterator[None]:
     The CLI runs every command in one; library calls outside a scope are not checked
     (a program may well rewrite a file it read earlier).
     """
-    global _inputs
+    global _inputs, _stop
     previous = _inputs
     _inputs = dict(previous or {})  # a scope inside a command keeps the command's inputs
+    if previous is None:
+        _stop = None
     with contextlib.suppress(OSError):
         remove_stale_temporaries()
     try:
         yield
     finally:
         _inputs = previous
+
+
+def request_stop(kind: type[BaseException]) -> None:
+    """Remember that a signal asked the running command to stop with ``kind`` (an
+    interrupt the signal handler raises as well).
+
+    Python drops an exception that a signal handler raises while it runs a callback it
+    cannot raise from (an at-fork hook, which every ``subprocess`` start runs; a
+    finalizer): the command would go on and write its output. :func:`check_stop`
+    raises it again where it matters: before an output is put in place (:func:`commit`)
+    and when the command ends.
+    """
+    global _stop
+    _stop = kind
+
+
+def check_stop() -> None:
+    """Raise the interrupt a signal asked for (:func:`request_stop`), if any."""
+    if _stop is not None:
+        raise _stop()
 
 
 def note_input(path: str | os.PathLike[str]) -> None:
@@ -433,6 +457,7 @@ def commit(tmp: str | os.PathLike[str], target: str | os.PathLike[str]) -> None:
     """
     target = Path(target)
     try:
+        check_stop()  # a signal whose interrupt was lost on the way: nothing is put in place
         check_not_input(target)
         try:
             os.replace(tmp, target)

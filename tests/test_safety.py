@@ -445,3 +445,36 @@ def test_batch_into_an_unwritable_outdir_is_an_output_error():
         assert list(ro.iterdir()) == []
     finally:
         shutil.rmtree(top)
+
+
+def test_a_signal_whose_interrupt_python_dropped_still_stops_the_command(tmp_path, capsys):
+    """A signal that arrives while Python runs a callback it cannot raise from (an
+    at-fork hook of a subprocess start, a finalizer) loses its exception there; the
+    command must stop all the same before it puts an output in place, with its exit
+    status and no traceback. Simulated with the handler called from a finalizer."""
+    import argparse
+
+    from festvis import cli
+    from festvis.fileio import atomic_path
+
+    class Finalized:
+        def __del__(self):
+            cli._on_signal(signal.SIGTERM, None)
+
+    def run(args):
+        Finalized()  # the handler's Terminated is dropped by Python here
+        with atomic_path(tmp_path / "out.txt") as tmp:
+            tmp.write_text("a finished output")
+        return 0
+
+    parser = argparse.ArgumentParser()
+    parser.set_defaults(_run=run)
+    original = cli.build_parser
+    cli.build_parser = lambda: parser
+    try:
+        assert cli.main([]) == 143
+    finally:
+        cli.build_parser = original
+    assert list(tmp_path.iterdir()) == []
+    err = capsys.readouterr().err
+    assert "terminated" in err and "Traceback" not in err
