@@ -321,13 +321,14 @@ class VideoOptions:
     preset
         x264 speed against size (:data:`PRESETS`).
     threads
-        Encoder threads (``None``: from the number of cores; the bytes depend on it).
+        Encoder threads (``None``: from the number of cores; the bytes depend on the
+        number, so the default, 1, gives the same file on every machine).
     """
 
     fps: float = 25.0
     crf: int = 18
     preset: str = "veryfast"
-    threads: int | None = None
+    threads: int | None = 1
 
     def __post_init__(self) -> None:
         check_limits(fps=self.fps, crf=self.crf, threads=self.threads)

@@ -15,7 +15,8 @@ cut to 60 s of speech, is rendered at 640x480, 25 fps:
 
   - ``old``: one process, llvmpipe's raster threads, the renderer's thread writing each
     RGB frame into ffmpeg's pipe itself, ffmpeg converting to yuv420p, x264's
-    ``veryfast`` as it is (the pipeline before issue 16, with today's shaders);
+    ``veryfast`` as it is on x264's own threads, ffmpeg's default AAC coder (the
+    pipeline before issue 16, with today's shaders);
   - ``overlap``: one process, a writer thread feeding ffmpeg while the next frames render
     (yuv420p frames from the GPU, festvis's x264 settings, as below);
   - ``new``: the default: this process and a render helper per further idle core, each
@@ -90,9 +91,10 @@ def make_curves(seconds: float, fps: float):
     return model, alpha, wav, utt.end
 
 
-#: end-to-end pipelines: render_animation's arguments (``subme``: the encoder's, see
-#: :func:`pipeline_arguments`)
-PIPELINES = {"old": {"overlap": False, "processes": 1, "pixel_format": "rgb24", "subme": None},
+#: end-to-end pipelines: render_animation's arguments (``encoder``: the fields of its
+#: EncoderSettings that differ from the default, see :func:`pipeline_arguments`)
+PIPELINES = {"old": {"overlap": False, "processes": 1, "pixel_format": "rgb24",
+                     "encoder": {"subme": None, "threads": None, "aac_coder": "twoloop"}},
              "overlap": {"overlap": True, "processes": 1},
              "new": {},
              "helpers": {"processes": os.cpu_count() or 1}}
@@ -103,7 +105,7 @@ def pipeline_arguments(name: str) -> dict:
     from festvis.render.video import EncoderSettings
 
     kwargs = dict(PIPELINES[name])
-    kwargs["encoder"] = EncoderSettings(subme=kwargs.pop("subme", EncoderSettings.subme))
+    kwargs["encoder"] = EncoderSettings(**kwargs.pop("encoder", {}))
     return kwargs
 
 

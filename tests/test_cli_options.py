@@ -122,6 +122,15 @@ def test_crf_preset_and_threads_reach_the_encoder(tmp_path):
     assert err["fine"] < err["small"]
 
 
+def test_the_encoder_runs_on_one_thread_by_default(tmp_path):
+    """One x264 thread unless --threads says otherwise: the same bytes on every machine
+    (x264's own choice follows the number of cores)."""
+    out = tmp_path / "default.mp4"
+    assert main(["-q", "render", str(DATA / "mama.pho"), "-o", str(out), "--size", "96x72",
+                 "--fps", "10"]) == 0
+    assert _x264_options(out)["threads"] == "1"
+
+
 @pytest.mark.parametrize("extra", [["--crf", "99"], ["--preset", "warp"],
                                    ["--threads", "-1"]])
 def test_bad_encoder_settings_are_refused_before_rendering(tmp_path, extra):

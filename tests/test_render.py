@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import trimesh
@@ -245,16 +247,61 @@ def test_linear_mesh_normals_equal_the_vertex_normals(sphere):
         linear(np.zeros(5))
 
 
-def test_fxaa_leaves_no_trace_of_earlier_frames(sphere):
-    """FXAA works inside the mesh's screen rectangle; moving meshes leave nothing behind."""
+def test_linear_mesh_normals_skip_parameters_at_zero(sphere):
+    """Parameters at exactly 0 (a neutral tongue, the lids between blinks) leave their
+    pairs out of the product: the normals stay those of the vertices, whichever set is
+    at 0 from one frame to the next, and a pickled copy (a render helper's) keeps no
+    rows of the set last used."""
+    import pickle
+
+    from festvis.render import LinearMeshNormals
+
+    v, f = sphere
+    rng = np.random.default_rng(8)
+    basis = rng.normal(scale=0.3, size=(6, *v.shape))
+    linear = LinearMeshNormals(f, v, basis)
+    direct = VertexNormals(f, len(v))
+    for zero in ([4, 5], [0, 2, 3], [4, 5], [], [5]):
+        alpha = rng.normal(size=6)
+        alpha[zero] = 0.0
+        verts = v + np.tensordot(alpha, basis, axes=(0, 0))
+        np.testing.assert_allclose(linear(alpha), direct(verts), atol=1e-4)
+    used = linear._used[1]
+    assert used is not None and len(used) == 21  # (1, alpha) without the 6th: 6 * 7 / 2
+    copy = pickle.loads(pickle.dumps(linear))
+    assert copy._used[1] is None
+    np.testing.assert_array_equal(copy(alpha), linear(alpha))
+
+
+def test_front_to_back_orders_the_triangles_nearest_first(sphere):
+    from festvis.render.scene import front_to_back
+
+    v, f = sphere
+    eye = (0.0, 0.0, 50.0)
+    ordered = front_to_back(f, v, eye)
+    assert sorted(map(tuple, ordered)) == sorted(map(tuple, f))  # the same triangles
+    distance = np.linalg.norm(v[ordered].mean(axis=1) - eye, axis=1)
+    assert (np.diff(distance) >= 0).all()
+    assert not np.array_equal(ordered, f)
+
+
+@pytest.mark.parametrize("pixel_format", ["rgb24", "yuv420p"])
+def test_fxaa_leaves_no_trace_of_earlier_frames(sphere, pixel_format):
+    """FXAA writes the frame only in the boxes around the mesh, of this frame and the one
+    before, and the yuv420p pass converts only those: a moving mesh leaves nothing
+    behind, every frame is that of a fresh renderer."""
     v, _ = sphere
-    scene = make_scene(sphere, samples=1, fxaa=True, background=(0.2, 0.4, 0.6))
+    scene = make_scene(sphere, samples=1, fxaa=True, background=(0.2, 0.4, 0.6),
+                       pixel_format=pixel_format)
+    path = [v + np.array([4.0, 2.0, 0.0]), v * 0.5, v + np.array([0.0, -5.0, 1.0]), v]
+    with create_renderer(scene) as r:
+        frames = [r.render(p) for p in path]
+    for p, frame in zip(path, frames, strict=True):
+        with create_renderer(scene) as r:
+            assert np.array_equal(r.render(p), frame)
+    assert not np.array_equal(frames[0], frames[1])
+    scene = replace(scene, pixel_format="rgb24")
     with create_renderer(scene) as r:
         fresh = r.render(v)
-    with create_renderer(scene) as r:
-        r.render(v + np.array([4.0, 2.0, 0.0]))
-        r.render(v * 0.5)
-        again = r.render(v)
-    assert np.array_equal(fresh, again)
     bg = np.array([51, 102, 153])
     assert (np.abs(fresh[0].astype(int) - bg).max(axis=1) <= 1).all()  # top row: background

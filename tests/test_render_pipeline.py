@@ -8,6 +8,8 @@ along edges, by the amounts stated here.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -230,6 +232,86 @@ def test_polynomial_srgb_and_gamma_keep_the_frames_within_a_level():
                     assert diff.max() <= 1
                 else:
                     assert (diff > 1).mean() < 1e-4
+
+
+def test_a_video_is_made_with_one_blas_thread(tmp_path, monkeypatch):
+    """render_animation limits BLAS to one thread while it runs (the renderers and the
+    encoder use the cores) and gives the process its threads back afterwards."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, render_animation, video
+
+    def blas_threads() -> list[int]:
+        return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+    seen = []
+    append = video.FrameWriter.append
+
+    def counting(self, frame, **kw):
+        seen.append(blas_threads())
+        return append(self, frame, **kw)
+
+    monkeypatch.setattr(video.FrameWriter, "append", counting)
+    alpha = np.zeros((3, 6))
+    with threadpool_limits(limits=2, user_api="blas"):
+        render_animation(load_model(), alpha, 25.0, tmp_path / "a.mp4", quiet=True,
+                         options=RenderOptions(size=(64, 48)))
+        assert blas_threads() and set(blas_threads()) == {2}
+    assert seen and all(threads == [1] * len(threads) for threads in seen)
+
+
+def test_coalesced_boxes_hold_every_pixel_of_the_bands():
+    """Band boxes one above the other are drawn as one where that adds fewer than the
+    spare pixels: every pixel of the bands is in a box, each merge adds at most the
+    spare, and there are fewer draws."""
+    from festvis.render.moderngl_backend import _coalesce
+
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        x0 = rng.integers(0, 200, 12)
+        bands = [(int(a), 32 * k, int(rng.integers(1, 120)), 32) for k, a in enumerate(x0)
+                 if rng.random() < 0.9]
+        for spare in (0, 500, 4000, 10 ** 6):
+            merged = _coalesce(bands, spare)
+            mask = np.zeros((32 * 12, 400), bool)
+            for x, y, w, h in bands:
+                mask[y:y + h, x:x + w] = True
+            cover = np.zeros_like(mask)
+            for x, y, w, h in merged:
+                cover[y:y + h, x:x + w] = True
+            assert not (mask & ~cover).any()
+            extra = sum(w * h for *_, w, h in merged) - sum(w * h for *_, w, h in bands)
+            assert extra <= spare * (len(bands) - len(merged))
+            assert len(merged) <= len(bands)
+            if spare == 0:
+                assert sorted(merged) == sorted(bands)
+            if spare == 10 ** 6:
+                assert len(merged) <= 1 + sum(  # one box for each run of touching bands
+                    b[1] != a[1] + 32 for a, b in itertools.pairwise(bands))
+
+
+def test_triangles_drawn_nearest_first_change_no_pixel(monkeypatch):
+    """The scene's triangles are ordered nearest the camera first (fewer fragments
+    shaded behind the lips); the bundled head's frames are those of the model's order,
+    in every view, pose and antialiasing."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, animate, iter_frames
+
+    model = load_model()
+    rng = np.random.default_rng(11)
+    alpha = np.vstack([np.zeros(6), np.clip(rng.normal(0.0, 1.0, (2, 6)), -3, 3)])
+    for view in ("front", "profile", "three-quarter"):
+        for antialias in ("fxaa", "none"):
+            options = RenderOptions(size=(320, 240), view=view, antialias=antialias)
+            ordered = list(iter_frames(model, alpha, options))
+            with monkeypatch.context() as patch:
+                patch.setattr(animate, "front_to_back", lambda faces, *_: faces)
+                assert np.array_equal(animate.model_scene(model, options).faces, model.faces)
+                as_modelled = list(iter_frames(model, alpha, options))
+            for a, b in zip(ordered, as_modelled, strict=True):
+                assert np.array_equal(a, b)
+    assert not np.array_equal(animate.model_scene(model).faces, model.faces)
 
 
 def test_fxaa_in_bands_changes_no_pixel(monkeypatch):

@@ -245,6 +245,27 @@ def test_encoder_threads_setting_is_reproducible(tmp_path):
     assert probe(tmp_path / "t0.mp4").n_frames == 12
 
 
+def test_aac_coder_setting_is_applied_and_keeps_the_sound(tmp_path):
+    """EncoderSettings.aac_coder (default "fast", ffmpeg's own "twoloop") reaches the
+    AAC encoder: other bytes, both sounds the soundtrack within 20 dB."""
+    from festvis.render.video import EncoderSettings
+
+    wav = tone(tmp_path / "tone.wav", 12 / FPS)
+    source = wavfile.read(wav)[1] / 32767
+    data = []
+    for coder in ("fast", "twoloop"):
+        out = tmp_path / f"{coder}.mp4"
+        write_frames(out, frames(12), fps=FPS, size=(W, H), audio=wav,
+                     encoder=EncoderSettings(aac_coder=coder))
+        data.append(out.read_bytes())
+        sound = read_audio_track(out)
+        n = min(len(source), len(sound)) - 800  # the last block may fade
+        error = source[:n] - sound[:n]
+        assert 10 * np.log10((source[:n] ** 2).sum() / (error ** 2).sum()) > 20
+    assert data[0] != data[1]
+    assert EncoderSettings().aac_coder == "fast"
+
+
 def test_subpixel_refinement_setting_is_applied_and_keeps_fidelity(tmp_path):
     """EncoderSettings.subme (default 1, veryfast's own 2) reaches x264: other bytes,
     the same fidelity to the frames; None is the preset's own; the command line keeps it

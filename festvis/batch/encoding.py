@@ -1,13 +1,13 @@
 """How batch outputs are made byte-reproducible: encoder settings and tool versions.
 
-x264's output depends on its number of threads, which by default follows the number
-of cores: the same frames encoded on a 2-core laptop and a 32-core cluster node give
-different files. A batch therefore asks the video writer for one encoder thread
-(:class:`festvis.render.EncoderSettings` ``threads``), where the writer offers that
-setting. The encoder settings and the versions of the bundled tools that shape the
-bytes (ffmpeg from imageio-ffmpeg, espeak-ng from espeakng-loader) go into every
-item's configuration, so that a change in them makes the items stale rather than
-leaving files that a fresh run would not reproduce.
+x264's output depends on its number of threads: with x264's own choice, which follows
+the number of cores, the same frames encoded on a 2-core laptop and a 32-core cluster
+node give different files. A batch therefore asks the video writer for one encoder
+thread (:class:`festvis.render.EncoderSettings` ``threads``, also the writer's default),
+where the writer offers that setting. The encoder settings and the versions of the
+bundled tools that shape the bytes (ffmpeg from imageio-ffmpeg, espeak-ng from
+espeakng-loader) go into every item's configuration, so that a change in them makes the
+items stale rather than leaving files that a fresh run would not reproduce.
 """
 
 from __future__ import annotations

@@ -97,9 +97,9 @@ def add_video_arguments(parser: argparse.ArgumentParser) -> None:
                         choices=("ultrafast", "superfast", "veryfast", "faster", "fast",
                                  "medium", "slow", "slower", "veryslow"),
                         help="H.264 encoder speed against file size (default: %(default)s)")
-    parser.add_argument("--threads", type=int, default=None, metavar="N",
-                        help="H.264 encoder threads (default: from the number of cores; the "
-                             "bytes of the file depend on it)")
+    parser.add_argument("--threads", type=int, default=1, metavar="N",
+                        help="H.264 encoder threads (default: %(default)s, the same bytes on "
+                             "every machine; the bytes depend on the number)")
 
 
 def check_overwrite(args: argparse.Namespace) -> None:

@@ -36,6 +36,28 @@ a shared machine, so +-0.5 ms; issue 16):
   same fidelity). ``superfast`` would save 0.4 ms more but writes 3 times larger files,
   ``ultrafast`` 5.5 times.
 
+Counted in instructions instead (valgrind's callgrind, which the shared machine's noise
+does not touch; the same head and frame, 10 frames of speech; issue 16, second round):
+84.6 M a frame before this round, 77.3 M after it. Of the 77.3 M: the surface's fragment
+shader 25 M (llvmpipe shades 4x4 blocks, and triangles of about 10 px make that 443,000
+shaded lanes for 107,500 covered pixels; the texture and its sRGB decode are 6 M of it,
+the gamma 0.5 M), llvmpipe's rasterization and set-up about 20 M, FXAA's marks 8 M and
+blend 6 M (23,000 of the 143,000 pixels in its boxes are marked), the yuv420p pass 3 M,
+the vertex shader 2 M, Python and NumPy about 4 M; each draw call costs about 58,000.
+This round took 7.3 M off: FXAA's mark pass writes the frame's colour in the boxes of
+this frame and the one before instead of the draw writing every pixel twice (1.9 M), the
+triangles drawn nearest first (1.4 M, :func:`~festvis.render.scene.front_to_back`), the
+yuv420p pass only where the frame changed (1.6 M), FXAA's bands drawn as fewer boxes
+(1.4 M), FXAA's boxes in vectorized NumPy (0.2 ms). Outside the renderer (``perf`` over
+a whole video): OpenBLAS's threads spun after the set-up's few products (0.3 ms a frame;
+now one BLAS thread while a video is made), ffmpeg's AAC ``twoloop`` coder took 0.6 ms a
+frame (``fast``: 0.25 ms), x264 1.9 ms on its own threads and 1.7 ms on one, and the
+normals read 4.8 MB of coefficients a frame where a neutral tongue and open lids need a
+third of them. Left: half the triangles (below the neck, and others far from the
+mouth) move by 0.01 cm or less; a frame of only the others takes 38 % fewer instructions
+(an upper bound: FXAA then has less to smooth too). Drawing those once and the moving
+part over them each frame needs a basis in which they are exactly still: the next step.
+
 Rendering and encoding overlap: the writer hands frames to ffmpeg on its own thread
 (:class:`~festvis.render.video.FrameWriter`); a long video on idle cores is also drawn
 by helper processes, so that the cores are busy for the whole video; the end-to-end
@@ -61,7 +83,7 @@ from .base import DEFAULT_BACKEND, backend_class, create_renderer
 from .blinks import blink_basis, frame_weights
 from .camera import frame_camera
 from .parallel import FrameJob, helper_count, one_raster_thread, parallel_frames, render_frames
-from .scene import LinearMeshNormals, Scene
+from .scene import LinearMeshNormals, Scene, front_to_back
 from .video import (
     Audio,
     EncoderSettings,
@@ -344,7 +366,9 @@ def model_scene(model, options: RenderOptions | None = None,
                          f"{', '.join(FRAMINGS)}")
     camera = framing_camera(model, options)
     samples = options.samples if options.antialias == "msaa" else 1
-    return Scene(faces=model.faces, n_vertices=int(model.render_mean.shape[0]), camera=camera,
+    # nearest first: the same triangles, fewer fragments shaded (see front_to_back)
+    faces = front_to_back(model.faces, model.render_mean, camera.eye)
+    return Scene(faces=faces, n_vertices=int(model.render_mean.shape[0]), camera=camera,
                  size=options.size, uv=model.uv, texture=model.texture,
                  background=options.background, samples=samples,
                  fxaa=options.antialias == "fxaa", shading=options.shading,
@@ -369,20 +393,26 @@ def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, 
     MakeHuman's lids).
     """
     alpha = model_channels(model, alpha)
+    job = _frame_job(model, alpha, options or RenderOptions(), blink, pixel_format)
+    helpers = helper_count(len(alpha), processes)
+    frames = parallel_frames(job, helpers) if helpers else _serial_frames(job)
+    yield from progress(frames, total=len(alpha), desc=desc, quiet=quiet, unit="frame")
+
+
+def _frame_job(model, alpha: np.ndarray, options: RenderOptions, blink: np.ndarray | None,
+               pixel_format: str) -> FrameJob:
+    """What any process needs to draw the frames of ``alpha`` (model channels)."""
     basis = np.asarray(getattr(model, "channel_basis", model.render_basis))
-    normals = mesh_normals(model)
     lids = None if blink is None else blink_basis(model)
     if lids is not None:  # the blink as one more channel (its weight, its displacement)
         basis = np.concatenate([basis, lids[None]])
         alpha = np.hstack([alpha, np.asarray(blink, dtype=float).reshape(-1, 1)])
         normals = _blinking_normals(model, basis)
-    job = FrameJob(scene=model_scene(model, options, pixel_format),
-                   backend=(options or RenderOptions()).backend,
-                   mean=np.asarray(model.render_mean), basis=basis, normals=normals,
-                   alpha=alpha)
-    helpers = helper_count(len(alpha), processes)
-    frames = parallel_frames(job, helpers) if helpers else _serial_frames(job)
-    yield from progress(frames, total=len(alpha), desc=desc, quiet=quiet, unit="frame")
+    else:
+        normals = mesh_normals(model)
+    return FrameJob(scene=model_scene(model, options, pixel_format), backend=options.backend,
+                    mean=np.asarray(model.render_mean), basis=basis, normals=normals,
+                    alpha=alpha)
 
 
 def _serial_frames(job: FrameJob) -> Iterator[np.ndarray]:
@@ -585,21 +615,27 @@ def render_animation(model, alpha: np.ndarray, fps: float, out: str | os.PathLik
         A mismatch of more than one frame between audio and segments is also issued
         as a :class:`~festvis.render.video.TimelineWarning`.
     """
+    from threadpoolctl import threadpool_limits
+
     options = options or RenderOptions()
     kind = output_kind(out)
     notes: list[str] = []
     _check_transparent(options, kind, out)
-    seg_end = len(alpha) / fps if segments_end is None else float(segments_end)
-    decoded, timeline = _sound_and_timeline(audio, kind, seg_end, fps, notes)
-    frames_alpha, blink, decoded, timeline = _frame_rows(alpha, options, timeline, decoded,
-                                                         start, end, notes)
-    pixel_format = pixel_format or encoder_pixel_format(options, kind)
-    frames = _video_frames(model, frames_alpha, options, quiet, processes, blink, pixel_format)
-    with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
-                     n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
-                     alpha=options.transparent, pixel_format=pixel_format) as writer:
-        for frame in frames:
-            writer.append(frame, copy=False)  # a fresh array of the renderer's
+    # one BLAS thread: the renderers and the encoder use the cores, and OpenBLAS's
+    # threads spin for a while after each product (the set-up's few cost 0.3 s of CPU)
+    with threadpool_limits(limits=1, user_api="blas"):
+        seg_end = len(alpha) / fps if segments_end is None else float(segments_end)
+        decoded, timeline = _sound_and_timeline(audio, kind, seg_end, fps, notes)
+        frames_alpha, blink, decoded, timeline = _frame_rows(alpha, options, timeline,
+                                                             decoded, start, end, notes)
+        pixel_format = pixel_format or encoder_pixel_format(options, kind)
+        frames = _video_frames(model, frames_alpha, options, quiet, processes, blink,
+                               pixel_format)
+        with FrameWriter(out, fps=timeline.fps, size=options.size, audio=decoded, kind=kind,
+                         n_frames=timeline.n_frames, encoder=encoder, overlap=overlap,
+                         alpha=options.transparent, pixel_format=pixel_format) as writer:
+            for frame in frames:
+                writer.append(frame, copy=False)  # a fresh array of the renderer's
     notes.extend(n for n in writer.notes if n not in notes)
     return RenderResult(path=Path(out), kind=kind, timeline=timeline, notes=notes)
 

@@ -321,13 +321,63 @@ void main() {
 FXAA_BAND = 32
 
 
-def _union(a, b):
-    """Smallest (x, y, w, h) box holding boxes ``a`` and ``b`` (either may be None)."""
-    if a is None or b is None:
-        return a if b is None else b
-    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
-    x1, y1 = max(a[0] + a[2], b[0] + b[2]), max(a[1] + a[3], b[1] + b[3])
-    return (x0, y0, x1 - x0, y1 - y0)
+def _clip_xyw(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
+    """Clip coordinates x, y and w (N, 3) of ``points`` (N, 3) under the (4, 4) ``mvp``.
+
+    One matrix product (N, 3) x (3, 3): too small for OpenBLAS to hand to its threads,
+    where a matrix-vector product of the mesh's vertices is not (its threads would then
+    spin on a core the rasterizer and the encoder need).
+    """
+    rows = mvp[[0, 1, 3]]
+    return points @ rows[:, :3].T + rows[:, 3]
+
+
+def _yuv_box(box: tuple[int, int, int, int], height: int) -> tuple[int, int, int, int]:
+    """The scissor box in the yuv420p targets ((W/4, H/2), see :data:`YUV_SHADERS`) of
+    the fragments that read any pixel of ``box`` (x, y from the bottom, w, h) of a frame
+    ``height`` px high: target row q reads the frame's rows H - 1 - 2q and H - 2 - 2q,
+    column c its columns 4c .. 4c + 3."""
+    x, y, w, h = box
+    q0, q1 = max(0, (height - y - h) // 2), min(height // 2, (height - 1 - y) // 2 + 1)
+    c0, c1 = x // 4, (x + w + 3) // 4
+    return (c0, q0, c1 - c0, q1 - q0)
+
+
+#: Pixels that drawing two boxes one above the other as one may add (:func:`_coalesce`):
+#: each draw of the passes costs llvmpipe about 58,000 instructions (callgrind), each
+#: pixel of them about 40. On the bundled head at 640x480, 15 band boxes become 5, for
+#: 5 % more pixels and 1.8 M fewer instructions a frame (between 3,000 and 8,000 alike).
+FXAA_MERGE_PX = 4000
+
+
+def _coalesce(boxes: list, spare: int = FXAA_MERGE_PX) -> list:
+    """``boxes`` (x, y, w, h) with those one above the other drawn as one box around
+    them where that adds fewer than ``spare`` pixels: the same pixels and at most
+    ``spare`` more each, in fewer draws."""
+    out: list[list[int]] = []
+    area = 0  # of the boxes in the last merged box
+    for x, y, w, h in sorted(boxes, key=lambda b: (b[1], b[0])):
+        if out:
+            x0, y0, x1, y1 = out[-1]
+            if y == y1:
+                u0, u1 = min(x0, x), max(x1, x + w)
+                if (u1 - u0) * (y + h - y0) - area - w * h < spare:
+                    out[-1] = [u0, y0, u1, y + h]
+                    area += w * h
+                    continue
+        out.append([x, y, x + w, y + h])
+        area = w * h
+    return [(x0, y0, x1 - x0, y1 - y0) for x0, y0, x1, y1 in out]
+
+
+def _merge_boxes(boxes: list, earlier: list) -> list:
+    """``boxes`` (x, y, w, h) grown to hold ``earlier``'s too: a box of ``earlier`` with
+    the rows of one in ``boxes`` (the same band) widens it, any other is added."""
+    rows = {(y, h): (x, x + w) for x, y, w, h in boxes}
+    for x, y, w, h in earlier:
+        x0, x1 = rows.get((y, h), (x, x + w))
+        rows[y, h] = (min(x0, x), max(x1, x + w))
+    return [(x0, y, x1 - x0, h) for (y, h), (x0, x1) in rows.items()]
 
 
 def create_context():
@@ -449,6 +499,12 @@ class ModernGLRenderer(BaseRenderer):
     """Render a :class:`Scene` with moderngl (see the module docstring)."""
 
     name = "moderngl"
+    #: With FXAA, whether the draw writes every pixel into FXAA's output as well (a
+    #: second colour target) rather than the mark pass writing it in the boxes of this
+    #: frame and the one before (:meth:`_fxaa`). The second target costs each drawn
+    #: pixel a store and the frame a clear: 5.8 M instructions a frame on the bundled
+    #: head at 640x480 against the marks' colour, 1 M (callgrind; issue 16).
+    FXAA_COPY_OUT = False
 
     @classmethod
     def native_formats(cls, size: tuple[int, int]) -> tuple[str, ...]:
@@ -479,6 +535,11 @@ class ModernGLRenderer(BaseRenderer):
         self._setup_mesh(scene)
         # yuv420p on the GPU (at other sizes BaseRenderer converts the RGB frames)
         self._yuv = self._setup_yuv(scene) if self._final_tex is not None else None
+        #: boxes (x, y, w, h) holding every pixel of the finished frame that changed
+        #: since the frame before, or None (any may have); whether the yuv420p targets
+        #: hold the frame before, converted
+        self._changed: list[tuple[int, int, int, int]] | None = None
+        self._converted = False
 
     def _renderbuffer(self, size: tuple[int, int], depth: bool = False, **kw):
         """A colour (RGBA) or depth renderbuffer of ``size``, kept for release."""
@@ -512,7 +573,7 @@ class ModernGLRenderer(BaseRenderer):
             single = [final]
         #: the draw writes every pixel into FXAA's output as well (a second colour
         #: target), so that FXAA need only mark and blend the edges: no copy of the frame
-        self._copy_out = scene.fxaa and samples == 1
+        self._copy_out = scene.fxaa and samples == 1 and self.FXAA_COPY_OUT
         self._mark_fbo = None
         if samples > 1:
             self._draw_fbo = ctx.framebuffer(
@@ -534,7 +595,8 @@ class ModernGLRenderer(BaseRenderer):
             ctx.clear(*(float(c) for c in scene.background), 1.0, depth=1.0)
             if self._copy_out:  # pass 1's marks alone: its colour has nowhere to go
                 self._mark_fbo = ctx.framebuffer(depth_attachment=marks)
-            self._fxaa_rect = None
+            #: this frame's FXAA boxes: outside them the output shows the background
+            self._fxaa_shown: list[tuple[int, int, int, int]] = []
         else:
             self._fxaa_mark = self._fxaa_smooth = None
             self._read_fbo = self._single_fbo
@@ -678,7 +740,14 @@ class ModernGLRenderer(BaseRenderer):
         self._final_tex.use(2)
         ctx.disable(ctx.DEPTH_TEST)
         fbo.use()
-        convert.render(vertices=3)
+        boxes = self._changed if self._converted else None
+        self._changed, self._converted = None, True
+        if boxes is None:
+            convert.render(vertices=3)
+        for box in boxes or ():  # only where the frame may have changed since the last
+            ctx.scissor = _yuv_box(box, self.scene.size[1])
+            convert.render(vertices=3)
+        ctx.scissor = None
         for k in (0, 1):  # the even and the odd rows of Y
             fbo.read_into(rows[k], components=4, attachment=k, alignment=1)
             luma[k::2] = rows[k]
@@ -687,22 +756,29 @@ class ModernGLRenderer(BaseRenderer):
         return frame
 
     def _fxaa(self, vertices: np.ndarray) -> None:
-        """The two FXAA passes from the drawn frame into the read-back framebuffer."""
-        ctx = self._ctx
+        """The two FXAA passes from the drawn frame into the read-back framebuffer.
+
+        Without ``_copy_out`` (see :data:`FXAA_COPY_OUT`) the mark pass writes the
+        frame's colour, in the boxes of this frame and of the one before
+        (:func:`_merge_boxes`), bands one above the other drawn as one box where that adds
+        few pixels (:func:`_coalesce`): outside this frame's boxes the output then shows
+        the background, as drawn. It did so after the frame before; of the pixels it shows
+        there now, those in the earlier boxes are written again, with the background
+        they show now, and the others were background then and are still.
+        """
         self._read_fbo.use()
         self._scene_tex.use(1)
         boxes = self._fxaa_boxes(vertices)
-        if boxes is not None:  # the frame as drawn, then FXAA in the boxes only
-            if not self._copy_out:
-                ctx.copy_framebuffer(self._read_fbo, self._single_fbo)
+        if boxes is None:  # a triangle across more than two bands: one box
+            rect = self._pixel_rect(vertices)
+            boxes = [] if rect is None else [rect]
+        if self._copy_out:
             self._fxaa_passes(boxes)
             return
-        # smooth only where the mesh is (or has been: the rectangle only grows, so
-        # nothing outside it was ever written and it all shows the background)
-        self._fxaa_rect = _union(self._fxaa_rect, self._pixel_rect(vertices))
-        if self._fxaa_rect is None:
-            return
-        self._fxaa_passes([self._fxaa_rect])
+        written = _coalesce(_merge_boxes(boxes, self._fxaa_shown))
+        self._fxaa_shown = boxes
+        self._fxaa_passes(written)
+        self._changed = written  # nothing outside them changed (for _read_yuv)
 
     def _fxaa_passes(self, boxes: list[tuple[int, int, int, int]]) -> None:
         """Mark and smooth the pixels of the scissor ``boxes`` (x, y from the bottom, w, h).
@@ -748,31 +824,32 @@ class ModernGLRenderer(BaseRenderer):
         """
         width, height = size or self.scene.size
         faces = self._faces_by_corner if faces_by_corner is None else faces_by_corner
-        clip = vertices @ self._mvp[:3, :3].T + self._mvp[:3, 3]
-        w = vertices @ self._mvp[3, :3] + self._mvp[3, 3]
+        clip = _clip_xyw(vertices, self._mvp)
+        w = clip[:, 2]
         if not (w > 1e-6).all():
             return None
-        x = ((clip[:, 0] / w + 1.0) * (0.5 * width)).astype(np.float32)
-        band = np.clip(((clip[:, 1] / w + 1.0) * (0.5 * height) // FXAA_BAND), -1,
-                       height // FXAA_BAND + 1).astype(np.intp) + 1  # 0: below the frame
-        faces_bands = band[faces]  # (3, F): fast reductions over axis 0
-        if (faces_bands.max(axis=0) - faces_bands.min(axis=0)).max() > 2:
+        x = (clip[:, 0] / w + 1.0) * (0.5 * width)
+        n_bands = height // FXAA_BAND + 3  # with one below and one above the frame
+        band = np.floor((clip[:, 1] / w + 1.0) * (0.5 * height / FXAA_BAND))
+        band = (np.clip(band, -1, n_bands - 2) + 1).astype(np.int16)  # 0: below the frame
+        b0, b1, b2 = band[faces[0]], band[faces[1]], band[faces[2]]
+        span = np.maximum(np.maximum(b0, b1), b2) - np.minimum(np.minimum(b0, b1), b2)
+        if span.max() > 2:
             return None
-        n_bands = height // FXAA_BAND + 3
-        lo = np.full(n_bands + 2, np.inf, dtype=np.float32)
-        hi = np.full(n_bands + 2, -np.inf, dtype=np.float32)
+        lo = np.full(n_bands + 2, np.inf, dtype=x.dtype)
+        hi = np.full(n_bands + 2, -np.inf, dtype=x.dtype)
         np.minimum.at(lo, band + 1, x)
         np.maximum.at(hi, band + 1, x)
-        lo = np.minimum(np.minimum(lo[:-2], lo[1:-1]), lo[2:])
-        hi = np.maximum(np.maximum(hi[:-2], hi[1:-1]), hi[2:])
+        lo = np.minimum(np.minimum(lo[:-2], lo[1:-1]), lo[2:])[1:n_bands - 1]
+        hi = np.maximum(np.maximum(hi[:-2], hi[1:-1]), hi[2:])[1:n_bands - 1]
+        seen = hi >= lo  # the bands inside the frame with a vertex in or beside them
+        x0 = np.maximum(0, np.floor(lo[seen]) - 2).astype(int).tolist()
+        x1 = np.minimum(width, np.ceil(hi[seen]) + 2).astype(int).tolist()
         boxes = []
-        for b in range(1, n_bands - 1):  # the bands inside the frame
-            if hi[b] < lo[b]:
-                continue
-            x0, x1 = max(0, int(np.floor(lo[b])) - 2), min(width, int(np.ceil(hi[b])) + 2)
-            y0, y1 = (b - 1) * FXAA_BAND, min(height, b * FXAA_BAND)
-            if x1 > x0 and y1 > y0:
-                boxes.append((x0, y0, x1 - x0, y1 - y0))
+        for b, a, z in zip(np.flatnonzero(seen).tolist(), x0, x1, strict=True):
+            y0, y1 = b * FXAA_BAND, min(height, (b + 1) * FXAA_BAND)
+            if z > a and y1 > y0:
+                boxes.append((a, y0, z - a, y1 - y0))
         return boxes
 
     def _pixel_rect(self, vertices: np.ndarray, size: tuple[int, int] | None = None
@@ -802,8 +879,8 @@ class ModernGLRenderer(BaseRenderer):
         In a frame of ``size`` = (width, height) px (default: the scene's).
         """
         width, height = size or self.scene.size
-        clip = points @ self._mvp[:3, :3].T + self._mvp[:3, 3]
-        w = points @ self._mvp[3, :3] + self._mvp[3, 3]
+        clip = _clip_xyw(points, self._mvp)
+        w = clip[:, 2]
         front = w > 1e-6
         if not front.all():
             if len(points) == 8:
@@ -875,6 +952,9 @@ class GridRenderer(ModernGLRenderer):
     """
 
     name = "moderngl-grid"
+    #: the cells not drawn keep their pictures, so the boxes of a cell's frame before
+    #: are those of the frame it was last drawn in; the second target keeps it simple
+    FXAA_COPY_OUT = True
 
     def __init__(self, scene: Scene, n_cells: int, cols: int, gutter: int = 8) -> None:
         import dataclasses
@@ -961,7 +1041,7 @@ class GridRenderer(ModernGLRenderer):
                 cell_boxes = [] if rect is None else [rect]
             if not self._copy_out:
                 ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
-            boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in cell_boxes]
+            boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in _coalesce(cell_boxes)]
         if boxes:
             self._fxaa_passes(boxes)
 

@@ -255,6 +255,8 @@ class _Helper:
         root = str(Path(festvis.__file__).resolve().parents[1])  # this very festvis
         env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
         env.setdefault("LP_NUM_THREADS", "0")
+        for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env[name] = "1"  # the processes use the cores (no spinning BLAS threads)
         self.index = index
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "festvis.render._helper", str(shared.fd), str(index),

@@ -290,21 +290,31 @@ class EncoderSettings:
         AAC bit rate, e.g. ``"128k"``.
     threads
         x264 encoder threads; ``None`` lets x264 choose from the number of cores. The
-        encoded bytes depend on the thread count, so reproducible files across
-        machines need a fixed number (the batch runner uses 1).
+        encoded bytes depend on the thread count, so the default, 1, gives the same file
+        on every machine. It also costs less: x264's frame threads pay only where the
+        encoder is what a video waits for, and with the software rasterizer drawing on
+        every core it never is (640x480, bundled head: 1.66 ms of CPU a frame on one
+        thread, 1.9 ms on x264's three, at the same bytes; issue 16).
     subme
         x264's sub-pixel motion refinement, 1 .. 11, or ``None`` for the preset's own.
         The default 1 (``veryfast``'s own is 2) takes 30 % less of x264's CPU time on
         the bundled head at 640x480 (1.7 against 2.4 ms a frame) for files 10 % larger at
         the same ``crf``, at the same fidelity (PSNR 52.1 against 52.0 dB; issue 16). The
         command line keeps it only with the default preset.
+    aac_coder
+        ffmpeg's AAC encoder's quantization search: ``"fast"`` (the default) or
+        ``"twoloop"`` (ffmpeg's own default). On the 62 s espeak-ng utterance of
+        ``scripts/bench_render.py`` (22.05 kHz mono, 128 kb/s), ``fast`` took 0.37 s of
+        CPU against 0.97 s (0.4 ms less a video frame at 25 fps), for a file 1 % larger
+        and a waveform closer to the input (SNR 38.1 against 32.7 dB; issue 16).
     """
 
     crf: int = 18
     preset: str = "veryfast"
     audio_bitrate: str = "128k"
-    threads: int | None = None
+    threads: int | None = 1
     subme: int | None = 1
+    aac_coder: str = "fast"
 
 
 class FrameWriter:
@@ -441,6 +451,8 @@ class FrameWriter:
             output_params += ["-b:a", self.encoder.audio_bitrate]
             if vp9:
                 output_params += ["-ar", "48000"]  # Opus takes 8, 12, 16, 24 or 48 kHz
+            else:
+                output_params += ["-aac_coder", self.encoder.aac_coder]
         pix_fmt_in = "rgba" if self.alpha else self.pixel_format
         try:
             return _FfmpegPipe(imageio_ffmpeg.write_frames(
@@ -553,7 +565,8 @@ class FrameWriter:
             muxed = self._tmpdir / f"muxed{self._suffix()}"
             cmd = [ffmpeg_exe(), "-v", "error", "-y", "-i", str(video), "-i", audio_path,
                    "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy",
-                   "-c:a", "libopus" if self._suffix() in VP9_SUFFIXES else "aac",
+                   *(["-c:a", "libopus"] if self._suffix() in VP9_SUFFIXES else
+                     ["-c:a", "aac", "-aac_coder", self.encoder.aac_coder]),
                    "-b:a", self.encoder.audio_bitrate, "-map_metadata", "-1", str(muxed)]
             result = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
             if result.returncode != 0:
