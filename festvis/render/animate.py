@@ -259,7 +259,10 @@ def _framing_points(model, what: str) -> np.ndarray:
         # and the crown (the top 1.5 cm of the head), so no view cuts the top of the head
         crown = keep & (rest[:, 1] >= rest[keep, 1].max() - CROWN_CM)
         keep = face | crown if face.any() else keep
-    moves = np.abs(verts - verts[:1]).max(axis=(0, 2)) > 0.02
+    # how far each vertex gets from its rest position, from the per-axis extremes (exactly
+    # max |v - v0|: a subtraction rounds monotonically) rather than from every pose
+    rest, lo, hi = verts[0], verts.min(axis=0), verts.max(axis=0)
+    moves = np.maximum(hi - rest, rest - lo).max(axis=1) > 0.02
     return np.concatenate([verts[0, keep], verts[1:, keep & moves].reshape(-1, 3)])
 
 
@@ -294,7 +297,8 @@ def _model_bounds(model) -> np.ndarray:
     alphas = np.vstack([np.zeros((1, 6)), np.asarray(model.viseme_alpha, dtype=float)])
     verts = model.render_vertices(alphas)
     keep = head_vertices(model)
-    return np.array([verts[:, keep].min(axis=(0, 1)), verts[:, keep].max(axis=(0, 1))])
+    # over the poses first (contiguous), then the head's vertices: the same extremes
+    return np.array([verts.min(axis=0)[keep].min(axis=0), verts.max(axis=0)[keep].max(axis=0)])
 
 
 #: How far (cm) below the chin (the ``menton`` landmark) the head framing reaches: the
