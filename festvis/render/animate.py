@@ -48,7 +48,7 @@ This round took 7.3 M off: FXAA's mark pass writes the frame's colour in the box
 this frame and the one before instead of the draw writing every pixel twice (1.9 M), the
 triangles drawn nearest first (1.4 M, :func:`~festvis.render.scene.front_to_back`), the
 yuv420p pass only where the frame changed (1.6 M), FXAA's bands drawn as fewer boxes
-(1.4 M), FXAA's boxes in vectorized NumPy (0.2 ms). Outside the renderer (``perf`` over
+(1.8 M), FXAA's boxes in vectorized NumPy (0.1 ms). Outside the renderer (``perf`` over
 a whole video): OpenBLAS's threads spun after the set-up's few products (0.3 ms a frame;
 now one BLAS thread while a video is made), ffmpeg's AAC ``twoloop`` coder took 0.6 ms a
 frame (``fast``: 0.25 ms), x264 1.9 ms on its own threads and 1.7 ms on one, and the

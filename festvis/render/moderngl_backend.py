@@ -345,8 +345,8 @@ def _yuv_box(box: tuple[int, int, int, int], height: int) -> tuple[int, int, int
 
 #: Pixels that drawing two boxes one above the other as one may add (:func:`_coalesce`):
 #: each draw of the passes costs llvmpipe about 58,000 instructions (callgrind), each
-#: pixel of them about 40. On the bundled head at 640x480, 15 band boxes become 5, for
-#: 5 % more pixels and 1.8 M fewer instructions a frame (between 3,000 and 8,000 alike).
+#: pixel of them about 40. On the bundled head at 640x480, 15 band boxes become 4, for
+#: 6.5 % more pixels and 1.8 M fewer instructions a frame (3,000 to 8,000 alike).
 FXAA_MERGE_PX = 4000
 
 
@@ -503,7 +503,7 @@ class ModernGLRenderer(BaseRenderer):
     #: second colour target) rather than the mark pass writing it in the boxes of this
     #: frame and the one before (:meth:`_fxaa`). The second target costs each drawn
     #: pixel a store and the frame a clear: 5.8 M instructions a frame on the bundled
-    #: head at 640x480 against the marks' colour, 1 M (callgrind; issue 16).
+    #: head at 640x480, the marks' colour 3.9 M (callgrind; issue 16).
     FXAA_COPY_OUT = False
 
     @classmethod
