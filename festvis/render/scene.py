@@ -242,17 +242,13 @@ class LinearMeshNormals:
         cols = np.repeat(np.arange(len(faces)), 3)
         incidence = sparse.csr_matrix((np.ones(len(rows)), (rows, cols)),
                                       shape=(n_vertices, len(faces)))
-        first, second = np.triu_indices(n_comp)  # the pairs i <= j, row by row
-        self._pairs = list(zip(first.tolist(), second.tolist(), strict=True))
-        coef = np.empty((len(first), n_vertices * 3))
-        for start in range(0, len(first), 16):  # 16 pairs at a time: a few MB of temporaries
-            i, j = first[start:start + 16], second[start:start + 16]
-            c = _cross(e1[i], e2[j])  # (pairs, F, 3) face normals, summed into the vertices
-            mixed = i != j
-            c[mixed] += _cross(e1[j[mixed]], e2[i[mixed]])
-            sums = incidence @ c.transpose(1, 0, 2).reshape(len(faces), -1)
-            coef[start:start + len(i)] = sums.reshape(n_vertices, len(i), 3).transpose(
-                1, 0, 2).reshape(len(i), -1)
+        self._pairs = [(i, j) for i in range(n_comp) for j in range(i, n_comp)]
+        coef = np.empty((len(self._pairs), n_vertices * 3))
+        for p, (i, j) in enumerate(self._pairs):
+            c = np.cross(e1[i], e2[j])
+            if i != j:
+                c += np.cross(e1[j], e2[i])
+            coef[p] = (incidence @ c).reshape(-1)
         # (pairs, 3V) float32: a frame is one vector-matrix product. Round-off residues
         # would become subnormal floats, which slow the product down tenfold: zero them.
         coef[np.abs(coef) < 1e-9 * max(np.abs(coef).max(), 1e-30)] = 0.0
@@ -295,14 +291,6 @@ class LinearMeshNormals:
         return normals
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``np.cross(a, b)`` over the last axis (3): the same products and differences, at a
-    fifth of the time for a few hundred thousand vectors (no axis moving, fewer arrays)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
 def front_to_back(faces: np.ndarray, vertices: np.ndarray,
                   eye: tuple[float, float, float]) -> np.ndarray:
     """``faces`` (F, 3) reordered nearest first: by the distance from ``eye`` (cm) to
@@ -312,9 +300,9 @@ def front_to_back(faces: np.ndarray, vertices: np.ndarray,
     the nearest surface whatever was drawn first; only triangles at exactly the same
     depth in a pixel would show the other one), but a fragment behind one already drawn
     fails the test before it is shaded. Drawn nearest first, the bundled head at 640x480
-    shades 6 % fewer fragments (the lips before the teeth, tongue and mouth behind them,
-    the face before the ears and neck), 1.6 M fewer instructions a frame on llvmpipe
-    (callgrind; issue 16).
+    has 107,582 fragments pass the depth test for its 107,546 covered pixels, against
+    121,086 in the model's order (the lips now come before the teeth, tongue and mouth
+    behind them): 1.4 M fewer instructions a frame on llvmpipe (callgrind; issue 16).
     """
     faces = np.asarray(faces)
     centroids = np.asarray(vertices, dtype=float)[faces].mean(axis=1)
