@@ -125,7 +125,8 @@ def test_fxaa_box_larger_than_the_mesh_changes_no_pixel(monkeypatch):
     alpha = np.clip(rng.normal(0.0, 0.6, (4, 6)), -2, 2)
     options = RenderOptions(size=(200, 150), view="three-quarter")
     boxed = list(iter_frames(model, alpha, options))
-    monkeypatch.setattr(ModernGLRenderer, "_pixel_rect", lambda self, v: (0, 0, 200, 150))
+    monkeypatch.setattr(ModernGLRenderer, "_pixel_rect",
+                        lambda self, v, size=None: (0, 0, 200, 150))
     whole = list(iter_frames(model, alpha, options))
     for a, b in zip(boxed, whole, strict=True):
         assert np.array_equal(a, b)
@@ -328,8 +329,8 @@ def test_fxaa_in_bands_changes_no_pixel(monkeypatch):
     used = []
     boxes = ModernGLRenderer._fxaa_boxes
 
-    def counted(self, vertices):
-        got = boxes(self, vertices)
+    def counted(self, vertices, size=None, faces_by_corner=None):
+        got = boxes(self, vertices, size, faces_by_corner)
         used.append(got)
         return got
 
@@ -341,7 +342,7 @@ def test_fxaa_in_bands_changes_no_pixel(monkeypatch):
                 banded = list(iter_frames(model, alpha, options))
             with monkeypatch.context() as patch:
                 patch.setattr(ModernGLRenderer, "_fxaa_boxes",
-                              lambda self, v, s=size: [(0, 0, *s)])
+                              lambda self, v, size=None, faces=None, s=size: [(0, 0, *s)])
                 whole = list(iter_frames(model, alpha, options))
             for a, b in zip(banded, whole, strict=True):
                 assert np.array_equal(a, b)

@@ -9,7 +9,8 @@ them, and stream the frames to the writer, which muxes in the audio.
 Where a frame's time goes (bundled MakeHuman head, 5,138 vertices / 10,112 triangles,
 head and shoulders, 640x480, FXAA, Mesa llvmpipe 22.3 on 2 cores, one raster thread;
 CPU time of each GL step alone with ``glFinish``, the minimum of 5 x 100 repetitions on
-a shared machine, so +-0.5 ms; issue 16):
+a shared machine, so +-0.5 ms; issue 16, first round, before the changes listed after
+this list):
 
 * vertices (``einsum``, no BLAS threads) and normals (a quadratic form in alpha) on the
   CPU: 0.06 + 0.22 ms, FXAA's bands 0.32 ms (a vertex shader would save little);
@@ -31,7 +32,7 @@ a shared machine, so +-0.5 ms; issue 16):
   two, 17.1 ms with none, before the shader work), which is why helper processes draw on
   one thread each (:mod:`~festvis.render.parallel`);
 * ffmpeg: 5.3 ms with RGB frames and x264 ``veryfast`` (1.3 ms of it swscale's RGB to
-  yuv420p), 3.1 ms now: yuv420p frames from the GPU and x264's sub-pixel refinement 1
+  yuv420p), 3.1 ms then: yuv420p frames from the GPU and x264's sub-pixel refinement 1
   instead of 2 (:class:`~festvis.render.video.EncoderSettings`; files 10 % larger at the
   same fidelity). ``superfast`` would save 0.4 ms more but writes 3 times larger files,
   ``ultrafast`` 5.5 times.

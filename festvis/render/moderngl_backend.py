@@ -768,10 +768,7 @@ class ModernGLRenderer(BaseRenderer):
         """
         self._read_fbo.use()
         self._scene_tex.use(1)
-        boxes = self._fxaa_boxes(vertices)
-        if boxes is None:  # a triangle across more than two bands: one box
-            rect = self._pixel_rect(vertices)
-            boxes = [] if rect is None else [rect]
+        boxes = self._fxaa_regions(vertices)
         if self._copy_out:
             self._fxaa_passes(boxes)
             return
@@ -804,6 +801,18 @@ class ModernGLRenderer(BaseRenderer):
             self._fxaa_smooth[1].render(vertices=3)
         ctx.scissor = None
         ctx.depth_func = "<"
+
+    def _fxaa_regions(self, vertices: np.ndarray, size: tuple[int, int] | None = None,
+                      faces_by_corner: np.ndarray | None = None
+                      ) -> list[tuple[int, int, int, int]]:
+        """The boxes FXAA smooths (arguments as :meth:`_fxaa_boxes`): the band boxes, or,
+        where a triangle crosses more than two bands, the rectangle around the mesh (none
+        off screen)."""
+        boxes = self._fxaa_boxes(vertices, size, faces_by_corner)
+        if boxes is None:
+            rect = self._pixel_rect(vertices, size)
+            boxes = [] if rect is None else [rect]
+        return boxes
 
     def _fxaa_boxes(self, vertices: np.ndarray, size: tuple[int, int] | None = None,
                     faces_by_corner: np.ndarray | None = None
@@ -1016,7 +1025,7 @@ class GridRenderer(ModernGLRenderer):
     def _fxaa(self, vertices: np.ndarray) -> None:
         """FXAA for the cells drawn this frame, in each cell's band boxes.
 
-        Each drawn cell's :meth:`_fxaa_boxes` (in the cell's own frame, moved by its
+        Each drawn cell's :meth:`_fxaa_regions` (in the cell's own frame, moved by its
         viewport) hold every pixel FXAA can change; every other pixel of the cell is
         background as drawn. The draw wrote the cells into FXAA's output as well (the
         renderer's ``_copy_out``; the cells' clear cleared it there too); without that
@@ -1035,10 +1044,7 @@ class GridRenderer(ModernGLRenderer):
         for j in self._to_draw:
             x, y, _, _ = self.viewports[j]
             cell = vertices[j * n:(j + 1) * n]
-            cell_boxes = self._fxaa_boxes(cell, size, self._cell_faces_by_corner)
-            if cell_boxes is None:  # a triangle across more than two bands: the rectangle
-                rect = self._pixel_rect(cell, size)
-                cell_boxes = [] if rect is None else [rect]
+            cell_boxes = self._fxaa_regions(cell, size, self._cell_faces_by_corner)
             if not self._copy_out:
                 ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
             boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in _coalesce(cell_boxes)]
