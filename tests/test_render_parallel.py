@@ -115,15 +115,61 @@ def test_helper_error_is_a_warning_and_the_frames_still_come(model, tmp_path, mo
     process draws everything itself."""
     alpha = _alpha(model, 2 * par.CHUNK)
     alone = _video(model, alpha, tmp_path / "one.mp4", processes=1)
-    broken = par.SharedFrames.__init__
+    publish = par.SharedFrames.publish
 
-    def init(self, job, helpers, fd=None, size=None):
-        broken(self, job, helpers, fd, size)
-        if self.owner:
-            self.map[self.job_offset:self.job_offset + 4] = b"junk"  # not a pickle
+    def junk(self, job):
+        length = publish(self, job)
+        os.pwrite(self.fd, b"junk", self.job_offset)  # not a pickle
+        return length
 
-    monkeypatch.setattr(par.SharedFrames, "__init__", init)
+    monkeypatch.setattr(par.SharedFrames, "publish", junk)
     _count_helper_frames(monkeypatch)
     with pytest.warns(RuntimeWarning, match="render helper 0 failed"):
         together = _video(model, alpha, tmp_path / "two.mp4", processes=2)
     assert together == alone
+
+
+def test_idle_cores_counts_the_others_work_not_this_process():
+    """Between two looks, 150 of 200 ticks were busy, all of them this process's own: both
+    cores are idle for a helper; 100 of them another's: one is."""
+    then = (0.0, 0, 0, 0.0)
+    assert par.idle_between(then, (1.0, 50, 200, 150.0), 2) == pytest.approx(2.0)
+    assert par.idle_between(then, (1.0, 50, 200, 50.0), 2) == pytest.approx(1.0)
+    assert par.idle_between(then, (1.0, 0, 200, 0.0), 2) == pytest.approx(0.0)
+    assert par.idle_between(then, (1.0, 0, 0, 0.0), 2) == 0.0
+
+
+def test_idle_cores_looks_back_instead_of_sleeping():
+    """A look taken at least ``sample_s`` before (at import, or the last call) is used:
+    no sleep, which kept both cores idle at the start of every long video."""
+    import time
+
+    par.idle_cores(0.05)  # now a recent look exists
+    end = time.process_time() + 0.1
+    while time.process_time() < end:  # this process's own work does not count as busy
+        pass
+    start = time.perf_counter()
+    idle = par.idle_cores(0.05)
+    assert time.perf_counter() - start < 0.04
+    assert 0.0 <= idle <= (os.cpu_count() or 1) + 1e-9
+
+
+def test_helpers_start_before_the_job_and_stop_if_it_fails(model, tmp_path, monkeypatch):
+    """The helpers are started before the job is made (their start overlaps it); a job
+    that cannot be made leaves no helper behind."""
+    from festvis.errors import UsageError
+    from festvis.render import animate
+
+    teams = []
+    start = animate.start_helpers
+    monkeypatch.setattr(animate, "start_helpers", lambda *a: teams.append(start(*a)) or teams[-1])
+
+    def no_job(*args):
+        assert teams and all(h.proc.poll() is None for h in teams[0].helpers)  # started
+        raise UsageError("no job")
+
+    monkeypatch.setattr(animate, "_frame_job", no_job)
+    with pytest.raises(UsageError, match="no job"):
+        _video(model, _alpha(model, 2 * par.CHUNK), tmp_path / "x.mp4", processes=2)
+    assert all(h.proc.returncode is not None for h in teams[0].helpers)  # reaped
+    assert not (tmp_path / "x.mp4").exists()

@@ -2,10 +2,13 @@
 :mod:`festvis.render.parallel`.
 
 Arguments: the shared memory's descriptor, this helper's index, the number of helpers,
-the shape of a frame's array (``480,640,3``: RGB; ``720,640``: yuv420p). It draws one
-frame first (context, shaders), then claims chunks of frames until none is left, writing
-each frame into one of its slots and a line ``frame K SLOT`` to standard output;
-standard input brings back the slots the main process has copied out. Any failure is one
+the shape of a frame's array (``480,640,3``: RGB; ``720,640``: yuv420p). It is started
+before the job is made: it imports what it needs, then waits for the line ``job LENGTH``
+on standard input (the pickled job is then in the shared memory). It draws one frame
+first (context, shaders), then claims chunks of frames until none is left, writing each
+frame into one of its slots and a line ``frame K SLOT`` to standard output; standard
+input brings back the slots the main process has copied out. The end of standard input
+before the job (the main process stopped) ends the helper quietly. Any failure is one
 line ``error TEXT``.
 """
 
@@ -20,11 +23,15 @@ def main(argv: list[str]) -> int:
     from festvis.render.parallel import SLOTS, SharedFrames, render_frames
 
     out = sys.stdout
-    shared = SharedFrames(None, helpers, fd=fd, shape=shape)
+    shared = SharedFrames(helpers, shape, fd=fd)
     try:
+        from festvis.render import moderngl_backend  # noqa: F401 - imported while waiting
         from festvis.render.base import create_renderer
 
-        job = shared.job()
+        words = sys.stdin.readline().split()
+        if not words:  # the main process stopped before the job was ready
+            return 0
+        job = shared.job(int(words[1]))
         free = list(range(SLOTS))
         with create_renderer(job.scene, job.backend) as renderer:
             next(render_frames(job, renderer, range(0, 1)))  # ready before claiming

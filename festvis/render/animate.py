@@ -83,7 +83,14 @@ from ..progress import progress
 from .base import DEFAULT_BACKEND, backend_class, create_renderer
 from .blinks import blink_basis, frame_weights
 from .camera import frame_camera
-from .parallel import FrameJob, helper_count, one_raster_thread, parallel_frames, render_frames
+from .parallel import (
+    FrameJob,
+    helper_count,
+    one_raster_thread,
+    parallel_frames,
+    render_frames,
+    start_helpers,
+)
 from .scene import LinearMeshNormals, Scene, front_to_back
 from .video import (
     Audio,
@@ -96,6 +103,7 @@ from .video import (
     plan_timeline,
     read_audio,
 )
+from .yuv import frame_shape
 
 ANTIALIAS = ("fxaa", "msaa", "none")
 
@@ -398,10 +406,30 @@ def iter_frames(model, alpha: np.ndarray, options: RenderOptions | None = None, 
     MakeHuman's lids).
     """
     alpha = model_channels(model, alpha)
-    job = _frame_job(model, alpha, options or RenderOptions(), blink, pixel_format)
-    helpers = helper_count(len(alpha), processes)
-    frames = parallel_frames(job, helpers) if helpers else _serial_frames(job)
+    options = options or RenderOptions()
+    # the helpers start first: their interpreters get ready while the job is made here
+    team = _start_team(helper_count(len(alpha), processes), options, pixel_format)
+    try:
+        job = _frame_job(model, alpha, options, blink, pixel_format)
+    except BaseException:
+        if team is not None:
+            team.close()
+        raise
+    frames = _serial_frames(job) if team is None else parallel_frames(job, team)
     yield from progress(frames, total=len(alpha), desc=desc, quiet=quiet, unit="frame")
+
+
+def _start_team(helpers: int, options: RenderOptions, pixel_format: str):
+    """The started helpers (:func:`~festvis.render.parallel.start_helpers`) for frames of
+    ``options.size`` in ``pixel_format``, or None for none (also for settings that are not
+    valid: :func:`_frame_job` then says what is wrong)."""
+    if not helpers:
+        return None
+    try:
+        shape = frame_shape(options.size, pixel_format)
+    except (TypeError, ValueError):
+        return None
+    return start_helpers(helpers, shape)
 
 
 def _frame_job(model, alpha: np.ndarray, options: RenderOptions, blink: np.ndarray | None,

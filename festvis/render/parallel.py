@@ -14,11 +14,19 @@ it (:data:`SLOTS` frames each in flight; a line on a pipe says which). This proc
 yields every frame in order, its own as it draws them and the helpers' as they arrive,
 so the writer sees one stream.
 
-A helper needs about 1.5 s to start (imports, EGL context, shaders) and claims frames
-only once it has drawn one; until then, and for a short video
-(:func:`helper_count`), this process draws everything itself: no video starts later
-than with one process. A helper that dies or fails only loses its claim: this process
-draws its frames instead (with a :class:`RuntimeWarning`).
+The helpers are started before the job is made (:func:`start_helpers`, then
+:func:`parallel_frames`): a helper's interpreter and imports (0.2 s) overlap the job's
+making here (the scene and the normals, 0.2 s in a fresh process), and it reads the job
+once it is published. It then needs about 0.2 s more (EGL context, the texture's mipmaps,
+shaders, its first frame) and claims frames only once it has drawn one; until then, and
+for a short video (:func:`helper_count`), this process draws everything itself: no video
+starts later than with one process. (Measured on the bundled head at 640x480 on 2 cores,
+2026-12-17, from :func:`~festvis.render.animate.render_animation`'s call: the helper's
+first frame after 0.45-0.52 s instead of 0.80 s when it was started after the job, this
+process's own after 0.41-0.43 s instead of 0.56 s, the look at the idle cores no longer
+being a 0.1 s sleep, :func:`idle_cores`.) A helper that dies or fails
+only loses its claim: this process draws its frames instead (with a
+:class:`RuntimeWarning`).
 
 Every process computes a frame the same way (:func:`render_frames`: vertices with
 ``einsum``, which uses no BLAS threads, whose count changes the last bits of a matrix
@@ -51,8 +59,9 @@ from .scene import LinearMeshNormals, Scene
 CHUNK = 16
 #: Frames on their way from the helpers to this process (shared-memory slots).
 SLOTS = 2 * CHUNK
-#: Videos with fewer frames are drawn by this process alone (10 s at 25 fps: a helper
-#: starting takes about 1.5 s of one core, which a shorter video would not win back).
+#: Videos with fewer frames are drawn by this process alone (10 s at 25 fps: a helper's
+#: start takes about 0.45 s of the other core and a copy of every frame it draws, which a
+#: shorter video would barely win back).
 MIN_FRAMES = 250
 #: At most this many helpers, whatever the number of cores.
 MAX_HELPERS = 3
@@ -127,25 +136,60 @@ def helper_count(n_frames: int, processes: int | None = None) -> int:
 
 
 def idle_cores(sample_s: float = 0.1) -> float:
-    """How many of this machine's cores are idle now: ``/proc/stat`` over ``sample_s``
-    seconds (this process sleeps meanwhile, so its own earlier work does not count, as it
-    would in the load average); elsewhere, the cores less the 1-minute load average."""
+    """How many of this machine's cores are idle now, from ``/proc/stat``: the busy time
+    of all cores less this process's own since the last look (at least ``sample_s``
+    seconds before, and at most :data:`FRESH_S`; the first is taken when this module is
+    imported, which a command does well before it renders), or else over ``sample_s``
+    seconds of sleep. A look back costs nothing: a sleep kept both cores idle at the start
+    of every long video (0.1 s). Elsewhere than on Linux: the cores less the 1-minute load
+    average."""
     import time
 
-    def ticks() -> tuple[int, int]:
-        with open("/proc/stat", encoding="ascii") as stat:
-            values = [int(v) for v in stat.readline().split()[1:]]
-        return values[3] + values[4], sum(values[:8])  # idle + iowait, all but guests
-
+    global _LAST_LOOK
     try:
-        idle0, total0 = ticks()
-        time.sleep(sample_s)
-        idle1, total1 = ticks()
+        now = _look()
+        then = _LAST_LOOK
+        age = now[0] - then[0]
+        if not sample_s <= age <= FRESH_S:
+            time.sleep(sample_s)
+            then, now = now, _look()
     except (OSError, ValueError, IndexError):
         return max(0.0, cores() - os.getloadavg()[0])
-    if total1 <= total0:
+    _LAST_LOOK = now
+    return idle_between(then, now, os.cpu_count() or 1)
+
+
+def idle_between(then: tuple, now: tuple, n_cores: int) -> float:
+    """Idle cores of ``n_cores`` between two looks (:func:`_look`): the cores' busy ticks
+    less this process's own, as a share of all ticks."""
+    total = now[2] - then[2]
+    if total <= 0:
         return 0.0
-    return (os.cpu_count() or 1) * (idle1 - idle0) / (total1 - total0)
+    others = max(0.0, (total - (now[1] - then[1])) - (now[3] - then[3]))
+    return max(0.0, n_cores * (1.0 - others / total))
+
+
+#: Seconds for which a look at the cores' times (:func:`idle_cores`) stays recent enough.
+FRESH_S = 10.0
+
+
+def _look() -> tuple[float, int, int, float]:
+    """(monotonic s, idle + iowait ticks of all cores, all ticks but guests', this
+    process's CPU ticks, its threads' included)."""
+    import time
+
+    with open("/proc/stat", encoding="ascii") as stat:
+        values = [int(v) for v in stat.readline().split()[1:]]
+    own = os.times()
+    ticks = os.sysconf("SC_CLK_TCK")
+    return (time.monotonic(), values[3] + values[4], sum(values[:8]),
+            (own.user + own.system) * ticks)
+
+
+try:
+    _LAST_LOOK = _look()
+except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
+    _LAST_LOOK = (float("-inf"), 0, 0, 0.0)
 
 
 def render_frames(job: FrameJob, renderer, frames: range) -> Iterator[np.ndarray]:
@@ -168,31 +212,44 @@ HEADER = 64
 
 
 class SharedFrames:
-    """Memory shared by this process and its helpers: the claim counter, the helpers'
-    frame slots (:data:`SLOTS` each) and the pickled job, in one anonymous file whose
-    descriptor the helpers inherit. Claims are serialized by a POSIX record lock on it.
+    """Memory shared by this process and its helpers: the claim counter and the helpers'
+    frame slots (:data:`SLOTS` each), mapped by all, and after them the pickled job, which
+    this process writes once it is made (:meth:`publish`) and a helper reads once
+    (:meth:`job`): the helpers are started before the job is ready, so that their start
+    overlaps its making. One anonymous file, whose descriptor the helpers inherit; claims
+    are serialized by a POSIX record lock on it.
     """
 
-    def __init__(self, job: FrameJob | None, helpers: int, fd: int | None = None,
-                 shape: tuple[int, ...] | None = None) -> None:
+    def __init__(self, helpers: int, shape: tuple[int, ...], fd: int | None = None) -> None:
         #: one frame's array shape (the scene's pixel format: RGB or yuv420p)
-        self.shape = tuple(job.scene.frame_shape if job is not None else shape)
+        self.shape = tuple(shape)
         self.frame_bytes = int(np.prod(self.shape))
         self.owner = fd is None
-        blob = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL) if self.owner else b""
         self.job_offset = HEADER + helpers * SLOTS * self.frame_bytes
         if self.owner:
             self.fd = _anonymous_file()
-            os.ftruncate(self.fd, self.job_offset + len(blob))
+            os.ftruncate(self.fd, self.job_offset)
         else:
             self.fd = fd
-        self.map = mmap.mmap(self.fd, os.fstat(self.fd).st_size)
+        self.map = mmap.mmap(self.fd, self.job_offset)
         if self.owner:
-            self.map[self.job_offset:self.job_offset + len(blob)] = blob
             self._set_counter(0)
 
-    def job(self) -> FrameJob:
-        return pickle.loads(self.map[self.job_offset:])
+    def publish(self, job: FrameJob) -> int:
+        """Write ``job`` after the slots; returns its length in bytes (for :meth:`job`)."""
+        blob = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
+        os.pwrite(self.fd, blob, self.job_offset)
+        return len(blob)
+
+    def job(self, length: int) -> FrameJob:
+        """The job :meth:`publish` wrote, ``length`` bytes."""
+        blob = bytearray()
+        while len(blob) < length:
+            chunk = os.pread(self.fd, length - len(blob), self.job_offset + len(blob))
+            if not chunk:
+                raise EOFError("the render job is shorter than announced")
+            blob += chunk
+        return pickle.loads(blob)
 
     def slot(self, helper: int, slot: int) -> np.ndarray:
         """The frame buffer of ``slot`` of ``helper`` (shape :attr:`shape`)."""
@@ -246,7 +303,8 @@ def _anonymous_file() -> int:
 
 class _Helper:
     """One helper process and the lines it writes: ``claim C``, ``frame K SLOT``,
-    ``error TEXT``; this process writes it the slots it may use again."""
+    ``error TEXT``; this process writes it ``job LENGTH`` once the job is published, then
+    the slots it may use again."""
 
     def __init__(self, shared: SharedFrames, index: int, helpers: int) -> None:
         import festvis
@@ -279,10 +337,14 @@ class _Helper:
         *lines, self._buffer = self._buffer.split(b"\n")
         return [line.decode("utf-8", "replace").split(" ", 2) for line in lines]
 
-    def release(self, slot: int) -> None:
+    def tell(self, line: str) -> None:
+        """Write one line to the helper (a short one: the pipe never blocks on it)."""
         with contextlib.suppress(OSError, ValueError):
-            self.proc.stdin.write(f"{slot}\n".encode())
+            self.proc.stdin.write(f"{line}\n".encode())
             self.proc.stdin.flush()
+
+    def release(self, slot: int) -> None:
+        self.tell(str(slot))
 
     def stop(self) -> None:
         with contextlib.suppress(OSError, ValueError):
@@ -297,11 +359,16 @@ class _Helper:
 
 
 class _Team:
-    """This process's view of its helpers: who claimed which chunk, which frames came."""
+    """This process's view of its helpers: who claimed which chunk, which frames came.
 
-    def __init__(self, job: FrameJob, count: int) -> None:
-        self.job = job
-        self.shared = SharedFrames(job, count)
+    Made before the job (:meth:`start` hands it over), so that the helpers' start-up
+    (interpreter, imports: about 0.2 s of the other core) overlaps the making of the job
+    here instead of following it.
+    """
+
+    def __init__(self, count: int, shape: tuple[int, ...]) -> None:
+        self.job: FrameJob | None = None
+        self.shared = SharedFrames(count, shape)
         self.helpers: list[_Helper] = []
         try:
             for i in range(count):
@@ -311,6 +378,17 @@ class _Team:
             raise
         self.owner: dict[int, int] = {}  # chunk -> helper
         self.arrived: dict[int, tuple[int, int]] = {}  # frame -> (helper, slot)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.shared.shape
+
+    def start(self, job: FrameJob) -> None:
+        """Hand ``job`` (frames of :attr:`shape`) to the helpers."""
+        self.job = job
+        length = self.shared.publish(job)
+        for helper in self.helpers:
+            helper.tell(f"job {length}")
 
     def claim_for_me(self, chunk: int) -> bool:
         """Claim ``chunk`` for this process unless a helper already has."""
@@ -356,22 +434,32 @@ class _Team:
 
     def close(self) -> None:
         """Stop the helpers (none claims anything more) and reap them."""
-        self.shared.claim(stop=self.job.n_chunks)
+        self.shared.claim(stop=2 ** 62)
         for helper in self.helpers:
             helper.stop()
         self.shared.close()
 
 
-def parallel_frames(job: FrameJob, helpers: int) -> Iterator[np.ndarray]:
-    """Yield every frame of ``job`` in order, drawn here and by ``helpers`` processes.
+def start_helpers(helpers: int, shape: tuple[int, ...]) -> _Team:
+    """Start ``helpers`` processes for frames of ``shape``; :func:`parallel_frames` then
+    hands them the job. Start them before making the job: they get ready meanwhile."""
+    return _Team(helpers, shape)
+
+
+def parallel_frames(job: FrameJob, team: _Team) -> Iterator[np.ndarray]:
+    """Yield every frame of ``job`` in order, drawn here and by the helpers of ``team``
+    (:func:`start_helpers`), which this closes.
 
     While a helper's frame is awaited, this process draws the next unclaimed chunk ahead
     (at most :data:`AHEAD` chunks kept), so that it is never idle while work is left.
     """
-    team = _Team(job, helpers)
-    ahead: dict[int, list[np.ndarray]] = {}  # chunk -> frames drawn ahead here
     try:
+        if team.shape != tuple(job.scene.frame_shape):  # pragma: no cover - a caller's slip
+            raise ValueError(f"the helpers were started for frames of {team.shape}, "
+                             f"the job's are {job.scene.frame_shape}")
+        team.start(job)
         with create_renderer(job.scene, job.backend) as renderer:
+            ahead: dict[int, list[np.ndarray]] = {}  # chunk -> frames drawn ahead here
             for chunk in range(job.n_chunks):
                 if chunk in ahead:
                     yield from ahead.pop(chunk)
