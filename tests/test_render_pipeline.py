@@ -349,3 +349,34 @@ def test_fxaa_in_bands_changes_no_pixel(monkeypatch):
     area = [sum(w * h for _, _, w, h in got) for got in used if got is not None]
     assert len(area) == len(used)  # no fallback to one box on the bundled head
     assert max(area) < 0.8 * 320 * 240  # the bands leave background out
+
+
+def test_grey_lights_send_grey_light_terms_and_change_no_pixel(monkeypatch):
+    """Under grey lights (the default ones) per-vertex shading sends the diffuse and
+    specular terms to the fragments as one float each (GREY_VERTEX_SHADERS: fewer values
+    interpolated per fragment); the frames are the very bytes of the colour program's, in
+    every view and antialiasing. Coloured lights keep the colour program."""
+    from festvis.model import load_model
+    from festvis.render import RenderOptions, iter_frames
+    from festvis.render import moderngl_backend as mb
+
+    grey, coloured = np.full((2, 3), 3.2, "f4"), np.array([[3.2, 3.2, 3.2], [1.0, 0.9, 0.8]], "f4")
+    assert mb.shader_key("vertex", grey) == "vertex-grey"
+    assert mb.shader_key("vertex", coloured) == "vertex"
+    assert mb.shader_key("pixel", grey) == "pixel"
+    used = []
+    key = mb.shader_key
+    monkeypatch.setattr(mb, "shader_key", lambda *a: used.append(key(*a)) or used[-1])
+    model = load_model()
+    rng = np.random.default_rng(12)
+    alpha = np.vstack([np.zeros(6), np.clip(rng.normal(0.0, 1.0, (2, 6)), -3, 3)])
+    for view in ("front", "profile", "three-quarter"):
+        for antialias in ("fxaa", "none"):
+            options = RenderOptions(size=(320, 240), view=view, antialias=antialias)
+            fast = list(iter_frames(model, alpha, options))
+            assert used[-1] == "vertex-grey"
+            with monkeypatch.context() as patch:
+                patch.setitem(mb.SHADERS, "vertex-grey", mb.SHADERS["vertex"])
+                colour = list(iter_frames(model, alpha, options))
+            for a, b in zip(fast, colour, strict=True):
+                assert np.array_equal(a, b)

@@ -196,7 +196,36 @@ void main() {
 }
 """)
 
-SHADERS = {"pixel": PIXEL_SHADERS, "vertex": VERTEX_SHADERS}
+#: shading "vertex" under grey lights (each light's radiance as much red as green and blue,
+#: as the default lights): the diffuse and specular terms are then grey too and go to the
+#: fragments as one float each, four values interpolated per shaded lane instead of eight.
+#: The same bytes as :data:`VERTEX_SHADERS` (their three components were one float computed
+#: three times over); 1.9 M of 77.3 M instructions a frame less on llvmpipe at 640x480
+#: (callgrind; issue 16). Chosen by :func:`shader_key`.
+GREY_VERTEX_SHADERS = ("#version 330\n" + LIGHTING_GLSL + """
+uniform mat4 mvp;
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+out vec2 v_light;  // the grey diffuse and specular terms
+out vec2 v_uv;
+void main() {
+    vec3 diffuse, specular;
+    light_terms(normalize(in_normal), in_position, diffuse, specular);
+    v_light = vec2(diffuse.x, specular.x);
+    v_uv = in_uv;
+    gl_Position = mvp * vec4(in_position, 1.0);
+}
+""", "#version 330\n" + SURFACE_GLSL + """
+in vec2 v_light;
+in vec2 v_uv;
+void main() {
+    f_color = shade(v_uv, vec3(v_light.x), vec3(v_light.y));
+    COPY
+}
+""")
+
+SHADERS = {"pixel": PIXEL_SHADERS, "vertex": VERTEX_SHADERS, "vertex-grey": GREY_VERTEX_SHADERS}
 #: the same with the exact decode and encoding (pow), for the tests to compare
 SHADERS_EXACT = {name: tuple(stage.replace(APPROX_GLSL, EXACT_GLSL) for stage in pair)
                  for name, pair in SHADERS.items()}
@@ -315,6 +344,14 @@ void main() {
     f_cr = c_offset + vec2(dot(c0, cr_rgb), dot(c1, cr_rgb));
 }
 """
+
+
+def shader_key(shading: str, radiances: np.ndarray) -> str:
+    """The :data:`SHADERS` of ``shading`` under lights of ``radiances`` (N, 3), as the
+    shader gets them (float32): ``"vertex-grey"`` for per-vertex shading where every
+    light is grey (:data:`GREY_VERTEX_SHADERS`), else ``shading``."""
+    grey = bool(np.all(radiances == radiances[:, :1])) if len(radiances) else True
+    return "vertex-grey" if shading == "vertex" and grey else shading
 
 
 #: Rows of a band of :meth:`ModernGLRenderer._fxaa_boxes`.
@@ -632,7 +669,12 @@ class ModernGLRenderer(BaseRenderer):
 
     def _setup_program(self, scene: Scene) -> None:
         """The shading program and its per-scene uniforms: camera, material, lights."""
-        vertex_shader, fragment_shader = SHADERS[scene.shading]
+        lights = scene.world_lights()[:MAX_LIGHTS]
+        dirs = np.zeros((MAX_LIGHTS, 3), "f4")
+        rads = np.zeros((MAX_LIGHTS, 3), "f4")
+        for i, (d, rad) in enumerate(lights):
+            dirs[i], rads[i] = -d, rad
+        vertex_shader, fragment_shader = SHADERS[shader_key(scene.shading, rads)]
         if self._copy_out:  # a second output: the frame into FXAA's target too
             fragment_shader = fragment_shader.replace("#version 330\n",
                                                       "#version 330\n#define COPY_OUT\n", 1)
@@ -646,13 +688,8 @@ class ModernGLRenderer(BaseRenderer):
         self._set(prog, "base_color", tuple(float(c) for c in srgb_to_linear(scene.base_color)))
         self._set(prog, "ambient", (scene.ambient,) * 3)
         self._set(prog, "roughness", float(scene.roughness))
-        lights = scene.world_lights()[:MAX_LIGHTS]
         self._set(prog, "n_lights", len(lights))
         if lights and "light_direction" in prog:
-            dirs = np.zeros((MAX_LIGHTS, 3), "f4")
-            rads = np.zeros((MAX_LIGHTS, 3), "f4")
-            for i, (d, rad) in enumerate(lights):
-                dirs[i], rads[i] = -d, rad
             prog["light_direction"].write(dirs.tobytes())
             prog["light_radiance"].write(rads.tobytes())
 
