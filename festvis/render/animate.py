@@ -59,6 +59,18 @@ mouth) move by 0.01 cm or less; a frame of only the others takes 38 % fewer inst
 (an upper bound: FXAA then has less to smooth too). Drawing those once and the moving
 part over them each frame needs a basis in which they are exactly still: the next step.
 
+Issue 16, third round: per-vertex shading under grey lights sends the diffuse and
+specular terms as one float each (:data:`~festvis.render.moderngl_backend.GREY_VERTEX_SHADERS`,
+the same bytes): 75.3 M instructions a frame. Instructions are not time, though: in CPU
+time (``glFinish`` after each step, median of 200 frames) the clear takes 0.4 ms, the draw
+7.7 ms, FXAA's boxes 0.4 ms, its marks 1.6 ms and blend 1.1 ms, the yuv420p pass with
+the read-back 0.6 ms; of the draw, the texture's trilinear filtering is about 3.5 ms
+(the whole frame takes 8.7 ms with a shader that samples no texture, against 11.5-12.8
+ms), though only 6 M instructions (llvmpipe fetches texels with gathers, each one
+instruction to callgrind, and waits for their memory). It stays: one level (no mipmaps) would save
+about 1.5 ms, and the first round measured that filtering from the nearest mipmap
+alone changes 0.8 % of the pixels by up to 44 levels.
+
 Rendering and encoding overlap: the writer hands frames to ffmpeg on its own thread
 (:class:`~festvis.render.video.FrameWriter`); a long video on idle cores is also drawn
 by helper processes, so that the cores are busy for the whole video; the end-to-end
