@@ -292,26 +292,41 @@ def test_coalesced_boxes_hold_every_pixel_of_the_bands():
                     b[1] != a[1] + 32 for a, b in itertools.pairwise(bands))
 
 
-def test_triangles_drawn_nearest_first_change_no_pixel(monkeypatch):
-    """The scene's triangles are ordered nearest the camera first (fewer fragments
-    shaded behind the lips); the bundled head's frames are those of the model's order,
-    in every view, pose and antialiasing."""
+def _frames_unchanged_by(monkeypatch, change, seed: int, check=None):
+    """The bundled head's frames (at rest and in two poses, 320x240, every view, FXAA and
+    none) are the very bytes with ``change(patch, model, options)`` applied as without;
+    ``check(model, options)`` runs after each plain rendering. Returns the model."""
     from festvis.model import load_model
-    from festvis.render import RenderOptions, animate, iter_frames
+    from festvis.render import RenderOptions, iter_frames
 
     model = load_model()
-    rng = np.random.default_rng(11)
+    rng = np.random.default_rng(seed)
     alpha = np.vstack([np.zeros(6), np.clip(rng.normal(0.0, 1.0, (2, 6)), -3, 3)])
     for view in ("front", "profile", "three-quarter"):
         for antialias in ("fxaa", "none"):
             options = RenderOptions(size=(320, 240), view=view, antialias=antialias)
-            ordered = list(iter_frames(model, alpha, options))
+            plain = list(iter_frames(model, alpha, options))
+            if check is not None:
+                check(model, options)
             with monkeypatch.context() as patch:
-                patch.setattr(animate, "front_to_back", lambda faces, *_: faces)
-                assert np.array_equal(animate.model_scene(model, options).faces, model.faces)
-                as_modelled = list(iter_frames(model, alpha, options))
-            for a, b in zip(ordered, as_modelled, strict=True):
+                change(patch, model, options)
+                changed = list(iter_frames(model, alpha, options))
+            for a, b in zip(plain, changed, strict=True):
                 assert np.array_equal(a, b)
+    return model
+
+
+def test_triangles_drawn_nearest_first_change_no_pixel(monkeypatch):
+    """The scene's triangles are ordered nearest the camera first (fewer fragments
+    shaded behind the lips); the bundled head's frames are those of the model's order,
+    in every view, pose and antialiasing."""
+    from festvis.render import animate
+
+    def model_order(patch, model, options):
+        patch.setattr(animate, "front_to_back", lambda faces, *_: faces)
+        assert np.array_equal(animate.model_scene(model, options).faces, model.faces)
+
+    model = _frames_unchanged_by(monkeypatch, model_order, seed=11)
     assert not np.array_equal(animate.model_scene(model).faces, model.faces)
 
 
@@ -356,8 +371,6 @@ def test_grey_lights_send_grey_light_terms_and_change_no_pixel(monkeypatch):
     specular terms to the fragments as one float each (GREY_VERTEX_SHADERS: fewer values
     interpolated per fragment); the frames are the very bytes of the colour program's, in
     every view and antialiasing. Coloured lights keep the colour program."""
-    from festvis.model import load_model
-    from festvis.render import RenderOptions, iter_frames
     from festvis.render import moderngl_backend as mb
 
     grey, coloured = np.full((2, 3), 3.2, "f4"), np.array([[3.2, 3.2, 3.2], [1.0, 0.9, 0.8]], "f4")
@@ -367,16 +380,11 @@ def test_grey_lights_send_grey_light_terms_and_change_no_pixel(monkeypatch):
     used = []
     key = mb.shader_key
     monkeypatch.setattr(mb, "shader_key", lambda *a: used.append(key(*a)) or used[-1])
-    model = load_model()
-    rng = np.random.default_rng(12)
-    alpha = np.vstack([np.zeros(6), np.clip(rng.normal(0.0, 1.0, (2, 6)), -3, 3)])
-    for view in ("front", "profile", "three-quarter"):
-        for antialias in ("fxaa", "none"):
-            options = RenderOptions(size=(320, 240), view=view, antialias=antialias)
-            fast = list(iter_frames(model, alpha, options))
-            assert used[-1] == "vertex-grey"
-            with monkeypatch.context() as patch:
-                patch.setitem(mb.SHADERS, "vertex-grey", mb.SHADERS["vertex"])
-                colour = list(iter_frames(model, alpha, options))
-            for a, b in zip(fast, colour, strict=True):
-                assert np.array_equal(a, b)
+
+    def grey_program_used(model, options):
+        assert used[-1] == "vertex-grey"
+
+    def colour_program(patch, model, options):
+        patch.setitem(mb.SHADERS, "vertex-grey", mb.SHADERS["vertex"])
+
+    _frames_unchanged_by(monkeypatch, colour_program, seed=12, check=grey_program_used)
