@@ -145,8 +145,10 @@ def test_idle_cores_looks_back_instead_of_sleeping():
     import time
 
     par.idle_cores(0.05)  # now a recent look exists
-    end = time.process_time() + 0.1
-    while time.process_time() < end:  # this process's own work does not count as busy
+    # 0.1 s of this process's own work (by the clock: its CPU time, other threads' too,
+    # may run faster than that), which does not count as busy
+    end = time.perf_counter() + 0.1
+    while time.perf_counter() < end:
         pass
     start = time.perf_counter()
     idle = par.idle_cores(0.05)
