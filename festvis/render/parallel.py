@@ -209,6 +209,9 @@ def one_raster_thread() -> None:
 
 #: Bytes before the frame slots in the shared memory: the next chunk to claim (int64).
 HEADER = 64
+#: The claim counter once the helpers are stopped: beyond any job's chunks (a job may not
+#: have been handed over yet), so nothing more is claimed.
+STOPPED = 2 ** 62
 
 
 class SharedFrames:
@@ -434,7 +437,7 @@ class _Team:
 
     def close(self) -> None:
         """Stop the helpers (none claims anything more) and reap them."""
-        self.shared.claim(stop=2 ** 62)
+        self.shared.claim(stop=STOPPED)
         for helper in self.helpers:
             helper.stop()
         self.shared.close()

@@ -294,7 +294,7 @@ class EncoderSettings:
         on every machine. It also costs less: x264's frame threads pay only where the
         encoder is what a video waits for, and with the software rasterizer drawing on
         every core it never is (640x480, bundled head: 1.66 ms of CPU a frame on one
-        thread, 1.9 ms on x264's three, at the same bytes; issue 16).
+        thread, 1.9 ms on x264's three, for the same frames; issue 16).
     subme
         x264's sub-pixel motion refinement, 1 .. 11, or ``None`` for the preset's own.
         The default 1 (``veryfast``'s own is 2) takes 30 % less of x264's CPU time on
