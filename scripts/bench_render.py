@@ -15,8 +15,8 @@ cut to 60 s of speech, is rendered at 640x480, 25 fps:
 
   - ``old``: one process, llvmpipe's raster threads, the renderer's thread writing each
     RGB frame into ffmpeg's pipe itself, ffmpeg converting to yuv420p, x264's
-    ``veryfast`` as it is on x264's own threads, ffmpeg's default AAC coder (the
-    pipeline before issue 16, with today's shaders);
+    ``veryfast`` as it is on x264's own threads, ffmpeg's default AAC coder, every
+    triangle drawn in every frame (the pipeline before issue 16, with today's shaders);
   - ``overlap``: one process, a writer thread feeding ffmpeg while the next frames render
     (yuv420p frames from the GPU, festvis's x264 settings, as below);
   - ``new``: the default: this process and a render helper per further idle core, each
@@ -51,6 +51,7 @@ on other processes; nothing is asserted.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import resource
 import statistics
@@ -58,6 +59,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -94,19 +96,30 @@ def make_curves(seconds: float, fps: float):
 #: end-to-end pipelines: render_animation's arguments (``encoder``: the fields of its
 #: EncoderSettings that differ from the default, see :func:`pipeline_arguments`)
 PIPELINES = {"old": {"overlap": False, "processes": 1, "pixel_format": "rgb24",
-                     "encoder": {"subme": None, "threads": None, "aac_coder": "twoloop"}},
+                     "encoder": {"subme": None, "threads": None, "aac_coder": "twoloop"},
+                     "fixed_picture": False},
              "overlap": {"overlap": True, "processes": 1},
              "new": {},
              "helpers": {"processes": os.cpu_count() or 1}}
 
 
-def pipeline_arguments(name: str) -> dict:
-    """render_animation's keyword arguments for pipeline ``name`` (its encoder included)."""
+@contextlib.contextmanager
+def pipeline(name: str) -> Iterator[dict]:
+    """render_animation's keyword arguments for pipeline ``name`` (its encoder included).
+
+    Within the block, the old pipeline draws every triangle in every frame, as before
+    the picture of the fixed triangles (``ModernGLRenderer.FIXED_LAYER``)."""
+    from festvis.render.moderngl_backend import ModernGLRenderer
     from festvis.render.video import EncoderSettings
 
     kwargs = dict(PIPELINES[name])
     kwargs["encoder"] = EncoderSettings(**kwargs.pop("encoder", {}))
-    return kwargs
+    saved = ModernGLRenderer.FIXED_LAYER
+    ModernGLRenderer.FIXED_LAYER = kwargs.pop("fixed_picture", True)
+    try:
+        yield kwargs
+    finally:
+        ModernGLRenderer.FIXED_LAYER = saved
 
 
 def bench(backend: str, model, alpha, wav, size, fps, shading: str, antialias: str,
@@ -179,8 +192,9 @@ def run_child(name: str, alpha_path: str, wav: str, out: str, backend: str, shad
     count = animate.helper_count
     animate.helper_count = lambda *a: used.append(count(*a)) or used[-1]  # type: ignore
     t0, c0 = time.perf_counter(), cpu()
-    render_animation(model, alpha, fps_value, out, segments_end=len(alpha) / fps_value,
-                     audio=audio, options=options, quiet=True, **pipeline_arguments(name))
+    with pipeline(name) as kwargs:
+        render_animation(model, alpha, fps_value, out, segments_end=len(alpha) / fps_value,
+                         audio=audio, options=options, quiet=True, **kwargs)
     print(f"{max(used, default=0)} {time.perf_counter() - t0:.6f} {cpu() - c0:.6f} "
           f"{Path(out).stat().st_size}")
 
@@ -197,11 +211,11 @@ def short_video(model, alpha, wav, size, fps, backend: str) -> dict[str, float]:
     times: dict[str, list[float]] = {"old": [], "new": []}
     for _ in range(5):
         for name in times:
-            t0 = time.perf_counter()
-            render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps,
-                             audio=audio, options=options, quiet=True,
-                             **pipeline_arguments(name))
-            times[name].append(time.perf_counter() - t0)
+            with pipeline(name) as kwargs:
+                t0 = time.perf_counter()
+                render_animation(model, alpha, fps, out, segments_end=len(alpha) / fps,
+                                 audio=audio, options=options, quiet=True, **kwargs)
+                times[name].append(time.perf_counter() - t0)
     return {k: statistics.median(v) for k, v in times.items()}
 
 

@@ -290,7 +290,7 @@ def _small_model_arrays() -> dict[str, np.ndarray]:
         arrays = {k: np.asarray(v) for k, v in model_to_arrays(load_model(None)).items()}
         keep = 300
         arrays["texture"] = np.zeros((4, 4, 3), dtype=np.uint8)
-        for key in ("bind_indices", "bind_weights", "bind_offsets", "uv"):
+        for key in ("bind_indices", "bind_weights", "bind_offsets", "uv", "fixed_vertices"):
             arrays[key] = arrays[key][:keep]
         for key in [k for k in arrays if k.startswith("tongue_")]:
             del arrays[key]  # the tongue rig is optional; its vertices lie beyond the cut

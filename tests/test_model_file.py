@@ -41,6 +41,16 @@ def test_round_trip_keeps_everything(model, tmp_path):
     assert again.metadata["synthetic"] is True
     assert again.metadata["format_version"] == FORMAT_VERSION
     assert again.metadata["path"] == str(out)
+    np.testing.assert_array_equal(again.fixed_vertices, model.fixed_vertices)
+
+
+def test_a_file_without_fixed_vertices_lets_every_vertex_follow_the_points(model, tmp_path):
+    arrays = dict(model_to_arrays(model))
+    del arrays["fixed_vertices"]
+    older = load_model_file(_write(tmp_path / "older.npz", arrays))
+    assert older.fixed_vertices is None
+    np.testing.assert_array_equal(older.render_basis, model.binding.apply_linear(model.basis))
+    assert np.abs(older.render_basis).max(axis=(0, 2)).min() > 0  # every vertex moves
 
 
 def test_same_model_same_bytes(model, tmp_path):
@@ -91,6 +101,10 @@ def test_unknown_viseme_is_a_model_error(model):
      "duplicate viseme labels"),
     (lambda a: a.update(metadata=np.array("{not json")), "metadata is not valid JSON"),
     (lambda a: a.update(point_names=a["point_names"][:3]), "3 point names for 283 points"),
+    (lambda a: a.update(fixed_vertices=a["fixed_vertices"][:10]),
+     r"fixed_vertices must be \(5138,\) bool"),
+    (lambda a: a.update(fixed_vertices=a["fixed_vertices"].astype(np.int8)),
+     "fixed_vertices must be"),
 ])
 def test_invalid_model_files_name_the_file_and_the_problem(model, tmp_path, mutate, message):
     arrays = dict(model_to_arrays(model))

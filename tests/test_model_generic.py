@@ -252,8 +252,14 @@ def test_render_mesh_is_well_formed(model):
     np.testing.assert_allclose(model.binding.weights.sum(axis=1), 1.0, atol=1e-9)
     v = model.render_vertices(model.viseme_alpha)
     assert v.shape == (len(model.viseme_labels), model.n_vertices, 3)
-    np.testing.assert_allclose(v, model.render_from_points(model.points(model.viseme_alpha)),
-                               atol=1e-9)
+    follow = model.render_from_points(model.points(model.viseme_alpha))
+    moving = ~model.fixed_vertices
+    np.testing.assert_allclose(v[:, moving], follow[:, moving], atol=1e-9)
+    # the skull and the shoulders stay where the mean shape puts them (the points' motion
+    # would have moved them by up to 0.63 mm: the eyeballs)
+    assert np.array_equal(v[:, ~moving], np.broadcast_to(model.render_mean[~moving],
+                                                         v[:, ~moving].shape))
+    assert 0.02 < np.linalg.norm(v - follow, axis=2).max() < 0.07
     # consistently wound: no directed edge is used twice (a flipped triangle would share an
     # edge with a neighbour in the same direction) ...
     f = model.faces

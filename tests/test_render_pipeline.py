@@ -349,6 +349,9 @@ def test_fxaa_in_bands_changes_no_pixel(monkeypatch):
         used.append(got)
         return got
 
+    # every triangle drawn each frame (with the fixed triangles' picture, FXAA runs only
+    # around the moving ones: tests/test_render_fixed.py)
+    monkeypatch.setattr(ModernGLRenderer, "FIXED_LAYER", False)
     for view in ("front", "profile", "three-quarter"):
         for size in ((320, 240), (203, 151)):  # odd sizes: a partial last band
             options = RenderOptions(size=size, view=view)

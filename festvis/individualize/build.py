@@ -405,7 +405,11 @@ def _assemble(model, result, render, report: dict[str, Any],
 
     from ..model.tongue_rig import transfer_rig
 
-    return replace(new, tongue_rig=transfer_rig(model.tongue_rig, model, new, vertex_map))
+    fixed = model.fixed_vertices
+    if fixed is not None and vertex_map is not None:
+        fixed = fixed[vertex_map]  # the new mesh's vertices, as the binding's rows
+    return replace(new, tongue_rig=transfer_rig(model.tongue_rig, model, new, vertex_map),
+                   fixed_vertices=fixed)
 
 
 def scaled_base(model, scaled: ScaledLandmarks, side: str) -> np.ndarray:

@@ -57,6 +57,13 @@ class ArticulatoryModel:
     tongue_rig : TongueRig or None
         The linear basis that moves the tongue vertices with the tongue channels
         (:mod:`festvis.tongue`); ``None``: the tongue follows the jaw only (neutral).
+    fixed_vertices : ndarray (V,) bool or None
+        Render vertices that no articulatory parameter moves: the skull and what is
+        fixed to it (scalp, ears, eyeballs, upper teeth), the shoulders. The mean shape
+        places them as the binding says (an individualized head carries them along),
+        but :attr:`render_basis` is zero there, so that articulation leaves them
+        exactly where they are (and a renderer may draw them once per video). ``None``:
+        every render vertex follows the points' motion.
     """
 
     mean: np.ndarray
@@ -75,6 +82,7 @@ class ArticulatoryModel:
     rms_error_mm: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
     tongue_rig: TongueRig | None = None
+    fixed_vertices: np.ndarray | None = None
 
     PARAMS = PARAMS
 
@@ -116,8 +124,12 @@ class ArticulatoryModel:
 
     @cached_property
     def render_basis(self) -> np.ndarray:
-        """Render-vertex predictors (6, V, 3): how each parameter moves each vertex."""
-        return self.binding.apply_linear(self.basis)
+        """Render-vertex predictors (6, V, 3): how each parameter moves each vertex
+        (exactly zero at the :attr:`fixed_vertices`)."""
+        basis = self.binding.apply_linear(self.basis)
+        if self.fixed_vertices is not None:
+            basis[:, self.fixed_vertices] = 0.0
+        return basis
 
     @property
     def n_channels(self) -> int:
@@ -148,7 +160,12 @@ class ArticulatoryModel:
         return self.render_mean + np.tensordot(a, self.render_basis, axes=(-1, 0))
 
     def render_from_points(self, points: np.ndarray) -> np.ndarray:
-        """Render-mesh vertices (..., V, 3) for arbitrary model points (..., P, 3)."""
+        """Render-mesh vertices (..., V, 3) for arbitrary model points (..., P, 3): a shape.
+
+        Every vertex follows the points through the binding, the :attr:`fixed_vertices`
+        too (an individualized shape carries them along); :meth:`render_vertices` of
+        parameters leaves those where the mean shape puts them.
+        """
         return self.binding.apply(points)
 
     def fit_alpha(self, points: np.ndarray) -> np.ndarray:

@@ -41,6 +41,13 @@ tongue_basis        (C, Vt, 3) float64  their displacement per mm of each channe
 tongue_reference    (2,) int64          index into tongue_vertices of the tip and dorsum
 tongue_limits       (5,) float64        where the mouth stops them, cm (``LIMITS``)
 ==================  ==================  ===================================================
+
+Optional (a file without it lets every render vertex follow the points' motion):
+
+==================  ==================  ===================================================
+fixed_vertices      (V,) bool           render vertices no parameter moves (the skull's,
+                                        the shoulders': :attr:`ArticulatoryModel.fixed_vertices`)
+==================  ==================  ===================================================
 """
 
 from __future__ import annotations
@@ -95,8 +102,10 @@ def model_to_arrays(model: ArticulatoryModel) -> dict[str, np.ndarray]:
     meta.pop("path", None)
     meta.setdefault("units", "cm")
     meta["format_version"] = FORMAT_VERSION
+    fixed = {} if model.fixed_vertices is None else {
+        "fixed_vertices": np.ascontiguousarray(model.fixed_vertices, dtype=bool)}
     return _core_arrays(model, group_names, members, offsets, lm_names, meta) | \
-        _tongue_arrays(model.tongue_rig)
+        _tongue_arrays(model.tongue_rig) | fixed
 
 
 def _tongue_arrays(rig: TongueRig | None) -> dict[str, np.ndarray]:
@@ -416,6 +425,17 @@ def _tongue_rig(a: dict[str, np.ndarray], n_vertices: int, path: Path) -> Tongue
                      limits=lim.astype(np.float64))
 
 
+def _fixed_vertices(a: dict[str, np.ndarray], n_vertices: int, path: Path) -> np.ndarray | None:
+    """The optional mask of the render vertices that no parameter moves."""
+    if "fixed_vertices" not in a:
+        return None
+    fixed = np.asarray(a["fixed_vertices"])
+    if fixed.dtype != bool or fixed.shape != (n_vertices,):
+        raise _fail(path, f"fixed_vertices must be ({n_vertices},) bool, got {fixed.shape} "
+                          f"{fixed.dtype}")
+    return fixed.copy()
+
+
 def _metadata(a: dict[str, np.ndarray], n_labels: int, path: Path) -> dict[str, Any]:
     """The quality figures' lengths, and the metadata JSON object (with ``path`` added)."""
     ve, rms = a["variance_explained"], a["rms_error_mm"]
@@ -448,6 +468,7 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
     groups, landmarks, guides = _groups_and_landmarks(a, a["mean"].shape[0], path)
     binding = _render_binding(a, a["mean"].shape[0], path)
     rig = _tongue_rig(a, binding.n_vertices, path)
+    fixed = _fixed_vertices(a, binding.n_vertices, path)
     meta = _metadata(a, len(labels), path)
     return ArticulatoryModel(
         mean=a["mean"].astype(np.float64), basis=a["basis"].astype(np.float64),
@@ -457,4 +478,5 @@ def model_from_arrays(arrays: dict[str, np.ndarray], path: Path) -> Articulatory
         uv=a["uv"].astype(np.float64), texture=a["texture"], binding=binding,
         variance_explained=a["variance_explained"].astype(np.float64),
         rms_error_mm=a["rms_error_mm"].astype(np.float64), metadata=meta, tongue_rig=rig,
+        fixed_vertices=fixed,
     )

@@ -84,7 +84,7 @@ import os
 import warnings
 import weakref
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -103,7 +103,7 @@ from .parallel import (
     render_frames,
     start_helpers,
 )
-from .scene import LinearMeshNormals, Scene, front_to_back
+from .scene import LinearMeshNormals, Scene, fixed_first, front_to_back
 from .video import (
     Audio,
     EncoderSettings,
@@ -455,9 +455,12 @@ def _frame_job(model, alpha: np.ndarray, options: RenderOptions, blink: np.ndarr
         normals = _blinking_normals(model, basis)
     else:
         normals = mesh_normals(model)
-    return FrameJob(scene=model_scene(model, options, pixel_format), backend=options.backend,
-                    mean=np.asarray(model.render_mean), basis=basis, normals=normals,
-                    alpha=alpha)
+    scene = model_scene(model, options, pixel_format)
+    # the triangles that no channel moves first: a renderer draws them once (fixed_first)
+    faces, n_fixed = fixed_first(scene.faces, basis)
+    return FrameJob(scene=replace(scene, faces=faces, fixed_faces=n_fixed),
+                    backend=options.backend, mean=np.asarray(model.render_mean), basis=basis,
+                    normals=normals, alpha=alpha)
 
 
 def _serial_frames(job: FrameJob) -> Iterator[np.ndarray]:
@@ -542,8 +545,6 @@ def iter_rgba_frames(model, alpha: np.ndarray, options: RenderOptions, *, quiet:
                      blink: np.ndarray | None = None):
     r"""(H, W, 4) frames with a transparent background: each frame drawn over black and
     over white and :func:`matte`\ d (twice the rendering time)."""
-    from dataclasses import replace
-
     black = replace(options, background=(0.0, 0.0, 0.0), transparent=False)
     white = replace(options, background=(1.0, 1.0, 1.0), transparent=False)
     over_black = list(iter_frames(model, alpha, black, quiet=True, blink=blink))

@@ -356,6 +356,45 @@ def shader_key(shading: str, radiances: np.ndarray) -> str:
 
 #: Rows of a band of :meth:`ModernGLRenderer._fxaa_boxes`.
 FXAA_BAND = 32
+#: How far (px) FXAA's output at a pixel looks into the drawn frame: the blend's taps lie
+#: up to 4 px along the edge (``SPAN_MAX`` 8, times 0.5), filtered bilinearly (1 px more),
+#: and the marks look 1 px diagonally; one more for the rasterizer's rounding.
+FXAA_REACH = 6
+
+
+def triangle_bands(x: np.ndarray, y: np.ndarray, faces_by_corner: np.ndarray,
+                   size: tuple[int, int], pad: int) -> list[tuple[int, int, int, int]]:
+    """Scissor boxes (x, y from the bottom, w, h), one per band of :data:`FXAA_BAND` rows,
+    holding every pixel within ``pad`` px of the triangles ``faces_by_corner`` (3, F)
+    whose vertices project to ``x``, ``y`` (V,) px (y up) in a frame of ``size``.
+
+    A triangle lies in its bounding box: a band's box reaches from the leftmost to the
+    rightmost of the boxes (grown by ``pad``) that reach into its rows. The bands are
+    those of every frame, so that two frames' boxes merge band by band
+    (:func:`_merge_boxes`). About 0.3 ms for the bundled head's 7,000 moving triangles.
+    """
+    width, height = size
+    xs, ys = x[faces_by_corner], y[faces_by_corner]
+    x0, x1 = xs.min(axis=0) - pad, xs.max(axis=0) + pad
+    y0, y1 = ys.min(axis=0) - pad, ys.max(axis=0) + pad
+    n_bands = -(-height // FXAA_BAND)
+    # (a float floor division, and ufunc.at across dtypes, would each cost ten times this)
+    b0 = np.clip(np.floor(y0 * (1.0 / FXAA_BAND)), 0, n_bands).astype(np.intp)
+    b1 = np.clip(np.floor(y1 * (1.0 / FXAA_BAND)), -1, n_bands - 1).astype(np.intp)
+    lo = np.full(n_bands, np.inf, dtype=x0.dtype)
+    hi = np.full(n_bands, -np.inf, dtype=x0.dtype)
+    for k in range(int((b1 - b0).max(initial=-1)) + 1):  # the k-th band of each triangle
+        more = b0 + k <= b1
+        np.minimum.at(lo, b0[more] + k, x0[more])
+        np.maximum.at(hi, b0[more] + k, x1[more])
+    left = np.maximum(0.0, np.floor(lo))
+    right = np.minimum(float(width), np.ceil(hi))
+    boxes = []
+    for b in np.flatnonzero(right > left).tolist():
+        top = min(height, (b + 1) * FXAA_BAND)
+        boxes.append((int(left[b]), b * FXAA_BAND, int(right[b] - left[b]),
+                      top - b * FXAA_BAND))
+    return boxes
 
 
 def _clip_xyw(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
@@ -542,6 +581,9 @@ class ModernGLRenderer(BaseRenderer):
     #: pixel a store and the frame a clear: 5.8 M instructions a frame on the bundled
     #: head at 640x480, the marks' colour 3.9 M (callgrind; issue 16).
     FXAA_COPY_OUT = False
+    #: Whether the fixed triangles of a scene (:attr:`Scene.fixed_faces`) are drawn once,
+    #: into a picture that each frame starts from (:meth:`_start_from_fixed`).
+    FIXED_LAYER = True
 
     @classmethod
     def native_formats(cls, size: tuple[int, int]) -> tuple[str, ...]:
@@ -700,7 +742,10 @@ class ModernGLRenderer(BaseRenderer):
         n = scene.n_vertices
         self._vbo_pos = ctx.buffer(reserve=n * 12)
         self._vbo_nrm = ctx.buffer(reserve=n * 12)
-        self._ibo = ctx.buffer(scene.faces.astype("i4").tobytes())
+        # the fixed triangles (Scene.fixed_faces) have a vertex array of their own
+        n_fixed = scene.fixed_faces if (self.FIXED_LAYER and self.samples == 1
+                                        and scene.fixed_faces < len(scene.faces)) else 0
+        self._ibo = ctx.buffer(scene.faces[n_fixed:].astype("i4").tobytes())
         content = [(self._vbo_pos, "3f", "in_position"), (self._vbo_nrm, "3f", "in_normal")]
         textured = scene.texture is not None
         self._set(prog, "use_texture", textured)
@@ -717,6 +762,32 @@ class ModernGLRenderer(BaseRenderer):
         self._faces_by_corner = np.ascontiguousarray(np.asarray(scene.faces, dtype=np.intp).T)
         self._readback = np.empty((height, width, 3), dtype=np.uint8)
         self._bg = tuple(float(c) for c in scene.background)
+        self._setup_fixed(scene, content, n_fixed)
+
+    def _setup_fixed(self, scene: Scene, content: list, n_fixed: int) -> None:
+        """The picture of the first ``n_fixed`` triangles (:meth:`_start_from_fixed`): its
+        framebuffer and vertex array, and the vertices of the moving triangles."""
+        self._vao_fixed = None
+        if not n_fixed:
+            return
+        ctx = self._ctx
+        faces = np.asarray(scene.faces)
+        self._ibo_fixed = ctx.buffer(faces[:n_fixed].astype("i4").tobytes())
+        self._vao_fixed = ctx.vertex_array(self._prog, content, index_buffer=self._ibo_fixed,
+                                           index_element_size=4)
+        self._fixed_fbo = ctx.framebuffer(
+            color_attachments=[self._renderbuffer(scene.size)],
+            depth_attachment=self._renderbuffer(scene.size, depth=True))
+        #: the fixed triangles' vertices, and (positions, normals) of theirs the picture shows
+        self._fixed_vertices = np.unique(faces[:n_fixed])
+        self._fixed_held: tuple[np.ndarray, np.ndarray] | None = None
+        moving = faces[n_fixed:]
+        self._moving_vertices, corner = np.unique(moving, return_inverse=True)
+        self._moving_by_corner = np.ascontiguousarray(corner.reshape(moving.shape).T)
+        #: the moving triangles' boxes of the last frame; whether this frame's picture of
+        #: the fixed triangles was drawn anew (then anything in the frame may have changed)
+        self._moving_shown: list[tuple[int, int, int, int]] = []
+        self._redrawn = False
 
     @staticmethod
     def _set(prog, name: str, value) -> None:
@@ -737,15 +808,61 @@ class ModernGLRenderer(BaseRenderer):
             ctx.disable(ctx.CULL_FACE)
         else:
             ctx.enable(ctx.CULL_FACE)
-        self._clear()
         if self._texture is not None:
             self._texture.use(0)
+        if self._vao_fixed is None:
+            self._clear()
+        else:
+            self._start_from_fixed(vertices, normals)
         self._draw_mesh()
         if self._draw_fbo is not self._single_fbo:
             ctx.copy_framebuffer(self._single_fbo, self._draw_fbo)  # MSAA resolve
         if self._fxaa_mark is not None:
             self._fxaa(vertices)
+        elif self._vao_fixed is not None:
+            self._changed = self._moving_changed(vertices, 1)  # for _read_yuv
         return self._read()
+
+    def _start_from_fixed(self, vertices: np.ndarray, normals: np.ndarray) -> None:
+        """Begin the frame with the picture of the fixed triangles (colour and depth), into
+        which the moving ones are then drawn: the same pixels as drawing them all.
+
+        The picture is drawn at the first frame, and again in any frame whose fixed
+        vertices or normals are not those it shows (so that it is right whatever vertices
+        come); copying it costs 0.1 ms at 640x480, less than clearing the frame. On the
+        bundled head 40 % of the triangles are fixed (31 % with its blinks), and a frame
+        takes about a quarter less CPU time (issue 16).
+        """
+        idx = self._fixed_vertices
+        held = self._fixed_held
+        if held is None or not (np.array_equal(held[0], vertices[idx])
+                                and np.array_equal(held[1], normals[idx])):
+            self._fixed_fbo.use()
+            self._clear()
+            self._vao_fixed.render()
+            self._fixed_held = (vertices[idx], normals[idx])
+            self._redrawn = True
+        self._ctx.copy_framebuffer(self._draw_fbo, self._fixed_fbo)
+        self._draw_fbo.use()
+
+    def _moving_changed(self, vertices: np.ndarray, pad: int
+                        ) -> list[tuple[int, int, int, int]] | None:
+        """Boxes holding every pixel within ``pad`` px of the moving triangles, in this
+        frame and in the one before: elsewhere the drawn frame shows the fixed triangles'
+        picture, as it did then. None after the picture was drawn anew (anything may have
+        changed)."""
+        width, height = self.scene.size
+        clip = _clip_xyw(vertices[self._moving_vertices], self._mvp)
+        w = clip[:, 2]
+        if (w > 1e-6).all():
+            x = (clip[:, 0] / w + 1.0) * (0.5 * width)
+            y = (clip[:, 1] / w + 1.0) * (0.5 * height)
+            boxes = triangle_bands(x, y, self._moving_by_corner, (width, height), pad)
+        else:  # a vertex behind the camera: no projected box holds it
+            boxes = [(0, 0, width, height)]
+        changed = None if self._redrawn else _coalesce(_merge_boxes(boxes, self._moving_shown))
+        self._moving_shown, self._redrawn = boxes, False
+        return changed
 
     def _clear(self) -> None:
         """Clear the bound draw framebuffer to the background (a hook for the grid)."""
@@ -805,6 +922,15 @@ class ModernGLRenderer(BaseRenderer):
         """
         self._read_fbo.use()
         self._scene_tex.use(1)
+        if self._vao_fixed is not None:
+            # only around the moving triangles did the drawn frame change, and FXAA's
+            # output looks FXAA_REACH px into it; the whole frame after a new picture
+            written = self._moving_changed(vertices, FXAA_REACH)
+            if written is None:
+                written = [(0, 0, *self.scene.size)]
+            self._fxaa_passes(written)
+            self._changed = written
+            return
         boxes = self._fxaa_regions(vertices)
         if self._copy_out:
             self._fxaa_passes(boxes)
@@ -945,7 +1071,8 @@ class ModernGLRenderer(BaseRenderer):
     def _release(self) -> None:
         # the shared context stays (and the texture, in its cache, for the next renderer)
         names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_prog",
-                 "_read_fbo", "_mark_fbo", "_single_fbo", "_draw_fbo", "_scene_tex")
+                 "_read_fbo", "_mark_fbo", "_single_fbo", "_draw_fbo", "_scene_tex",
+                 "_vao_fixed", "_ibo_fixed", "_fixed_fbo")
         ctx = getattr(self, "_ctx", None)
         if ctx is None:
             return
@@ -1001,6 +1128,7 @@ class GridRenderer(ModernGLRenderer):
     #: the cells not drawn keep their pictures, so the boxes of a cell's frame before
     #: are those of the frame it was last drawn in; the second target keeps it simple
     FXAA_COPY_OUT = True
+    FIXED_LAYER = False  # each cell is drawn in full (a picture per cell is for later)
 
     def __init__(self, scene: Scene, n_cells: int, cols: int, gutter: int = 8) -> None:
         import dataclasses

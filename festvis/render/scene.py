@@ -100,6 +100,11 @@ class Scene:
         What a frame is: ``"rgb24"`` ((H, W, 3) uint8 RGB, row 0 at the top) or
         ``"yuv420p"`` ((H * 3 // 2, W) uint8, what the H.264 encoder takes; W and H
         even; see :mod:`festvis.render.yuv`).
+    fixed_faces
+        The first ``fixed_faces`` triangles keep their vertices and normals in every
+        frame of the sequence (:func:`fixed_first`): a renderer may draw them once and
+        start each frame from that picture (the moderngl backend does, and draws them
+        again in a frame where their vertices differ after all). 0: none.
     """
 
     faces: np.ndarray
@@ -118,11 +123,15 @@ class Scene:
     double_sided: bool = False
     fxaa: bool = False
     pixel_format: str = "rgb24"
+    fixed_faces: int = 0
 
     def __post_init__(self) -> None:
         faces = np.ascontiguousarray(self.faces, dtype=np.int32)
         if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0:
             raise UsageError(f"faces must be a non-empty (F, 3) array, got shape {faces.shape}")
+        if not 0 <= self.fixed_faces <= len(faces):
+            raise UsageError(f"fixed_faces must be between 0 and {len(faces)}, "
+                             f"got {self.fixed_faces}")
         if faces.min() < 0 or faces.max() >= self.n_vertices:
             raise UsageError(f"faces index vertices outside 0..{self.n_vertices - 1}")
         object.__setattr__(self, "faces", faces)
@@ -308,6 +317,29 @@ def front_to_back(faces: np.ndarray, vertices: np.ndarray,
     centroids = np.asarray(vertices, dtype=float)[faces].mean(axis=1)
     distance = np.linalg.norm(centroids - np.asarray(eye, dtype=float), axis=1)
     return faces[np.argsort(distance, kind="stable")]
+
+
+def fixed_first(faces: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, int]:
+    """``faces`` (F, 3) with the triangles that no channel moves first, and their number.
+
+    For vertices ``mean + sum_k alpha_k basis_k`` (``basis`` (K, V, 3)), a vertex is
+    fixed where every channel's displacement of it is exactly zero, and its normal (the
+    area-weighted normal of its triangles, :class:`LinearMeshNormals`) where every vertex
+    of those triangles is; a triangle is fixed where its three vertices and their
+    normals are, whatever the parameters. Each group keeps its order (nearest first, from
+    :func:`front_to_back`): drawn in this order the triangles show the same pixels, and
+    a renderer may draw the fixed ones once for a whole video (:attr:`Scene.fixed_faces`).
+    On the bundled head (whose skull and shoulders articulation leaves where they are,
+    :attr:`~festvis.model.articulatory.ArticulatoryModel.fixed_vertices`) 4,060 of its
+    10,112 triangles are fixed, 3,132 with its blinks.
+    """
+    faces = np.asarray(faces)
+    placed = ~np.any(np.asarray(basis) != 0, axis=(0, 2))  # (V,) positions fixed
+    lit = np.ones(len(placed), dtype=bool)  # (V,) normals fixed: every triangle around fixed
+    np.logical_and.at(lit, faces.reshape(-1), np.repeat(placed[faces].all(axis=1), 3))
+    fixed = (placed & lit)[faces].all(axis=1)
+    order = np.concatenate([np.flatnonzero(fixed), np.flatnonzero(~fixed)])
+    return faces[order], int(fixed.sum())
 
 
 def srgb_to_linear(c: np.ndarray | tuple[float, ...]) -> np.ndarray:

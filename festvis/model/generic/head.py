@@ -109,6 +109,30 @@ def make_binding(mesh: HeadMesh, points: PointSet, groups: dict[str, np.ndarray]
     return RenderBinding(indices=idx, weights=w, offsets=offsets)
 
 
+#: Render parts fixed to the skull, the model's frame of reference: articulation never moves
+#: them (the lower teeth and the tongue ride on the jaw).
+SKULL_PARTS = ("upper_teeth", "eyes")
+
+
+def fixed_vertices(mesh: HeadMesh, head: Fields, states: list[ArticulatoryState]) -> np.ndarray:
+    """(V,) bool: the render vertices that no articulatory gesture moves.
+
+    The skin and the oral cavity where the articulatory generator leaves them exactly
+    where they are in every corpus state (the scalp, the ears, the back of the head, the
+    shoulders), and the parts fixed to the skull (:data:`SKULL_PARTS`). Guided PCA of the
+    corpus spreads a little of every gesture over all the points, so that through the
+    binding these vertices moved by up to 0.6 mm (the eyeballs) and 0.4 mm (the back of
+    the neck) with the jaw; the model keeps them still instead (its
+    :attr:`~festvis.model.articulatory.ArticulatoryModel.fixed_vertices`), as the skull is
+    the frame the model's coordinates are measured in.
+    """
+    soft = np.where(np.isin(mesh.part, [PARTS.index("skin"), PARTS.index("cavity")]))[0]
+    moved = np.stack([displace(head.rows(soft), s) for s in states])
+    fixed = np.isin(mesh.part, [PARTS.index(p) for p in SKULL_PARTS])
+    fixed[soft] = np.ptp(moved, axis=0).max(axis=1) == 0.0
+    return fixed
+
+
 def generic_corpus(targets: dict[str, Any] | None = None) -> tuple[Corpus, dict[str, Any]]:
     """The synthetic corpus of the generic head (without the render mesh), and its parts."""
     targets = load_targets() if targets is None else targets
@@ -165,5 +189,6 @@ def build_generic_head(texture_size: int = 512):
         "generator_gesture_correlations": corr,
         "licence": LICENCE,
     })
-    model = replace(model, tongue_rig=tongue_rig(mesh, model.render_mean))
+    fixed = fixed_vertices(mesh, parts["fields"], [parts["states"][lab] for lab in parts["labels"]])
+    model = replace(model, tongue_rig=tongue_rig(mesh, model.render_mean), fixed_vertices=fixed)
     return model, result, parts

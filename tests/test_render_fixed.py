@@ -1,0 +1,166 @@
+"""Triangles that no parameter moves are drawn once per video.
+
+The bundled head keeps its skull and shoulders still (the model's ``fixed_vertices``); a
+video's triangles that no channel moves go first in its scene (``fixed_first``), and the
+moderngl renderer draws them once into a picture that each frame starts from, smooths
+with FXAA and converts to yuv420p only around the moving triangles. Every frame must be
+the very bytes of drawing all the triangles each time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from festvis.model import load_model
+from festvis.render import RenderOptions
+from festvis.render.animate import _frame_job, model_channels
+from festvis.render.base import create_renderer
+from festvis.render.moderngl_backend import ModernGLRenderer, triangle_bands
+from festvis.render.parallel import render_frames
+from festvis.render.scene import fixed_first
+
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+def _speech(model, n: int = 36, seed: int = 5) -> np.ndarray:
+    """(n, channels): a smooth random walk through the parameters, as speech moves."""
+    rng = np.random.default_rng(seed)
+    steps = rng.normal(0.0, 0.35, (n, 6))
+    return model_channels(model, np.clip(np.cumsum(steps, axis=0), -2.5, 2.5))
+
+
+def test_fixed_first_puts_the_unmoved_triangles_first_in_their_order():
+    # a strip of four triangles over six vertices; only vertex 5 moves
+    faces = np.array([[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]])
+    basis = np.zeros((2, 6, 3))
+    basis[1, 5] = (0.0, 0.1, 0.0)
+    ordered, n = fixed_first(faces, basis)
+    # triangles 1 and 2 keep their vertices, but vertex 3's normal turns with triangle 3
+    assert n == 1
+    assert ordered.tolist() == [[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]]
+    ordered, n = fixed_first(faces[::-1], basis)
+    assert n == 1 and ordered.tolist() == [[0, 1, 2], [3, 5, 4], [2, 3, 4], [1, 3, 2]]
+    basis[0, 0] = (0.2, 0.0, 0.0)  # now vertex 0 moves too: no triangle is fixed
+    ordered, n = fixed_first(faces, basis)
+    assert n == 0 and ordered.tolist() == faces.tolist()
+    still = np.zeros((1, 6, 3))
+    assert fixed_first(faces[::-1], still)[1] == 4
+    assert fixed_first(faces[::-1], still)[0].tolist() == faces[::-1].tolist()
+
+
+def test_the_bundled_head_keeps_its_skull_and_shoulders_still(model):
+    fixed = model.fixed_vertices
+    assert fixed.dtype == bool and fixed.shape == (model.n_vertices,)
+    assert 0.3 < fixed.mean() < 0.7
+    basis = np.asarray(model.channel_basis)
+    assert not basis[:, fixed].any()  # exactly still, whatever the parameters
+    # the lips, the jaw and the tongue move
+    rest = model.render_mean
+    for name in ("lip_corner_left", "lip_lower_outer_mid", "menton"):
+        point = model.points(np.zeros(6))[model.landmark(name)]
+        near = np.linalg.norm(rest - point, axis=1) < 0.5
+        assert near.any() and not fixed[near].any(), name
+    assert not fixed[model.tongue_rig.vertices].any()
+    # what the points' motion gave these vertices before is under 0.7 mm in any viseme
+    spread = np.einsum("nk,kvc->nvc", model.viseme_alpha,
+                       model.binding.apply_linear(model.basis)[:, fixed])
+    assert np.linalg.norm(spread, axis=2).max() < 0.07
+    # above the eyes nothing moves, and below the neck only the cavity inside it
+    top = rest[:, 1] > model.points(np.zeros(6))[model.landmark("eye_left_upper"), 1] + 2.0
+    low = rest[:, 1] < model.points(np.zeros(6))[model.landmark("menton"), 1] - 4.0
+    outside = low & ((rest[:, 2] > -4.0) | (rest[:, 2] < -11.0))  # the chest, the back
+    assert fixed[top].all() and outside.sum() > 50 and fixed[outside].all()
+
+
+def _frames(job, scene, frames):
+    job = replace(job, scene=scene)
+    with create_renderer(scene, "moderngl") as renderer:
+        return [f.copy() for f in render_frames(job, renderer, frames)]
+
+
+@pytest.mark.parametrize("view, antialias, pixel_format", [
+    ("front", "fxaa", "yuv420p"), ("profile", "fxaa", "rgb24"),
+    ("three-quarter", "none", "yuv420p"), ("front", "none", "rgb24")])
+def test_frames_from_the_fixed_picture_are_those_of_drawing_everything(
+        model, monkeypatch, view, antialias, pixel_format):
+    alpha = _speech(model)
+    blink = np.zeros(len(alpha))
+    blink[10:16] = np.sin(np.linspace(0.0, np.pi, 6))  # the lids close once
+    options = RenderOptions(size=(320, 240), view=view, antialias=antialias)
+    job = _frame_job(model, alpha, options, blink, pixel_format)
+    assert 0.2 * len(job.scene.faces) < job.scene.fixed_faces < 0.5 * len(job.scene.faces)
+    drawn = []
+    start = ModernGLRenderer._start_from_fixed
+
+    def counted(self, vertices, normals):
+        held = self._fixed_held
+        start(self, vertices, normals)
+        drawn.append(self._fixed_held is not held)
+
+    monkeypatch.setattr(ModernGLRenderer, "_start_from_fixed", counted)
+    frames = range(len(alpha))
+    layered = _frames(job, job.scene, frames)
+    assert len(drawn) == len(alpha) and sum(drawn) == 1  # once, at the first frame
+    whole = _frames(job, replace(job.scene, fixed_faces=0), frames)
+    assert len(drawn) == len(alpha)  # no picture without fixed faces
+    assert all(np.array_equal(a, b) for a, b in zip(layered, whole, strict=True))
+
+
+def test_a_frame_whose_fixed_vertices_differ_draws_them_again(model):
+    """The picture is right whatever vertices come: a head moved as a whole (every fixed
+    vertex too) is drawn as a renderer without the picture draws it, and so is the head
+    back in place after it."""
+    alpha = _speech(model, n=4)
+    options = RenderOptions(size=(320, 240))
+    job = _frame_job(model, alpha, options, None, "yuv420p")
+    vertices = [(job.mean + np.einsum("k,kvc->vc", a, job.basis)).astype(np.float32)
+                for a in job.alpha]
+    normals = [job.normals(a) for a in job.alpha]
+    vertices[2] = vertices[2] + np.float32(0.4)  # the whole head, 4 mm up, right and forward
+    with create_renderer(job.scene, "moderngl") as layered, \
+            create_renderer(replace(job.scene, fixed_faces=0), "moderngl") as whole:
+        assert layered._vao_fixed is not None and whole._vao_fixed is None
+        for v, n in zip(vertices, normals, strict=True):
+            assert np.array_equal(layered.render(v, n), whole.render(v, n))
+
+
+def test_multisampling_and_the_grid_draw_every_triangle(model):
+    alpha = _speech(model, n=2)
+    job = _frame_job(model, alpha, RenderOptions(size=(160, 120), antialias="msaa"), None,
+                     "rgb24")
+    assert job.scene.fixed_faces > 0
+    with create_renderer(job.scene, "moderngl") as renderer:
+        assert renderer._vao_fixed is None  # a picture per sample count is not worth it
+
+
+def test_triangle_bands_hold_every_pixel_near_the_triangles():
+    rng = np.random.default_rng(2)
+    size = (203, 151)
+    for pad in (0, 1, 6):
+        centres = rng.uniform(-30, 230, (120, 2))
+        corners = centres[:, None] + rng.normal(0.0, 9.0, (120, 3, 2))
+        corners[:5] *= 4.0  # a few long triangles across several bands
+        x, y = corners[..., 0].reshape(-1), corners[..., 1].reshape(-1)
+        faces = np.arange(len(x)).reshape(-1, 3).T
+        boxes = triangle_bands(x.astype(np.float32), y.astype(np.float32), faces, size, pad)
+        inside = np.zeros(size[::-1], dtype=bool)
+        for bx, by, bw, bh in boxes:
+            assert bw > 0 and bh > 0 and bx >= 0 and by >= 0
+            assert bx + bw <= size[0] and by + bh <= size[1]
+            inside[by:by + bh, bx:bx + bw] = True
+        # every pixel whose centre lies within pad px of a triangle's bounding box
+        cols, rows = np.meshgrid(np.arange(size[0]) + 0.5, np.arange(size[1]) + 0.5)
+        for tri in corners:
+            lo, hi = tri.min(axis=0) - pad, tri.max(axis=0) + pad
+            near = (cols >= lo[0]) & (cols <= hi[0]) & (rows >= lo[1]) & (rows <= hi[1])
+            assert inside[near].all()
+    far = np.array([-500.0, -400.0, -450.0], dtype=np.float32)
+    assert triangle_bands(far, far, np.arange(3).reshape(3, 1), size, 6) == []
