@@ -42,17 +42,17 @@ def test_fixed_first_puts_the_unmoved_triangles_first_in_their_order():
     faces = np.array([[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]])
     basis = np.zeros((2, 6, 3))
     basis[1, 5] = (0.0, 0.1, 0.0)
-    ordered, n = fixed_first(faces, basis)
+    ordered, n, _ = fixed_first(faces, basis)
     # triangles 1 and 2 keep their vertices, but vertex 3's normal turns with triangle 3
     assert n == 1
     assert ordered.tolist() == [[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]]
-    ordered, n = fixed_first(faces[::-1], basis)
+    ordered, n, _ = fixed_first(faces[::-1], basis)
     assert n == 1 and ordered.tolist() == [[0, 1, 2], [3, 5, 4], [2, 3, 4], [1, 3, 2]]
     basis[0, 0] = (0.2, 0.0, 0.0)  # now vertex 0 moves too: no triangle is fixed
-    ordered, n = fixed_first(faces, basis)
+    ordered, n, _ = fixed_first(faces, basis)
     assert n == 0 and ordered.tolist() == faces.tolist()
     still = np.zeros((1, 6, 3))
-    assert fixed_first(faces[::-1], still)[1] == 4
+    assert fixed_first(faces[::-1], still)[1:] == (4, 0)
     assert fixed_first(faces[::-1], still)[0].tolist() == faces[::-1].tolist()
 
 
@@ -80,6 +80,22 @@ def test_the_bundled_head_keeps_its_skull_and_shoulders_still(model):
     assert fixed[top].all() and outside.sum() > 50 and fixed[outside].all()
 
 
+def _count_pictures(monkeypatch) -> list[tuple[bool, bool]]:
+    """A list that gets, for each frame a renderer draws, whether it drew its picture of
+    the fixed triangles anew and whether that with the resting ones."""
+    drawn = []
+    start = ModernGLRenderer._start_from_fixed
+
+    def counted(self, vertices, normals):
+        held = self._fixed_held, getattr(self, "_resting_held", None)
+        start(self, vertices, normals)
+        drawn.append((self._fixed_held is not held[0],
+                      getattr(self, "_resting_held", None) is not held[1]))
+
+    monkeypatch.setattr(ModernGLRenderer, "_start_from_fixed", counted)
+    return drawn
+
+
 def _frames(job, scene, frames):
     job = replace(job, scene=scene)
     with create_renderer(scene, "moderngl") as renderer:
@@ -93,25 +109,37 @@ def test_frames_from_the_fixed_picture_are_those_of_drawing_everything(
         model, monkeypatch, view, antialias, pixel_format):
     alpha = _speech(model)
     blink = np.zeros(len(alpha))
-    blink[10:16] = np.sin(np.linspace(0.0, np.pi, 6))  # the lids close once
+    blink[10:16] = (0.3, 0.7, 1.0, 1.0, 0.6, 0.2)  # the lids close once, and open again
+    blink[16:19] = 0.1  # and rest half a frame open for three frames
     options = RenderOptions(size=(320, 240), view=view, antialias=antialias)
     job = _frame_job(model, alpha, options, blink, pixel_format)
-    assert 0.2 * len(job.scene.faces) < job.scene.fixed_faces < 0.5 * len(job.scene.faces)
-    drawn = []
-    start = ModernGLRenderer._start_from_fixed
-
-    def counted(self, vertices, normals):
-        held = self._fixed_held
-        start(self, vertices, normals)
-        drawn.append(self._fixed_held is not held)
-
-    monkeypatch.setattr(ModernGLRenderer, "_start_from_fixed", counted)
+    n = len(job.scene.faces)
+    assert 0.2 * n < job.scene.fixed_faces < 0.5 * n
+    assert 0.05 * n < job.scene.resting_faces < 0.2 * n  # the lids
+    drawn = _count_pictures(monkeypatch)
     frames = range(len(alpha))
     layered = _frames(job, job.scene, frames)
-    assert len(drawn) == len(alpha) and sum(drawn) == 1  # once, at the first frame
-    whole = _frames(job, replace(job.scene, fixed_faces=0), frames)
+    assert len(drawn) == len(alpha)
+    fixed, resting = (sum(d) for d in zip(*drawn, strict=True))
+    # the fixed picture once, at the first frame; the one with the lids also when they
+    # have kept still for two frames at 0.1, and then at 0 (not when closed for two)
+    assert (fixed, resting) == (1, 3)
+    assert drawn[0] == (True, True) and drawn[18] == drawn[21] == (False, True)
+    whole = _frames(job, replace(job.scene, fixed_faces=0, resting_faces=0), frames)
     assert len(drawn) == len(alpha)  # no picture without fixed faces
     assert all(np.array_equal(a, b) for a, b in zip(layered, whole, strict=True))
+
+
+def test_the_heads_own_blinks_draw_each_picture_once(model, monkeypatch):
+    from festvis.render.blinks import frame_weights
+
+    alpha = _speech(model, n=150, seed=8)
+    blink = frame_weights(len(alpha), 25.0, seed=3)
+    assert 0.01 < np.mean(blink > 0) < 0.2  # a few blinks, the lids open between them
+    job = _frame_job(model, alpha, RenderOptions(size=(160, 120)), blink, "yuv420p")
+    drawn = _count_pictures(monkeypatch)
+    _frames(job, job.scene, range(len(alpha)))
+    assert [sum(d) for d in zip(*drawn, strict=True)] == [1, 1]
 
 
 def test_a_frame_whose_fixed_vertices_differ_draws_them_again(model):

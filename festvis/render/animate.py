@@ -456,9 +456,12 @@ def _frame_job(model, alpha: np.ndarray, options: RenderOptions, blink: np.ndarr
     else:
         normals = mesh_normals(model)
     scene = model_scene(model, options, pixel_format)
-    # the triangles that no channel moves first: a renderer draws them once (fixed_first)
-    faces, n_fixed = fixed_first(scene.faces, basis)
-    return FrameJob(scene=replace(scene, faces=faces, fixed_faces=n_fixed),
+    # the triangles that no channel moves first, then those only the blinks move (the
+    # lids): a renderer draws them once (fixed_first, Scene.fixed_faces)
+    faces, n_fixed, n_resting = (fixed_first(scene.faces, basis) if lids is None else
+                                 fixed_first(scene.faces, basis[:-1], basis[-1:]))
+    return FrameJob(scene=replace(scene, faces=faces, fixed_faces=n_fixed,
+                                  resting_faces=n_resting),
                     backend=options.backend, mean=np.asarray(model.render_mean), basis=basis,
                     normals=normals, alpha=alpha)
 

@@ -397,6 +397,11 @@ def triangle_bands(x: np.ndarray, y: np.ndarray, faces_by_corner: np.ndarray,
     return boxes
 
 
+def _same(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether two (positions, normals) pairs hold the same values."""
+    return np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+
+
 def _clip_xyw(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
     """Clip coordinates x, y and w (N, 3) of ``points`` (N, 3) under the (4, 4) ``mvp``.
 
@@ -742,10 +747,11 @@ class ModernGLRenderer(BaseRenderer):
         n = scene.n_vertices
         self._vbo_pos = ctx.buffer(reserve=n * 12)
         self._vbo_nrm = ctx.buffer(reserve=n * 12)
-        # the fixed triangles (Scene.fixed_faces) have a vertex array of their own
+        # the fixed and resting triangles (Scene.fixed_faces) have vertex arrays of their own
+        still = scene.fixed_faces + scene.resting_faces
         n_fixed = scene.fixed_faces if (self.FIXED_LAYER and self.samples == 1
-                                        and scene.fixed_faces < len(scene.faces)) else 0
-        self._ibo = ctx.buffer(scene.faces[n_fixed:].astype("i4").tobytes())
+                                        and still < len(scene.faces)) else 0
+        self._ibo = ctx.buffer(scene.faces[still if n_fixed else 0:].astype("i4").tobytes())
         content = [(self._vbo_pos, "3f", "in_position"), (self._vbo_nrm, "3f", "in_normal")]
         textured = scene.texture is not None
         self._set(prog, "use_texture", textured)
@@ -765,23 +771,42 @@ class ModernGLRenderer(BaseRenderer):
         self._setup_fixed(scene, content, n_fixed)
 
     def _setup_fixed(self, scene: Scene, content: list, n_fixed: int) -> None:
-        """The picture of the first ``n_fixed`` triangles (:meth:`_start_from_fixed`): its
-        framebuffer and vertex array, and the vertices of the moving triangles."""
-        self._vao_fixed = None
+        """The pictures of the first ``n_fixed`` triangles and of those with the resting
+        ones (:meth:`_start_from_fixed`): framebuffers and vertex arrays, and the
+        vertices of the moving triangles."""
+        self._vao_fixed = self._vao_resting = None
         if not n_fixed:
             return
         ctx = self._ctx
         faces = np.asarray(scene.faces)
-        self._ibo_fixed = ctx.buffer(faces[:n_fixed].astype("i4").tobytes())
-        self._vao_fixed = ctx.vertex_array(self._prog, content, index_buffer=self._ibo_fixed,
-                                           index_element_size=4)
-        self._fixed_fbo = ctx.framebuffer(
-            color_attachments=[self._renderbuffer(scene.size)],
-            depth_attachment=self._renderbuffer(scene.size, depth=True))
+        n_resting = scene.resting_faces
+
+        def picture(part: np.ndarray):
+            ibo = ctx.buffer(part.astype("i4").tobytes())
+            vao = ctx.vertex_array(self._prog, content, index_buffer=ibo, index_element_size=4)
+            fbo = ctx.framebuffer(color_attachments=[self._renderbuffer(scene.size)],
+                                  depth_attachment=self._renderbuffer(scene.size, depth=True))
+            self._buffers.extend([ibo, vao, fbo])
+            return vao, fbo
+
+        self._vao_fixed, self._fixed_fbo = picture(faces[:n_fixed])
         #: the fixed triangles' vertices, and (positions, normals) of theirs the picture shows
         self._fixed_vertices = np.unique(faces[:n_fixed])
         self._fixed_held: tuple[np.ndarray, np.ndarray] | None = None
-        moving = faces[n_fixed:]
+        if n_resting:
+            resting = faces[n_fixed:n_fixed + n_resting]
+            self._vao_resting, self._resting_fbo = picture(resting)
+            self._resting_vertices, corner = np.unique(resting, return_inverse=True)
+            self._resting_by_corner = np.ascontiguousarray(corner.reshape(resting.shape).T)
+            #: the resting triangles' vertex data the second picture shows and that of
+            #: the last frame, their positions in the frame before, whether they moved
+            #: since, and for how many frames in a row they have not
+            self._resting_held: tuple[np.ndarray, np.ndarray] | None = None
+            self._resting_last: tuple[np.ndarray, np.ndarray] | None = None
+            self._resting_before: np.ndarray | None = None
+            self._resting_moved = True
+            self._resting_still = 0
+        moving = faces[n_fixed + n_resting:]
         self._moving_vertices, corner = np.unique(moving, return_inverse=True)
         self._moving_by_corner = np.ascontiguousarray(corner.reshape(moving.shape).T)
         #: the moving triangles' boxes of the last frame; whether this frame's picture of
@@ -825,44 +850,77 @@ class ModernGLRenderer(BaseRenderer):
 
     def _start_from_fixed(self, vertices: np.ndarray, normals: np.ndarray) -> None:
         """Begin the frame with the picture of the fixed triangles (colour and depth), into
-        which the moving ones are then drawn: the same pixels as drawing them all.
+        which the others are then drawn: the same pixels as drawing them all in order.
 
         The picture is drawn at the first frame, and again in any frame whose fixed
         vertices or normals are not those it shows (so that it is right whatever vertices
-        come); copying it costs 0.1 ms at 640x480, less than clearing the frame. On the
-        bundled head 40 % of the triangles are fixed (31 % with its blinks), and a frame
-        takes about a quarter less CPU time (issue 16).
+        come); copying it costs 0.1 ms at 640x480, less than clearing the frame. The
+        resting triangles (:attr:`Scene.resting_faces`: the lids) have a second picture,
+        the first with them drawn in, used while they are as it shows them (the lids open,
+        between blinks); otherwise they are drawn over the first picture, and once they
+        have kept still for two frames in a row the second picture is drawn anew with
+        them as they are then (a blink that holds the lids closed for two frames does
+        not redraw it).
         """
         idx = self._fixed_vertices
         held = self._fixed_held
-        if held is None or not (np.array_equal(held[0], vertices[idx])
-                                and np.array_equal(held[1], normals[idx])):
+        if held is None or not _same(held, (vertices[idx], normals[idx])):
             self._fixed_fbo.use()
             self._clear()
             self._vao_fixed.render()
             self._fixed_held = (vertices[idx], normals[idx])
             self._redrawn = True
-        self._ctx.copy_framebuffer(self._draw_fbo, self._fixed_fbo)
+            self._resting_held = None
+        start = self._fixed_fbo
+        if self._vao_resting is not None:
+            ridx = self._resting_vertices
+            now = (vertices[ridx], normals[ridx])
+            last = self._resting_last
+            self._resting_moved = last is None or not _same(now, last)
+            self._resting_still = 0 if self._resting_moved else self._resting_still + 1
+            self._resting_before = None if last is None else last[0]
+            self._resting_last = now
+            held = self._resting_held
+            if held is not None and _same(now, held):
+                start = self._resting_fbo
+            elif held is None or self._resting_still >= 2:
+                self._ctx.copy_framebuffer(self._resting_fbo, self._fixed_fbo)
+                self._resting_fbo.use()
+                self._vao_resting.render()
+                self._resting_held = now
+                start = self._resting_fbo
+        self._ctx.copy_framebuffer(self._draw_fbo, start)
         self._draw_fbo.use()
+        if start is self._fixed_fbo and self._vao_resting is not None:
+            self._vao_resting.render()  # moving now: drawn before the moving triangles
 
     def _moving_changed(self, vertices: np.ndarray, pad: int
                         ) -> list[tuple[int, int, int, int]] | None:
         """Boxes holding every pixel within ``pad`` px of the moving triangles, in this
-        frame and in the one before: elsewhere the drawn frame shows the fixed triangles'
-        picture, as it did then. None after the picture was drawn anew (anything may have
-        changed)."""
-        width, height = self.scene.size
-        clip = _clip_xyw(vertices[self._moving_vertices], self._mvp)
-        w = clip[:, 2]
-        if (w > 1e-6).all():
-            x = (clip[:, 0] / w + 1.0) * (0.5 * width)
-            y = (clip[:, 1] / w + 1.0) * (0.5 * height)
-            boxes = triangle_bands(x, y, self._moving_by_corner, (width, height), pad)
-        else:  # a vertex behind the camera: no projected box holds it
-            boxes = [(0, 0, width, height)]
-        changed = None if self._redrawn else _coalesce(_merge_boxes(boxes, self._moving_shown))
+        frame and in the one before (and of the resting ones, where they moved since):
+        elsewhere the drawn frame shows what it did then. None after the fixed picture
+        was drawn anew (anything may have changed)."""
+        boxes = self._bands(vertices[self._moving_vertices], self._moving_by_corner, pad)
+        changed = None if self._redrawn else _merge_boxes(boxes, self._moving_shown)
+        if changed is not None and self._vao_resting is not None and self._resting_moved:
+            for where in (vertices[self._resting_vertices], self._resting_before):
+                changed = _merge_boxes(changed, self._bands(where, self._resting_by_corner, pad))
         self._moving_shown, self._redrawn = boxes, False
-        return changed
+        return None if changed is None else _coalesce(changed)
+
+    def _bands(self, points: np.ndarray, faces_by_corner: np.ndarray, pad: int
+               ) -> list[tuple[int, int, int, int]]:
+        """:func:`triangle_bands` of the triangles ``faces_by_corner`` over ``points``
+        (their vertices, in the scene's frame); the whole frame where one lies behind the
+        camera (no projected box holds it)."""
+        width, height = self.scene.size
+        clip = _clip_xyw(points, self._mvp)
+        w = clip[:, 2]
+        if not (w > 1e-6).all():
+            return [(0, 0, width, height)]
+        x = (clip[:, 0] / w + 1.0) * (0.5 * width)
+        y = (clip[:, 1] / w + 1.0) * (0.5 * height)
+        return triangle_bands(x, y, faces_by_corner, (width, height), pad)
 
     def _clear(self) -> None:
         """Clear the bound draw framebuffer to the background (a hook for the grid)."""
@@ -1071,8 +1129,7 @@ class ModernGLRenderer(BaseRenderer):
     def _release(self) -> None:
         # the shared context stays (and the texture, in its cache, for the next renderer)
         names = ("_vao", "_vbo_pos", "_vbo_nrm", "_vbo_uv", "_ibo", "_prog",
-                 "_read_fbo", "_mark_fbo", "_single_fbo", "_draw_fbo", "_scene_tex",
-                 "_vao_fixed", "_ibo_fixed", "_fixed_fbo")
+                 "_read_fbo", "_mark_fbo", "_single_fbo", "_draw_fbo", "_scene_tex")
         ctx = getattr(self, "_ctx", None)
         if ctx is None:
             return

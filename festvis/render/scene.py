@@ -105,6 +105,10 @@ class Scene:
         frame of the sequence (:func:`fixed_first`): a renderer may draw them once and
         start each frame from that picture (the moderngl backend does, and draws them
         again in a frame where their vertices differ after all). 0: none.
+    resting_faces
+        The next ``resting_faces`` triangles move only now and then (the lids, when the
+        head blinks): a renderer may keep a second picture with them drawn in, for the
+        frames in which they are as it shows them. 0: none.
     """
 
     faces: np.ndarray
@@ -124,14 +128,17 @@ class Scene:
     fxaa: bool = False
     pixel_format: str = "rgb24"
     fixed_faces: int = 0
+    resting_faces: int = 0
 
     def __post_init__(self) -> None:
         faces = np.ascontiguousarray(self.faces, dtype=np.int32)
         if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0:
             raise UsageError(f"faces must be a non-empty (F, 3) array, got shape {faces.shape}")
-        if not 0 <= self.fixed_faces <= len(faces):
-            raise UsageError(f"fixed_faces must be between 0 and {len(faces)}, "
-                             f"got {self.fixed_faces}")
+        if min(self.fixed_faces, self.resting_faces) < 0 or \
+                self.fixed_faces + self.resting_faces > len(faces):
+            raise UsageError(f"fixed_faces and resting_faces must be at least 0 and together "
+                             f"at most {len(faces)}, got {self.fixed_faces} and "
+                             f"{self.resting_faces}")
         if faces.min() < 0 or faces.max() >= self.n_vertices:
             raise UsageError(f"faces index vertices outside 0..{self.n_vertices - 1}")
         object.__setattr__(self, "faces", faces)
@@ -319,27 +326,39 @@ def front_to_back(faces: np.ndarray, vertices: np.ndarray,
     return faces[np.argsort(distance, kind="stable")]
 
 
-def fixed_first(faces: np.ndarray, basis: np.ndarray) -> tuple[np.ndarray, int]:
-    """``faces`` (F, 3) with the triangles that no channel moves first, and their number.
+def fixed_first(faces: np.ndarray, basis: np.ndarray, occasional: np.ndarray | None = None
+                ) -> tuple[np.ndarray, int, int]:
+    """``faces`` (F, 3) with the triangles that no channel moves first, then those that
+    only the ``occasional`` channels move; and the number of each.
 
-    For vertices ``mean + sum_k alpha_k basis_k`` (``basis`` (K, V, 3)), a vertex is
-    fixed where every channel's displacement of it is exactly zero, and its normal (the
-    area-weighted normal of its triangles, :class:`LinearMeshNormals`) where every vertex
-    of those triangles is; a triangle is fixed where its three vertices and their
-    normals are, whatever the parameters. Each group keeps its order (nearest first, from
-    :func:`front_to_back`): drawn in this order the triangles show the same pixels, and
-    a renderer may draw the fixed ones once for a whole video (:attr:`Scene.fixed_faces`).
-    On the bundled head (whose skull and shoulders articulation leaves where they are,
+    For vertices ``mean + sum_k alpha_k basis_k`` (``basis`` (K, V, 3), with
+    ``occasional`` (K2, V, 3) channels that are still most of the time, such as the
+    blink), a vertex is fixed where every channel's displacement of it is exactly zero,
+    and its normal (the area-weighted normal of its triangles,
+    :class:`LinearMeshNormals`) where every vertex of those triangles is; a triangle is
+    fixed where its three vertices and their normals are, whatever the parameters. Each
+    group keeps its order (nearest first, from :func:`front_to_back`): drawn in this
+    order the triangles show the same pixels, and a renderer may draw the fixed ones once
+    for a whole video (:attr:`Scene.fixed_faces`, :attr:`Scene.resting_faces`). On the
+    bundled head (whose skull and shoulders articulation leaves where they are,
     :attr:`~festvis.model.articulatory.ArticulatoryModel.fixed_vertices`) 4,060 of its
-    10,112 triangles are fixed, 3,132 with its blinks.
+    10,112 triangles are fixed, 3,132 of them also in its blinks.
     """
     faces = np.asarray(faces)
+    still = _unmoved(faces, basis)
+    fixed = still if occasional is None else still & _unmoved(faces, occasional)
+    order = np.concatenate([np.flatnonzero(fixed), np.flatnonzero(still & ~fixed),
+                            np.flatnonzero(~still)])
+    n_fixed = int(fixed.sum())
+    return faces[order], n_fixed, int(still.sum()) - n_fixed
+
+
+def _unmoved(faces: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """(F,) bool: the triangles whose vertices and normals ``basis`` (K, V, 3) leaves."""
     placed = ~np.any(np.asarray(basis) != 0, axis=(0, 2))  # (V,) positions fixed
     lit = np.ones(len(placed), dtype=bool)  # (V,) normals fixed: every triangle around fixed
     np.logical_and.at(lit, faces.reshape(-1), np.repeat(placed[faces].all(axis=1), 3))
-    fixed = (placed & lit)[faces].all(axis=1)
-    order = np.concatenate([np.flatnonzero(fixed), np.flatnonzero(~fixed)])
-    return faces[order], int(fixed.sum())
+    return (placed & lit)[faces].all(axis=1)
 
 
 def srgb_to_linear(c: np.ndarray | tuple[float, ...]) -> np.ndarray:
