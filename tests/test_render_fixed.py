@@ -192,3 +192,42 @@ def test_triangle_bands_hold_every_pixel_near_the_triangles():
             assert inside[near].all()
     far = np.array([-500.0, -400.0, -450.0], dtype=np.float32)
     assert triangle_bands(far, far, np.arange(3).reshape(3, 1), size, 6) == []
+
+
+def test_the_comparison_grid_draws_every_cells_fixed_triangles_once(model, monkeypatch):
+    """``festvis compare``'s grid starts each frame from one picture of all cells' fixed
+    triangles: its cells are the very bytes of drawing each cell in full, also while a
+    cell holds a pose, is another's twin, or has ended and holds its last pose."""
+    from festvis.compare.video import GridDrawer
+    from festvis.render.animate import model_scene
+    from festvis.render.moderngl_backend import GridRenderer
+
+    n = 30
+    a0, a1, a2 = (_speech(model, n, seed)[:, :6] for seed in (1, 2, 3))
+    a1[8:16] = a0[8:16]  # cell 1 is cell 0's twin for a while
+    a2[12:] = a2[12]  # cell 2 holds its pose to the end
+    hold = a0.copy()
+    hold[5:20] = hold[5]
+    alphas = [a0, a1, a2, hold[:22]]  # the last ends early and holds its last pose
+    drawn = []
+    start = GridRenderer._start_grid_from_fixed
+
+    def counted(self):
+        held = self._grid_held
+        start(self)
+        drawn.append(self._grid_held is not held)
+
+    frames = {}
+    for fixed in (True, False):
+        with monkeypatch.context() as patch:
+            patch.setattr(GridRenderer, "FIXED_LAYER", fixed)
+            patch.setattr(GridRenderer, "_start_grid_from_fixed", counted)
+            scene = model_scene(model, RenderOptions(size=(160, 120)))
+            with GridDrawer(model, scene, 4, yuv=True) as drawer:
+                assert drawer.pixel_format == "yuv420p"
+                assert (drawer._renderer._nf > 0) == fixed
+                frames[fixed] = [[np.concatenate([p.ravel() for p in cell]) for cell in cells]
+                                 for cells in drawer.cells(alphas, n)]
+    assert len(drawn) == n and sum(drawn) == 1
+    for with_picture, whole in zip(frames[True], frames[False], strict=True):
+        assert all(np.array_equal(a, b) for a, b in zip(with_picture, whole, strict=True))

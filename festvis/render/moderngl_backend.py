@@ -397,11 +397,6 @@ def triangle_bands(x: np.ndarray, y: np.ndarray, faces_by_corner: np.ndarray,
     return boxes
 
 
-def _same(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
-    """Whether two (positions, normals) pairs hold the same values."""
-    return np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
-
-
 def _clip_xyw(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
     """Clip coordinates x, y and w (N, 3) of ``points`` (N, 3) under the (4, 4) ``mvp``.
 
@@ -908,12 +903,12 @@ class ModernGLRenderer(BaseRenderer):
         self._moving_shown, self._redrawn = boxes, False
         return None if changed is None else _coalesce(changed)
 
-    def _bands(self, points: np.ndarray, faces_by_corner: np.ndarray, pad: int
-               ) -> list[tuple[int, int, int, int]]:
+    def _bands(self, points: np.ndarray, faces_by_corner: np.ndarray, pad: int,
+               size: tuple[int, int] | None = None) -> list[tuple[int, int, int, int]]:
         """:func:`triangle_bands` of the triangles ``faces_by_corner`` over ``points``
-        (their vertices, in the scene's frame); the whole frame where one lies behind the
-        camera (no projected box holds it)."""
-        width, height = self.scene.size
+        (their vertices), in a frame of ``size`` (default: the scene's); the whole frame
+        where one lies behind the camera (no projected box holds it)."""
+        width, height = size or self.scene.size
         clip = _clip_xyw(points, self._mvp)
         w = clip[:, 2]
         if not (w > 1e-6).all():
@@ -1184,8 +1179,8 @@ class GridRenderer(ModernGLRenderer):
     name = "moderngl-grid"
     #: the cells not drawn keep their pictures, so the boxes of a cell's frame before
     #: are those of the frame it was last drawn in; the second target keeps it simple
+    #: (with a picture of the fixed triangles the mark pass writes the colour instead)
     FXAA_COPY_OUT = True
-    FIXED_LAYER = False  # each cell is drawn in full (a picture per cell is for later)
 
     def __init__(self, scene: Scene, n_cells: int, cols: int, gutter: int = 8) -> None:
         import dataclasses
@@ -1211,13 +1206,46 @@ class GridRenderer(ModernGLRenderer):
         self._to_draw: list[int] = list(range(n_cells))
         self._selected: list[int] | None = None  # set while render_cells draws
         self._cleared = False
+        #: the fixed triangles of each cell (Scene.fixed_faces) come first, all cells'
+        #: before any cell's others: drawn once into a picture of the whole grid
+        nf = scene.fixed_faces if (self.FIXED_LAYER and scene.samples == 1 and scene.fxaa
+                                   and scene.fixed_faces < len(scene.faces)) else 0
+        self._nf = nf
+        if nf:
+            self.FXAA_COPY_OUT = False  # the grid's own: the mark pass writes the colour
+        parts = [scene.faces[:nf] + j * n for j in range(n_cells)] + \
+            [scene.faces[nf:] + j * n for j in range(n_cells)]
         grid = dataclasses.replace(
-            scene, size=(width, height), n_vertices=n * n_cells,
-            faces=np.concatenate([scene.faces + j * n for j in range(n_cells)]),
-            uv=None if scene.uv is None else np.tile(scene.uv, (n_cells, 1)))
+            scene, size=(width, height), n_vertices=n * n_cells, faces=np.concatenate(parts),
+            uv=None if scene.uv is None else np.tile(scene.uv, (n_cells, 1)),
+            fixed_faces=0, resting_faces=0)
         super().__init__(grid)
         self._cell_faces_by_corner = np.ascontiguousarray(
             np.asarray(scene.faces, dtype=np.intp).T)
+        if nf:
+            with GL_LOCK, self._ctx:
+                self._setup_grid_fixed(scene)
+
+    def _setup_grid_fixed(self, scene: Scene) -> None:
+        """The picture of every cell's fixed triangles (:meth:`_start_grid_from_fixed`)."""
+        ctx = self._ctx
+        size = self.scene.size
+        self._grid_fixed_fbo = ctx.framebuffer(
+            color_attachments=[self._renderbuffer(size)],
+            depth_attachment=self._renderbuffer(size, depth=True))
+        self._buffers.append(self._grid_fixed_fbo)
+        faces = np.asarray(scene.faces)
+        self._cell_fixed_vertices = np.unique(faces[:self._nf])
+        moving = faces[self._nf:]
+        self._cell_moving_vertices, corner = np.unique(moving, return_inverse=True)
+        self._cell_moving_by_corner = np.ascontiguousarray(corner.reshape(moving.shape).T)
+        #: each cell's fixed vertex data the picture shows; each cell's moving boxes (in
+        #: its own frame) when it was last drawn
+        self._grid_held: list[tuple[np.ndarray, np.ndarray]] | None = None
+        self._cell_moving_shown: list[list[tuple[int, int, int, int]]] = \
+            [[] for _ in range(self.n_cells)]
+        self._frame: tuple[np.ndarray, np.ndarray] | None = None
+        self._redrawn = False
 
     def _setup_program(self, scene: Scene) -> None:
         super()._setup_program(scene)
@@ -1227,6 +1255,9 @@ class GridRenderer(ModernGLRenderer):
         self._prog["mvp"].write(mvp.T.astype("f4").tobytes())
 
     def _clear(self) -> None:
+        if self._nf:
+            self._start_grid_from_fixed()
+            return
         if not self._cleared or len(self._to_draw) == self.n_cells:
             super()._clear()  # the gutters and empty cells too, once at least
             self._cleared = True
@@ -1234,13 +1265,41 @@ class GridRenderer(ModernGLRenderer):
         for j in self._to_draw:  # the other cells keep their pictures
             self._ctx.clear(*self._bg, 1.0, depth=1.0, viewport=self.viewports[j])
 
+    def _start_grid_from_fixed(self) -> None:
+        """Begin the frame with the picture of every cell's fixed triangles (and the
+        background): drawn at the first frame, and again, with every cell then drawn,
+        in a frame where a cell's fixed vertices are not those it shows (as
+        :meth:`ModernGLRenderer._start_from_fixed` for one head). Every cell's region of
+        the drawn frame then shows the fixed triangles only; FXAA reads the drawn cells'
+        regions only, where their other triangles are drawn next."""
+        ctx = self._ctx
+        vertices, normals = self._frame
+        n, idx = self.cell_scene.n_vertices, self._cell_fixed_vertices
+        cells = [(vertices[j * n + idx], normals[j * n + idx]) for j in range(self.n_cells)]
+        held = self._grid_held
+        if held is None or not all(_same(h, c) for h, c in zip(held, cells, strict=True)):
+            self._grid_fixed_fbo.use()
+            ctx.clear(*self._bg, 1.0, depth=1.0)
+            count = 3 * self._nf
+            for j in range(self.n_cells):
+                ctx.viewport = ctx.scissor = self.viewports[j]
+                self._vao.render(vertices=count, first=j * count)
+            ctx.scissor = None
+            ctx.viewport = (0, 0, *self.scene.size)
+            self._grid_held = cells
+            self._redrawn = True
+            self._to_draw = list(range(self.n_cells))  # every cell's region anew
+        ctx.copy_framebuffer(self._draw_fbo, self._grid_fixed_fbo)
+        self._draw_fbo.use()
+
     def _draw_mesh(self) -> None:
         ctx = self._ctx
-        count = 3 * len(self.cell_scene.faces)
+        start = 3 * self._nf * self.n_cells  # after every cell's fixed triangles
+        count = 3 * (len(self.cell_scene.faces) - self._nf)
         for j in self._to_draw:
             ctx.viewport = self.viewports[j]
             ctx.scissor = self.viewports[j]  # nothing of a cell's mesh outside its cell
-            self._vao.render(vertices=count, first=j * count)
+            self._vao.render(vertices=count, first=start + j * count)
         ctx.scissor = None
         ctx.viewport = (0, 0, *self.scene.size)
 
@@ -1263,6 +1322,9 @@ class GridRenderer(ModernGLRenderer):
         n = self.cell_scene.n_vertices
         size = self.cell_scene.size
         boxes: list[tuple[int, int, int, int]] = []
+        if self._nf:
+            self._fxaa_moving(vertices)
+            return
         for j in self._to_draw:
             x, y, _, _ = self.viewports[j]
             cell = vertices[j * n:(j + 1) * n]
@@ -1272,6 +1334,27 @@ class GridRenderer(ModernGLRenderer):
             boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in _coalesce(cell_boxes)]
         if boxes:
             self._fxaa_passes(boxes)
+
+    def _fxaa_moving(self, vertices: np.ndarray) -> None:
+        """FXAA with the fixed triangles' picture: for each drawn cell, around its moving
+        triangles now and when it was last drawn (elsewhere its region of the output
+        still shows what it did then); the whole grid after the picture was drawn."""
+        n = self.cell_scene.n_vertices
+        size = self.cell_scene.size
+        boxes: list[tuple[int, int, int, int]] = []
+        for j in self._to_draw:
+            x, y, _, _ = self.viewports[j]
+            points = vertices[j * n + self._cell_moving_vertices]
+            now = self._bands(points, self._cell_moving_by_corner, FXAA_REACH, size)
+            written = _coalesce(_merge_boxes(now, self._cell_moving_shown[j]))
+            self._cell_moving_shown[j] = now
+            boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in written]
+        if self._redrawn:
+            boxes = [(0, 0, *self.scene.size)]
+            self._redrawn = False
+        if boxes:
+            self._fxaa_passes(boxes)
+        self._changed = boxes  # for _read_yuv: nothing else changed
 
     @classmethod
     def grid_formats(cls, cell: tuple[int, int], n_cells: int, cols: int,
@@ -1296,6 +1379,7 @@ class GridRenderer(ModernGLRenderer):
         if self._selected is None:  # render() itself, not render_cells: every cell
             self._to_draw = list(range(self.n_cells))
             self._shown = [None] * self.n_cells
+        self._frame = (vertices, normals)
         return super()._render(vertices, normals)
 
     def render_cells(self, vertices, normals) -> list[np.ndarray]:
@@ -1345,5 +1429,6 @@ class GridRenderer(ModernGLRenderer):
 
 
 def _same(a: tuple[np.ndarray, np.ndarray] | None, b: tuple[np.ndarray, np.ndarray]) -> bool:
-    """Whether two cells' (vertices, normals) are the same, value for value."""
+    """Whether two (vertices, normals) pairs (of cells, of a picture's triangles) are the
+    same, value for value."""
     return a is not None and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
