@@ -71,6 +71,22 @@ instruction to callgrind, and waits for their memory). It stays: one level (no m
 about 1.5 ms, and the first round measured that filtering from the nearest mipmap
 alone changes 0.8 % of the pixels by up to 44 levels.
 
+Issue 16, fourth round: what no parameter moves is drawn once. The bundled head keeps
+its skull (scalp, ears, eyeballs, upper teeth) and shoulders exactly still
+(:attr:`~festvis.model.articulatory.ArticulatoryModel.fixed_vertices`), and a video's
+triangles that no channel moves go first in its scene, then those only the blinks move
+(:func:`~festvis.render.scene.fixed_first`: 3,132 and 928 of the 10,112). The renderer
+draws them once into a picture (colour and depth) that each frame starts from, copied in
+0.1 ms, and smooths and converts only around the moving triangles
+(:meth:`~festvis.render.moderngl_backend.ModernGLRenderer._start_from_fixed`): the same
+bytes as drawing everything. Callgrind, 10 frames of speech with the blinks' channel:
+75.3 M instructions a frame before, 52.6 M after (without FXAA 56.9 M and 40.2 M). CPU
+time (``glFinish`` after each step, median of 200 frames, the start of the frame
+included): 13.9 ms a frame before, 9.5 ms after; the draw 8.4 -> 5.1 ms, FXAA with its
+boxes 3.8 -> 3.1 ms (the moving triangles' boxes, ``triangle_bands``, 0.5 ms of Python of
+it), the yuv420p pass and read-back 1.0 -> 0.7 ms. ``festvis compare``'s grid does the
+same with one picture of all its cells.
+
 Rendering and encoding overlap: the writer hands frames to ffmpeg on its own thread
 (:class:`~festvis.render.video.FrameWriter`); a long video on idle cores is also drawn
 by helper processes, so that the cores are busy for the whole video; the end-to-end

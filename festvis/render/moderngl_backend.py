@@ -20,6 +20,14 @@ the frame and marks its edge pixels in a depth buffer, the second blends only th
 a frame against 8 ms for the same pixels in one pass with a branch, which llvmpipe runs
 on both sides).
 
+What no parameter moves is drawn once: the scene's fixed triangles
+(:attr:`Scene.fixed_faces`, and the lids between blinks, :attr:`Scene.resting_faces`) go
+into a picture, colour and depth, that each frame starts from before its moving
+triangles are drawn; FXAA and the yuv420p pass then run only around the moving triangles
+(:func:`triangle_bands`), since nothing else of the frame changed. The picture is drawn
+again whenever its vertices are not those it shows, so every frame is the very bytes of
+drawing all the triangles (``tests/test_render_fixed.py``).
+
 The renderers of a process share one EGL context (:func:`shared_context`), and in it
 each texture image is uploaded, with its mipmaps, once (:class:`_TextureCache`): on
 llvmpipe a fresh context's first mipmap build costs about 0.1 s (the blit shader is
@@ -1161,6 +1169,11 @@ class GridRenderer(ModernGLRenderer):
     each drawn cell's edges with FXAA in the cell's own band boxes (:meth:`_fxaa`) and
     reads the grid back once, where a renderer per cell would do all of that once per
     cell, and the cells would then be copied into the grid.
+
+    Every cell's fixed triangles (:attr:`Scene.fixed_faces` of ``scene``) are drawn
+    once, into one picture of the whole grid that each frame starts from
+    (:meth:`_start_grid_from_fixed`); FXAA and the yuv420p pass then run around the drawn
+    cells' moving triangles only.
 
     A cell whose vertices and normals are those it was last drawn with is not drawn
     again (its picture is still in the framebuffer), and one with the very vertices and
