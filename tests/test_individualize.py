@@ -254,6 +254,34 @@ def test_the_individualized_model_renders(individualized, person, tmp_path):
     assert np.abs(arr[2] - arr[4]).mean() > 0.05  # /a:/ and /b/ look different
 
 
+def test_the_individualized_head_keeps_its_fixed_vertices_at_its_neutral(model, individualized):
+    """The skull and shoulders stay still in the new head too, and its neutral is the
+    fitted mesh, the fixed vertices included (they stay where the new mean shape puts
+    them, which is made that neutral)."""
+    from types import SimpleNamespace
+
+    from festvis.individualize.build import _assemble, _render_mesh
+    from festvis.model.guided_pca import guided_pca
+
+    new = individualized
+    assert new.fixed_vertices.shape == (new.n_vertices,)  # the new mesh's (seams split)
+    assert 0.3 < new.fixed_vertices.mean() < 0.7
+    assert not new.fixed_vertices[new.tongue_rig.vertices].any()
+    assert not np.asarray(new.render_basis)[:, new.fixed_vertices].any()
+    # a new corpus (the base's, wider by 5 %) and a fitted neutral mesh: exact at rest
+    corpus = model.points(model.viseme_alpha) * np.array([1.05, 1.0, 1.0])
+    guides = [model.groups[model.guides[name]] for name in model.PARAMS]
+    result = guided_pca(corpus, guides, names=model.PARAMS)
+    rest = result.alpha[list(model.viseme_labels).index("_")]
+    fitted = model.render_from_points(result.reconstruct(rest))
+    keep = np.arange(model.n_vertices)
+    tex = SimpleNamespace(vertex_map=keep, faces=model.faces, uv=model.uv, image=model.texture)
+    head = _assemble(model, result, _render_mesh(model, result, fitted, tex),
+                     {"base_model": "bundled", "landmarks": "none"}, keep)
+    assert np.abs(rest).max() > 0.1  # the rest position is not the mean shape
+    np.testing.assert_allclose(head.render_vertices(rest), fitted, atol=1e-9)
+
+
 def test_the_individualized_head_keeps_its_tongue(model, individualized):
     """The tongue rig carries over, its limits moved with the upper incisor."""
     from festvis.model.tongue_rig import LIMITS

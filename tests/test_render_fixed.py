@@ -231,3 +231,53 @@ def test_the_comparison_grid_draws_every_cells_fixed_triangles_once(model, monke
     assert len(drawn) == n and sum(drawn) == 1
     for with_picture, whole in zip(frames[True], frames[False], strict=True):
         assert all(np.array_equal(a, b) for a, b in zip(with_picture, whole, strict=True))
+
+
+def _edge_scene(fixed: bool, pixel_format: str):
+    """A lit quad (fixed), a small triangle that moves along its right edge, and one far
+    from both that moves now and then (resting), 96x64 px with FXAA."""
+    from festvis.render.camera import frame_camera
+    from festvis.render.scene import Scene
+
+    quad = [(-0.9, -0.6, 0.0), (0.1, -0.6, 0.0), (0.1, 0.6, 0.0), (-0.9, 0.6, 0.0)]
+    small = [(0.12, 0.0, 0.05), (0.2, 0.0, 0.05), (0.16, 0.07, 0.05)]
+    lid = [(0.6, 0.3, 0.0), (0.7, 0.3, 0.0), (0.65, 0.4, 0.0)]
+    vertices = np.array(quad + small + lid, dtype=np.float32)
+    faces = np.array([[0, 1, 2], [0, 2, 3], [7, 8, 9], [4, 5, 6]])  # fixed, resting, moving
+    camera = frame_camera(np.array([[-1.0, -0.7, -0.1], [1.0, 0.7, 0.1]]), "front", (96, 64))
+    scene = Scene(faces=faces, n_vertices=len(vertices), camera=camera, size=(96, 64),
+                  background=(0.1, 0.1, 0.1), fxaa=True, samples=1, pixel_format=pixel_format,
+                  fixed_faces=2 if fixed else 0, resting_faces=1 if fixed else 0)
+    return scene, vertices
+
+
+def _edge_frames(fixed: bool, pixel_format: str) -> list[np.ndarray]:
+    scene, rest = _edge_scene(fixed, pixel_format)
+    normals = np.tile(np.float32([0.0, 0.0, 1.0]), (len(rest), 1))
+    normals[4:7] = (0.8, 0.0, 0.6)  # lit darker than the quad
+    frames = []
+    with create_renderer(scene, "moderngl") as renderer:
+        for k in range(40):
+            v = rest.copy()
+            # the small triangle runs up and down across the quad's edge
+            v[4:7] += np.float32([0.04 * np.sin(0.7 * k) - 0.06, 0.5 * np.sin(0.3 * k), 0.0])
+            if k in (12, 13, 14, 30):  # the resting one moves now and then
+                v[7:10] += np.float32([0.05, -0.02 * k / 10, 0.0])
+            frames.append(renderer.render(v, normals).copy())
+    return frames
+
+
+@pytest.mark.parametrize("pixel_format", ["yuv420p", "rgb24"])
+def test_changes_near_a_fixed_edge_are_smoothed_as_in_a_whole_frame(monkeypatch, pixel_format):
+    """FXAA looks up to 5 px into the drawn frame: the boxes around the moving triangles
+    reach FXAA_REACH px beyond them (with 2 px the frames differ), and hold them where they
+    were in the frame before too, and those around a resting triangle that moved are
+    smoothed as well (without either, frames differ here: checked by hand)."""
+    from festvis.render import moderngl_backend
+
+    whole = _edge_frames(False, pixel_format)
+    assert all(np.array_equal(a, b) for a, b in
+               zip(_edge_frames(True, pixel_format), whole, strict=True))
+    monkeypatch.setattr(moderngl_backend, "FXAA_REACH", 2)
+    assert not all(np.array_equal(a, b) for a, b in
+                   zip(_edge_frames(True, pixel_format), whole, strict=True))

@@ -271,7 +271,9 @@ def _texture(model, new_render: np.ndarray, front_photo: np.ndarray,
 
 
 def _render_mesh(model, result, new_render: np.ndarray, tex: Texture):
-    """The new render mesh: the base binding weights, offsets that make its neutral exact.
+    """The new render mesh: the base binding weights, offsets that make its neutral exact
+    (:meth:`~festvis.model.articulatory.ArticulatoryModel.render_vertices` at the rest
+    position; the fixed vertices, which stay where the mean shape puts them, there too).
 
     Returns
     -------
@@ -286,6 +288,9 @@ def _render_mesh(model, result, new_render: np.ndarray, tex: Texture):
         else np.zeros(len(model.PARAMS))
     new_rest_points = result.reconstruct(rest)
     offsets = new_render - np.einsum("vkc,vk->vc", new_rest_points[b.indices], b.weights)
+    if model.fixed_vertices is not None:  # these stay where the mean shape puts them
+        at_mean = new_render - np.einsum("vkc,vk->vc", result.mean[b.indices], b.weights)
+        offsets[model.fixed_vertices] = at_mean[model.fixed_vertices]
     vm = tex.vertex_map
     binding = RenderBinding(indices=b.indices[vm], weights=b.weights[vm], offsets=offsets[vm])
     return RenderMesh(faces=tex.faces, uv=tex.uv, texture=tex.image, binding=binding)

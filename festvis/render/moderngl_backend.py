@@ -753,6 +753,7 @@ class ModernGLRenderer(BaseRenderer):
         # the fixed and resting triangles (Scene.fixed_faces) have vertex arrays of their own
         still = scene.fixed_faces + scene.resting_faces
         n_fixed = scene.fixed_faces if (self.FIXED_LAYER and self.samples == 1
+                                        and not self._copy_out
                                         and still < len(scene.faces)) else 0
         self._ibo = ctx.buffer(scene.faces[still if n_fixed else 0:].astype("i4").tobytes())
         content = [(self._vbo_pos, "3f", "in_position"), (self._vbo_nrm, "3f", "in_normal")]
@@ -1220,8 +1221,11 @@ class GridRenderer(ModernGLRenderer):
         self._selected: list[int] | None = None  # set while render_cells draws
         self._cleared = False
         #: the fixed triangles of each cell (Scene.fixed_faces) come first, all cells'
-        #: before any cell's others: drawn once into a picture of the whole grid
+        #: before any cell's others: drawn once into a picture of the whole grid (with
+        #: gutters at least FXAA's reach wide: FXAA in a drawn cell must not see the cell
+        #: beside it, which shows only its fixed triangles in the drawn frame)
         nf = scene.fixed_faces if (self.FIXED_LAYER and scene.samples == 1 and scene.fxaa
+                                   and gutter >= FXAA_REACH
                                    and scene.fixed_faces < len(scene.faces)) else 0
         self._nf = nf
         if nf:
@@ -1351,7 +1355,7 @@ class GridRenderer(ModernGLRenderer):
     def _fxaa_moving(self, vertices: np.ndarray) -> None:
         """FXAA with the fixed triangles' picture: for each drawn cell, around its moving
         triangles now and when it was last drawn (elsewhere its region of the output
-        still shows what it did then); the whole grid after the picture was drawn."""
+        still shows what it did then); every cell whole after the picture was drawn."""
         n = self.cell_scene.n_vertices
         size = self.cell_scene.size
         boxes: list[tuple[int, int, int, int]] = []
@@ -1362,8 +1366,8 @@ class GridRenderer(ModernGLRenderer):
             written = _coalesce(_merge_boxes(now, self._cell_moving_shown[j]))
             self._cell_moving_shown[j] = now
             boxes += [(bx + x, by + y, bw, bh) for bx, by, bw, bh in written]
-        if self._redrawn:
-            boxes = [(0, 0, *self.scene.size)]
+        if self._redrawn:  # every cell in full (FXAA smooths within the cells only)
+            boxes = list(self.viewports)
             self._redrawn = False
         if boxes:
             self._fxaa_passes(boxes)
