@@ -281,3 +281,29 @@ def test_changes_near_a_fixed_edge_are_smoothed_as_in_a_whole_frame(monkeypatch,
     monkeypatch.setattr(moderngl_backend, "FXAA_REACH", 2)
     assert not all(np.array_equal(a, b) for a, b in
                    zip(_edge_frames(True, pixel_format), whole, strict=True))
+
+
+def test_the_whole_grid_is_the_same_with_the_picture(model, monkeypatch):
+    """render() of the whole grid, gutters included, with the heads' shoulders reaching the
+    bottom of their cells (FXAA there sees the gutter): the very bytes without the picture."""
+    from festvis.render.animate import mesh_normals, model_scene
+    from festvis.render.moderngl_backend import GridRenderer
+
+    alpha = _speech(model, n=4, seed=9)
+    scene = model_scene(model, RenderOptions(size=(160, 120)))
+    faces, n_fixed, _ = fixed_first(scene.faces, np.asarray(model.channel_basis))
+    scene = replace(scene, faces=faces, fixed_faces=n_fixed)
+    normals = mesh_normals(model)
+    frames = {}
+    for fixed in (True, False):
+        monkeypatch.setattr(GridRenderer, "FIXED_LAYER", fixed)
+        with GridRenderer(scene, 4, 2) as grid:
+            assert (grid._nf > 0) == fixed
+            frames[fixed] = []
+            for k in range(len(alpha)):
+                pair = [alpha[k], alpha[-1 - k], alpha[0], alpha[k]]
+                v = np.concatenate([model.render_vertices(a) for a in pair])
+                nr = np.concatenate([normals(a) for a in pair])
+                frames[fixed].append(grid.render(v, nr).copy())
+    for a, b in zip(frames[True], frames[False], strict=True):
+        assert np.array_equal(a, b)
