@@ -20,7 +20,7 @@ from festvis.render.animate import _frame_job, model_channels
 from festvis.render.base import create_renderer
 from festvis.render.moderngl_backend import ModernGLRenderer, triangle_bands
 from festvis.render.parallel import render_frames
-from festvis.render.scene import fixed_first
+from festvis.render.scene import fixed_first, with_fixed_first
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -291,8 +291,7 @@ def test_the_whole_grid_is_the_same_with_the_picture(model, monkeypatch):
 
     alpha = _speech(model, n=4, seed=9)
     scene = model_scene(model, RenderOptions(size=(160, 120)))
-    faces, n_fixed, _ = fixed_first(scene.faces, np.asarray(model.channel_basis))
-    scene = replace(scene, faces=faces, fixed_faces=n_fixed)
+    scene = with_fixed_first(scene, np.asarray(model.channel_basis))
     normals = mesh_normals(model)
     frames = {}
     for fixed in (True, False):

@@ -187,12 +187,11 @@ class GridDrawer:
         self._normals = mesh_normals(model)  # per frame a quadratic form in alpha
         if backend == "moderngl":
             from ..render.moderngl_backend import GridRenderer
-            from ..render.scene import fixed_first
+            from ..render.scene import with_fixed_first
 
             # the triangles no parameter moves first: drawn once (Scene.fixed_faces)
             basis = getattr(model, "channel_basis", model.render_basis)
-            faces, n_fixed, _ = fixed_first(scene.faces, np.asarray(basis))
-            scene = dataclasses.replace(scene, faces=faces, fixed_faces=n_fixed)
+            scene = with_fixed_first(scene, np.asarray(basis))
             if yuv and yuv_layout_ok(layout(self.n_cells, scene.size)) and "yuv420p" in \
                     GridRenderer.grid_formats(scene.size, self.n_cells, cols):
                 # converted on the GPU: ffmpeg takes the frames as they come

@@ -119,7 +119,7 @@ from .parallel import (
     render_frames,
     start_helpers,
 )
-from .scene import LinearMeshNormals, Scene, fixed_first, front_to_back
+from .scene import LinearMeshNormals, Scene, front_to_back, with_fixed_first
 from .video import (
     Audio,
     EncoderSettings,
@@ -471,13 +471,12 @@ def _frame_job(model, alpha: np.ndarray, options: RenderOptions, blink: np.ndarr
         normals = _blinking_normals(model, basis)
     else:
         normals = mesh_normals(model)
-    scene = model_scene(model, options, pixel_format)
     # the triangles that no channel moves first, then those only the blinks move (the
     # lids): a renderer draws them once (fixed_first, Scene.fixed_faces)
-    faces, n_fixed, n_resting = (fixed_first(scene.faces, basis) if lids is None else
-                                 fixed_first(scene.faces, basis[:-1], basis[-1:]))
-    return FrameJob(scene=replace(scene, faces=faces, fixed_faces=n_fixed,
-                                  resting_faces=n_resting),
+    scene = model_scene(model, options, pixel_format)
+    scene = (with_fixed_first(scene, basis) if lids is None else
+             with_fixed_first(scene, basis[:-1], basis[-1:]))
+    return FrameJob(scene=scene,
                     backend=options.backend, mean=np.asarray(model.render_mean), basis=basis,
                     normals=normals, alpha=alpha)
 

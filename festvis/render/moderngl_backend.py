@@ -405,6 +405,13 @@ def triangle_bands(x: np.ndarray, y: np.ndarray, faces_by_corner: np.ndarray,
     return boxes
 
 
+def _local_corners(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices of triangles ``faces`` (F, 3), and the triangles' corners (3, F) as
+    indices into those (so that only their vertices need projecting)."""
+    vertices, corner = np.unique(faces, return_inverse=True)
+    return vertices, np.ascontiguousarray(corner.reshape(faces.shape).T)
+
+
 def _clip_xyw(points: np.ndarray, mvp: np.ndarray) -> np.ndarray:
     """Clip coordinates x, y and w (N, 3) of ``points`` (N, 3) under the (4, 4) ``mvp``.
 
@@ -788,10 +795,8 @@ class ModernGLRenderer(BaseRenderer):
         def picture(part: np.ndarray):
             ibo = ctx.buffer(part.astype("i4").tobytes())
             vao = ctx.vertex_array(self._prog, content, index_buffer=ibo, index_element_size=4)
-            fbo = ctx.framebuffer(color_attachments=[self._renderbuffer(scene.size)],
-                                  depth_attachment=self._renderbuffer(scene.size, depth=True))
-            self._buffers.extend([ibo, vao, fbo])
-            return vao, fbo
+            self._buffers.extend([ibo, vao])
+            return vao, self._picture_framebuffer(scene.size)
 
         self._vao_fixed, self._fixed_fbo = picture(faces[:n_fixed])
         #: the fixed triangles' vertices, and (positions, normals) of theirs the picture shows
@@ -800,8 +805,7 @@ class ModernGLRenderer(BaseRenderer):
         if n_resting:
             resting = faces[n_fixed:n_fixed + n_resting]
             self._vao_resting, self._resting_fbo = picture(resting)
-            self._resting_vertices, corner = np.unique(resting, return_inverse=True)
-            self._resting_by_corner = np.ascontiguousarray(corner.reshape(resting.shape).T)
+            self._resting_vertices, self._resting_by_corner = _local_corners(resting)
             #: the resting triangles' vertex data the second picture shows and that of
             #: the last frame, their positions in the frame before, whether they moved
             #: since, and for how many frames in a row they have not
@@ -810,13 +814,20 @@ class ModernGLRenderer(BaseRenderer):
             self._resting_before: np.ndarray | None = None
             self._resting_moved = True
             self._resting_still = 0
-        moving = faces[n_fixed + n_resting:]
-        self._moving_vertices, corner = np.unique(moving, return_inverse=True)
-        self._moving_by_corner = np.ascontiguousarray(corner.reshape(moving.shape).T)
+        self._moving_vertices, self._moving_by_corner = _local_corners(
+            faces[n_fixed + n_resting:])
         #: the moving triangles' boxes of the last frame; whether this frame's picture of
         #: the fixed triangles was drawn anew (then anything in the frame may have changed)
         self._moving_shown: list[tuple[int, int, int, int]] = []
         self._redrawn = False
+
+    def _picture_framebuffer(self, size: tuple[int, int]):
+        """A framebuffer of a colour and a depth renderbuffer of ``size``, kept for release:
+        where a picture of fixed triangles is drawn, to be copied into each frame."""
+        fbo = self._ctx.framebuffer(color_attachments=[self._renderbuffer(size)],
+                                    depth_attachment=self._renderbuffer(size, depth=True))
+        self._buffers.append(fbo)
+        return fbo
 
     @staticmethod
     def _set(prog, name: str, value) -> None:
@@ -868,7 +879,7 @@ class ModernGLRenderer(BaseRenderer):
         """
         idx = self._fixed_vertices
         held = self._fixed_held
-        if held is None or not _same(held, (vertices[idx], normals[idx])):
+        if not _same(held, (vertices[idx], normals[idx])):
             self._fixed_fbo.use()
             self._clear()
             self._vao_fixed.render()
@@ -885,7 +896,7 @@ class ModernGLRenderer(BaseRenderer):
             self._resting_before = None if last is None else last[0]
             self._resting_last = now
             held = self._resting_held
-            if held is not None and _same(now, held):
+            if _same(held, now):
                 start = self._resting_fbo
             elif held is None or self._resting_still >= 2:
                 self._ctx.copy_framebuffer(self._resting_fbo, self._fixed_fbo)
@@ -1245,17 +1256,11 @@ class GridRenderer(ModernGLRenderer):
 
     def _setup_grid_fixed(self, scene: Scene) -> None:
         """The picture of every cell's fixed triangles (:meth:`_start_grid_from_fixed`)."""
-        ctx = self._ctx
-        size = self.scene.size
-        self._grid_fixed_fbo = ctx.framebuffer(
-            color_attachments=[self._renderbuffer(size)],
-            depth_attachment=self._renderbuffer(size, depth=True))
-        self._buffers.append(self._grid_fixed_fbo)
+        self._grid_fixed_fbo = self._picture_framebuffer(self.scene.size)
         faces = np.asarray(scene.faces)
         self._cell_fixed_vertices = np.unique(faces[:self._nf])
-        moving = faces[self._nf:]
-        self._cell_moving_vertices, corner = np.unique(moving, return_inverse=True)
-        self._cell_moving_by_corner = np.ascontiguousarray(corner.reshape(moving.shape).T)
+        self._cell_moving_vertices, self._cell_moving_by_corner = _local_corners(
+            faces[self._nf:])
         #: each cell's fixed vertex data the picture shows; each cell's moving boxes (in
         #: its own frame) when it was last drawn
         self._grid_held: list[tuple[np.ndarray, np.ndarray]] | None = None
@@ -1336,12 +1341,12 @@ class GridRenderer(ModernGLRenderer):
         ctx = self._ctx
         self._read_fbo.use()
         self._scene_tex.use(1)
-        n = self.cell_scene.n_vertices
-        size = self.cell_scene.size
-        boxes: list[tuple[int, int, int, int]] = []
         if self._nf:
             self._fxaa_moving(vertices)
             return
+        n = self.cell_scene.n_vertices
+        size = self.cell_scene.size
+        boxes: list[tuple[int, int, int, int]] = []
         for j in self._to_draw:
             x, y, _, _ = self.viewports[j]
             cell = vertices[j * n:(j + 1) * n]

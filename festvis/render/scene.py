@@ -14,7 +14,7 @@ profile view is lit as well as a frontal one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -351,6 +351,14 @@ def fixed_first(faces: np.ndarray, basis: np.ndarray, occasional: np.ndarray | N
                             np.flatnonzero(~still)])
     n_fixed = int(fixed.sum())
     return faces[order], n_fixed, int(still.sum()) - n_fixed
+
+
+def with_fixed_first(scene: Scene, basis: np.ndarray, occasional: np.ndarray | None = None
+                     ) -> Scene:
+    """``scene`` with its triangles in :func:`fixed_first`'s order and their counts in
+    :attr:`Scene.fixed_faces` and :attr:`Scene.resting_faces`."""
+    faces, n_fixed, n_resting = fixed_first(scene.faces, basis, occasional)
+    return replace(scene, faces=faces, fixed_faces=n_fixed, resting_faces=n_resting)
 
 
 def _unmoved(faces: np.ndarray, basis: np.ndarray) -> np.ndarray:
