@@ -11,8 +11,11 @@ thread), and charges the CPU time of this process and of the children it waited 
 - ``soundtrack``: the WAV, with speech-shaped noise on every fourth item;
 - ``curves``: the coarticulation model and its post-steps, ``of which limiter``: the
   kinematic limiter (:func:`festvis.coarticulation.kinematics.limit_kinematics`);
-- ``scene``: the render scene and the camera framing;
-- ``renderer``: creating the renderer (EGL context, programs, buffers);
+- ``scene``: the render scene and the camera framing (made once per worker and look,
+  then taken from the model's cache);
+- ``renderer``: creating the renderer (EGL context, programs, buffers; once per worker
+  and look: the next video goes on with the renderer of the one before,
+  :func:`festvis.render.base.pooled_renderer`);
 - ``frames+encode``: drawing the frames and encoding them (ffmpeg, with the audio);
 - ``record``: hashing the outputs and writing the item's record;
 - ``other``: the rest of the item.
@@ -93,7 +96,7 @@ def main() -> int:
     from festvis.batch.config import resolve_manifest
     from festvis.batch.manifest import read_manifest
     from festvis.coarticulation import kinematics
-    from festvis.render import animate
+    from festvis.render import animate, reuse
     from festvis.tts import _espeak_server
 
     executors._init_worker()
@@ -103,8 +106,8 @@ def main() -> int:
     meter.wrap(item, "_soundtrack", "soundtrack")
     meter.wrap(api, "compute_curves", "curves")
     meter.wrap(kinematics, "limit_kinematics", "of which limiter")
-    meter.wrap(animate, "model_scene", "scene")
-    meter.wrap(animate, "create_renderer", "renderer")
+    meter.wrap(animate, "_job_scene", "scene")
+    meter.wrap(reuse, "create_renderer", "renderer")
     meter.wrap(festvis.render, "render_curves", "frames+encode")
     meter.wrap(item, "write_record", "record")
     imports = cpu() - start_cpu

@@ -247,6 +247,9 @@ def test_model_export_refuses_to_replace_a_neighbours_files(tmp_path, capsys):
 
 
 def test_festival_keep_refuses_to_replace_festival_wav(tmp_path, capsys):
+    from conftest import require_tool
+
+    require_tool("festival", "festival --keep")  # without it the missing tool is the error
     keep = tmp_path / "keep"
     keep.mkdir()
     (keep / "festival.wav").write_bytes(b"my recording")

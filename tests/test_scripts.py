@@ -113,6 +113,9 @@ def test_individualize_example_prints_the_readme_figures(tmp_path):
 
 
 def test_profile_compare_prints_every_part(realdata, tmp_path):
+    from conftest import require_tool
+
+    require_tool("mbrola", "the profile synthesizes its utterance with MBROLA")
     out = _run("profile_compare.py", "--size", "64x48", "--pho",
                str(realdata / "pho" / "mbrolav_de1_w9.pho"), cwd=tmp_path)
     for part in ("start-up", "SciPy's interpolators", "matplotlib", "MBROLA",

@@ -96,10 +96,12 @@ def _init_worker(outdir: str | None = None, parent: int | None = None) -> None:
     add their hand-over cost), tied to the life of the batch process ``parent``, holding
     ``outdir``'s worker lock."""
     from ..render.parallel import one_raster_thread
+    from ..render.reuse import share_for_good
 
     for name in _THREAD_VARIABLES:
         os.environ[name] = "1"
     one_raster_thread()
+    share_for_good()  # the items' videos share their scene and renderer
     if parent is not None:
         die_with_parent(parent)
     if outdir is not None:
@@ -161,15 +163,18 @@ def run_serial(configs: list[ItemConfig], outdir: Path, on_result: Callback, *,
     """Make the items one after the other in this process.
 
     This process's BLAS stays limited to one thread afterwards (see :func:`work`). The
-    espeak-ng server the items started (:mod:`festvis.tts._espeak_server`) is ended at
-    the end, as a pool's workers end theirs when they exit.
+    items' videos share their scene and renderer (:func:`festvis.render.reuse.sharing`),
+    which are released at the end, as is the espeak-ng server the items started
+    (:mod:`festvis.tts._espeak_server`), as a pool's workers end theirs when they exit.
     """
+    from ..render.reuse import sharing
     from ..tts import _espeak_server
 
     try:
-        for config in progress(configs, total=len(configs), desc="batch", quiet=quiet,
-                               unit="item"):
-            on_result(config, *work(config, str(outdir), debug))
+        with sharing():
+            for config in progress(configs, total=len(configs), desc="batch", quiet=quiet,
+                                   unit="item"):
+                on_result(config, *work(config, str(outdir), debug))
     finally:
         _espeak_server.stop()
 

@@ -87,6 +87,16 @@ boxes 3.8 -> 3.1 ms (the moving triangles' boxes, ``triangle_bands``, 0.5 ms of 
 it), the yuv420p pass and read-back 1.0 -> 0.7 ms. ``festvis compare``'s grid does the
 same with one picture of all its cells.
 
+Issue 16, fifth round: a batch worker makes one short video after another of the same
+head and look. The scene of such a video (the camera framed, the triangles ordered) is
+kept per model (:func:`_job_scene`), and the renderer of the last video goes on with the
+next one (:mod:`festvis.render.reuse`): its buffers, programs and the
+picture of the fixed triangles are made once per worker instead of once per item, and
+the frames are the bytes a new renderer draws (``tests/test_render_pool.py``). Per item
+(``scripts/profile_batch_item.py``, 640x480, the steady items): the scene 0.013 s and the
+renderer 0.016 s before, none after; the frames 22.2 -> 21.6 ms each (the first no longer
+draws the picture); 1.98 -> 1.90 s of CPU an item in all.
+
 Rendering and encoding overlap: the writer hands frames to ffmpeg on its own thread
 (:class:`~festvis.render.video.FrameWriter`); a long video on idle cores is also drawn
 by helper processes, so that the cores are busy for the whole video; the end-to-end
@@ -108,7 +118,7 @@ import numpy as np
 from ..errors import UsageError
 from ..options import check_limits
 from ..progress import progress
-from .base import DEFAULT_BACKEND, backend_class, create_renderer
+from .base import DEFAULT_BACKEND, backend_class
 from .blinks import blink_basis, frame_weights
 from .camera import frame_camera
 from .parallel import (
@@ -119,6 +129,7 @@ from .parallel import (
     render_frames,
     start_helpers,
 )
+from .reuse import kept_scene, pooled_renderer
 from .scene import LinearMeshNormals, Scene, front_to_back, with_fixed_first
 from .video import (
     Audio,
@@ -471,19 +482,39 @@ def _frame_job(model, alpha: np.ndarray, options: RenderOptions, blink: np.ndarr
         normals = _blinking_normals(model, basis)
     else:
         normals = mesh_normals(model)
-    # the triangles that no channel moves first, then those only the blinks move (the
-    # lids): a renderer draws them once (fixed_first, Scene.fixed_faces)
-    scene = model_scene(model, options, pixel_format)
-    scene = (with_fixed_first(scene, basis) if lids is None else
-             with_fixed_first(scene, basis[:-1], basis[-1:]))
-    return FrameJob(scene=scene,
+    return FrameJob(scene=_job_scene(model, options, pixel_format, basis, lids is not None),
                     backend=options.backend, mean=np.asarray(model.render_mean), basis=basis,
                     normals=normals, alpha=alpha)
 
 
+def _job_scene(model, options: RenderOptions, pixel_format: str, basis: np.ndarray,
+               blinking: bool) -> Scene:
+    """The scene of a video of ``model`` (:func:`model_scene`), its triangles that no
+    channel of ``basis`` moves first, then those only the blinks move (the lids, the
+    last channel where ``blinking``): a renderer draws them once (:func:`fixed_first
+    <festvis.render.scene.fixed_first>`, :attr:`Scene.fixed_faces`).
+
+    In a batch (:func:`festvis.render.reuse.sharing`) the scene is kept per model and
+    look, with the viseme parameters, which frame the camera, in the key (as
+    :func:`_cached_bounds` keeps its boxes): the items' videos then have the very same
+    scene, framed and ordered once, and the renderer of one goes on with the next.
+    """
+    def make() -> Scene:
+        scene = model_scene(model, options, pixel_format)
+        return (with_fixed_first(scene, basis[:-1], basis[-1:]) if blinking else
+                with_fixed_first(scene, basis))
+
+    try:
+        framing = np.asarray(model.viseme_alpha, dtype=float).tobytes()
+    except AttributeError:
+        return make()
+    return kept_scene(model, (options, pixel_format, blinking, framing), make)
+
+
 def _serial_frames(job: FrameJob) -> Iterator[np.ndarray]:
-    """Every frame of ``job``, drawn in this process, :data:`CHUNK_FRAMES` at a time."""
-    with create_renderer(job.scene, job.backend) as renderer:
+    """Every frame of ``job``, drawn in this process, :data:`CHUNK_FRAMES` at a time (by
+    the renderer of the last video of its scene where it is idle)."""
+    with pooled_renderer(job.scene, job.backend) as renderer:
         for start in range(0, job.n_frames, CHUNK_FRAMES):
             yield from render_frames(job, renderer,
                                      range(start, min(job.n_frames, start + CHUNK_FRAMES)))

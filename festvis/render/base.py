@@ -99,6 +99,12 @@ class BaseRenderer(ABC):
     def _render(self, vertices: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """The frame: (H, W, 3) RGB, or already in the scene's pixel format."""
 
+    def can_go_on(self) -> bool:
+        """Whether this renderer may draw another video of its scene after this one
+        (:func:`festvis.render.reuse.pooled_renderer`): its frames then do not depend on
+        those it drew before, and it is not closed. No by default."""
+        return False
+
     def close(self) -> None:
         """Release the GL context and buffers (idempotent)."""
         if not self._closed:

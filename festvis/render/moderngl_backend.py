@@ -614,6 +614,21 @@ class ModernGLRenderer(BaseRenderer):
         # several renderers may live side by side: each call makes the context current
         with GL_LOCK, self._ctx:
             self._setup(scene)
+        self._made_as = self._settings()
+
+    def _settings(self) -> tuple[bool, bool]:
+        """The class settings the renderer was made with (a benchmark or test turns them
+        off for the renderers it makes)."""
+        return (type(self).FIXED_LAYER, type(self).FXAA_COPY_OUT)
+
+    def can_go_on(self) -> bool:
+        """Yes while open on this process's live context and with the settings it was
+        made with: a frame is the same pixels whatever frames came before (every picture,
+        box and converted target it starts from is checked against the vertices it gets),
+        so the next video may follow."""
+        with GL_LOCK:
+            return (not self._closed and _SHARED is not None and _SHARED[0] == os.getpid()
+                    and self._ctx is _SHARED[1] and self._made_as == self._settings())
 
     def _setup(self, scene: Scene) -> None:
         """Make the frame targets, the shader program and the mesh buffers of ``scene``.

@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import create_renderer
+from .reuse import pooled_renderer
 from .scene import LinearMeshNormals, Scene
 
 #: Frames a process claims at a time.
@@ -461,7 +461,7 @@ def parallel_frames(job: FrameJob, team: _Team) -> Iterator[np.ndarray]:
             raise ValueError(f"the helpers were started for frames of {team.shape}, "
                              f"the job's are {job.scene.frame_shape}")
         team.start(job)
-        with create_renderer(job.scene, job.backend) as renderer:
+        with pooled_renderer(job.scene, job.backend) as renderer:
             ahead: dict[int, list[np.ndarray]] = {}  # chunk -> frames drawn ahead here
             for chunk in range(job.n_chunks):
                 if chunk in ahead:
