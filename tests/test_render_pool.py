@@ -36,7 +36,7 @@ def model():
 def _sharing(request):
     """Each test inside a batch's sharing block (but those about being outside one);
     what it kept is released after it."""
-    if "outside" in request.node.name:
+    if "outside" in request.node.name:  # these tests are about no block being open
         yield
         return
     with sharing():
@@ -51,15 +51,18 @@ def _speech(model, n: int, seed: int) -> np.ndarray:
 
 
 def _blink(n: int, at: int) -> np.ndarray:
+    """The lids closing at frame ``at`` (and opening again, or still closing at the end)."""
     blink = np.zeros(n)
-    blink[at:at + 4] = (0.4, 1.0, 1.0, 0.3)
+    shape = np.array([0.4, 1.0, 1.0, 0.3])
+    blink[at:at + 4] = shape[:len(blink[at:at + 4])]
     return blink
 
 
-def _video(model, seed: int, n: int = 14, pixel_format: str = "yuv420p"):
+def _video(model, seed: int, n: int = 14, pixel_format: str = "yuv420p",
+           options: RenderOptions = OPTIONS, blink_at: int | None = None):
     """A job for a short video (the lids close once) and its frames from a new renderer."""
-    job = _frame_job(model, _speech(model, n, seed), OPTIONS, _blink(n, seed % 7),
-                     pixel_format)
+    at = seed % 7 if blink_at is None else blink_at
+    job = _frame_job(model, _speech(model, n, seed), options, _blink(n, at), pixel_format)
     with create_renderer(job.scene, "moderngl") as renderer:
         return job, [f.copy() for f in render_frames(job, renderer, range(n))]
 
@@ -73,9 +76,14 @@ def _same_frames(a, b) -> bool:
     return len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
 
 
-@pytest.mark.parametrize("pixel_format", ["yuv420p", "rgb24"])
-def test_videos_after_one_another_are_the_frames_of_new_renderers(model, pixel_format):
-    videos = [_video(model, seed, pixel_format=pixel_format) for seed in (3, 11, 3, 20)]
+@pytest.mark.parametrize("pixel_format, antialias", [
+    ("yuv420p", "fxaa"), ("rgb24", "fxaa"), ("yuv420p", "none"), ("yuv420p", "msaa")])
+def test_videos_after_one_another_are_the_frames_of_new_renderers(model, pixel_format,
+                                                                  antialias):
+    options = replace(OPTIONS, antialias=antialias)
+    # the second video ends with the lids closing, the third begins with them open again
+    videos = [_video(model, seed, pixel_format=pixel_format, options=options, blink_at=at)
+              for seed, at in ((3, 5), (11, 12), (3, None), (20, 0))]
     scenes = {id(job.scene) for job, _ in videos}
     assert len(scenes) == 1  # one scene for the model's videos of one look
     reuse.forget()
@@ -153,9 +161,21 @@ def test_a_video_that_fails_or_stops_early_closes_its_renderer(model):
         next(render_frames(job, renderer, range(6)))
         raise RuntimeError("stopped")
     assert not renderer.can_go_on()
-    frames = iter_frames(model, _speech(model, 6, 2), OPTIONS, pixel_format="yuv420p")
-    next(frames)
-    frames.close()  # the caller left after the first frame
+    made = []
+    real = reuse.create_renderer
+
+    def keeping(scene, backend="moderngl"):
+        made.append(real(scene, backend))
+        return made[-1]
+
+    try:
+        reuse.create_renderer = keeping
+        frames = iter_frames(model, _speech(model, 6, 2), OPTIONS, pixel_format="yuv420p")
+        next(frames)
+        frames.close()  # the caller left after the first frame
+    finally:
+        reuse.create_renderer = real
+    assert len(made) == 1 and not made[0].can_go_on()  # closed, not kept
     assert reuse._IDLE == []
 
 
@@ -190,3 +210,28 @@ def test_outside_a_batch_nothing_is_kept(model):
         assert kept.can_go_on() and _pooled(job)[0] is kept
     assert not kept.can_go_on()  # the block ended: closed, as at the end of a batch
     assert reuse._IDLE == [] and len(reuse._SCENES) == 0
+
+
+def test_a_colour_given_as_a_list_is_still_drawn(model):
+    """An option that cannot be a key (a list for the background) makes its scene anew."""
+    options = replace(OPTIONS, background=[0.2, 0.3, 0.4])
+    alpha = _speech(model, 3, 8)
+    frames = list(iter_frames(model, alpha, options, pixel_format="yuv420p"))
+    assert len(frames) == 3 and len(reuse._SCENES) == 0
+
+
+def test_the_comparison_grid_is_never_kept():
+    from festvis.render.moderngl_backend import GridRenderer
+
+    assert GridRenderer.can_go_on is not ModernGLRenderer.can_go_on
+    assert GridRenderer.can_go_on(object.__new__(GridRenderer)) is False
+
+
+def test_a_renderer_returned_outside_any_block_is_closed(model):
+    """Where the last sharing block ended in another thread while a video was drawn, its
+    renderer is closed when it comes back, not kept."""
+    job = _frame_job(model, _speech(model, 3, 9), OPTIONS, None, "yuv420p")
+    renderer = create_renderer(job.scene, "moderngl")
+    assert not reuse.is_sharing() and renderer.can_go_on()
+    reuse._keep_idle("moderngl", renderer)
+    assert not renderer.can_go_on() and reuse._IDLE == []

@@ -1222,6 +1222,11 @@ class GridRenderer(ModernGLRenderer):
     #: (with a picture of the fixed triangles the mark pass writes the colour instead)
     FXAA_COPY_OUT = True
 
+    def can_go_on(self) -> bool:
+        """No: its frames are views into its own buffer, which the next frame overwrites
+        (its caller, compare, copies them); it is made for one comparison."""
+        return False
+
     def __init__(self, scene: Scene, n_cells: int, cols: int, gutter: int = 8) -> None:
         import dataclasses
 

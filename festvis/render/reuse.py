@@ -86,8 +86,9 @@ def kept_scene(model, key: Hashable, make: Callable[[], Scene]) -> Scene:
     if not is_sharing():
         return make()
     try:
+        hash(key)
         per_model = _SCENES.setdefault(model, {})
-    except TypeError:
+    except TypeError:  # an unhashable key (a list for a colour) or model: not kept
         return make()
     scene = per_model.get(key)
     if scene is None:
@@ -134,13 +135,17 @@ def _take_idle(scene: Scene, backend: str) -> BaseRenderer | None:
 
 
 def _keep_idle(backend: str, renderer: BaseRenderer) -> None:
-    """Keep ``renderer`` idle, the most recent :data:`IDLE_RENDERERS`; close older ones.
-    A parent's (before a fork) are forgotten, not released: not this process's."""
+    """Keep ``renderer`` idle, the most recent :data:`IDLE_RENDERERS`; close older ones
+    (and this one, where the last :func:`sharing` block ended meanwhile, in another
+    thread). A parent's (before a fork) are forgotten, not released: not this process's."""
     with _LOCK:
-        mine = [entry for entry in _IDLE if entry[0] == os.getpid()]
-        mine.append((os.getpid(), backend, renderer))
-        _IDLE[:] = mine[-IDLE_RENDERERS:]
-        dropped = mine[:-IDLE_RENDERERS]
+        if _depth == 0:
+            dropped = [(0, backend, renderer)]
+        else:
+            mine = [entry for entry in _IDLE if entry[0] == os.getpid()]
+            mine.append((os.getpid(), backend, renderer))
+            _IDLE[:] = mine[-IDLE_RENDERERS:]
+            dropped = mine[:-IDLE_RENDERERS]
     for _, _, old in dropped:
         old.close()
 
