@@ -129,7 +129,7 @@ from .parallel import (
     render_frames,
     start_helpers,
 )
-from .reuse import kept_scene, pooled_renderer
+from .reuse import kept_per_model, kept_scene, pooled_renderer
 from .scene import LinearMeshNormals, Scene, front_to_back, with_fixed_first
 from .video import (
     Audio,
@@ -379,30 +379,26 @@ _BOUNDS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _cached_bounds(model, what: str, compute) -> np.ndarray:
-    """``compute(model, what)``, kept per model object.
+    """``compute(model, what)``, kept per model object
+    (:func:`~festvis.render.reuse.kept_per_model`).
 
-    Models are immutable (frozen dataclasses whose render mesh is itself a cached
-    property), so the object identifies its geometry; a changed model is a new object
-    (``dataclasses.replace``) and gets its own entry. The viseme parameters, which
-    decide the box and are a few hundred bytes, are part of the key as well, so even an
-    array edited in place is not framed by a stale box. Objects that cannot be weakly
-    referenced are not cached. Each call returns a fresh copy.
+    A changed model is a new object (``dataclasses.replace``) and gets its own entry. The
+    viseme parameters, which decide the box and are a few hundred bytes, are part of the
+    key as well, so even an array edited in place is not framed by a stale box. Each call
+    returns a fresh copy.
     """
     try:
         key = (what, np.asarray(model.viseme_alpha, dtype=float).tobytes())
     except AttributeError:
         return compute(model, what)
-    try:
-        per_model = _BOUNDS.setdefault(model, {})
-    except TypeError:  # not weak-referenceable (or unhashable): no cache
-        return compute(model, what)
-    bounds = per_model.get(key)
-    if bounds is None:
-        if len(per_model) >= 8:  # parameters edited again and again: keep only the latest
-            per_model.clear()
-        bounds = per_model[key] = np.array(compute(model, what), dtype=float)
+
+    def frozen() -> np.ndarray:
+        bounds = np.array(compute(model, what), dtype=float)
         bounds.flags.writeable = False
-    return bounds.copy()
+        return bounds
+
+    # parameters edited again and again: only the latest 8 boxes of a model are kept
+    return kept_per_model(_BOUNDS, model, key, frozen, keep=8).copy()
 
 
 def model_scene(model, options: RenderOptions | None = None,

@@ -22,6 +22,7 @@ import os
 import threading
 import weakref
 from collections.abc import Callable, Hashable, Iterator
+from typing import Any
 
 from .base import DEFAULT_BACKEND, BaseRenderer, Renderer, create_renderer
 from .scene import Scene
@@ -80,22 +81,33 @@ def forget() -> None:
 
 def kept_scene(model, key: Hashable, make: Callable[[], Scene]) -> Scene:
     """``make()``, kept per model object and ``key`` while :func:`sharing` (then the same
-    object for the same model and key, so that its renderer can go on); else made anew.
-    Models are immutable, so the object identifies the geometry; one that cannot be
-    weakly referenced is not kept."""
+    object for the same model and key, so that its renderer can go on); else made anew."""
     if not is_sharing():
         return make()
+    return kept_per_model(_SCENES, model, key, make)
+
+
+def kept_per_model(store: weakref.WeakKeyDictionary, model, key: Hashable,
+                   make: Callable[[], Any], keep: int = SCENES_PER_MODEL) -> Any:
+    """``make()``, kept in ``store`` per model object and ``key`` (at most ``keep`` keys a
+    model: beyond, the model's are dropped and kept anew).
+
+    Models are immutable (frozen dataclasses compared by identity), so the object
+    identifies its geometry, and a weak store lets a model no longer used take its
+    entries with it. A model that cannot be weakly referenced, or a key that cannot be
+    hashed (a list for a colour), is not kept: ``make()`` each time.
+    """
     try:
         hash(key)
-        per_model = _SCENES.setdefault(model, {})
-    except TypeError:  # an unhashable key (a list for a colour) or model: not kept
+        per_model = store.setdefault(model, {})
+    except TypeError:
         return make()
-    scene = per_model.get(key)
-    if scene is None:
-        if len(per_model) >= SCENES_PER_MODEL:
+    value = per_model.get(key)
+    if value is None:
+        if len(per_model) >= keep:
             per_model.clear()
-        scene = per_model[key] = make()
-    return scene
+        value = per_model[key] = make()
+    return value
 
 
 @contextlib.contextmanager
@@ -140,15 +152,15 @@ def _keep_idle(backend: str, renderer: BaseRenderer) -> None:
     thread). A parent's (before a fork) are forgotten, not released: not this process's."""
     with _LOCK:
         if _depth == 0:
-            dropped = [(0, backend, renderer)]
+            dropped = [renderer]
         else:
             mine = [entry for entry in _IDLE if entry[0] == os.getpid()]
             mine.append((os.getpid(), backend, renderer))
             _IDLE[:] = mine[-IDLE_RENDERERS:]
-            dropped = mine[:-IDLE_RENDERERS]
-    for _, _, old in dropped:
+            dropped = [old for _, _, old in mine[:-IDLE_RENDERERS]]
+    for old in dropped:
         old.close()
 
 
-__all__ = ["forget", "is_sharing", "kept_scene", "pooled_renderer", "share_for_good",
-           "sharing"]
+__all__ = ["forget", "is_sharing", "kept_per_model", "kept_scene", "pooled_renderer",
+           "share_for_good", "sharing"]
